@@ -85,11 +85,11 @@ class Record:
 
     # --- dict round trip -------------------------------------------------------------------
     def to_dict(self) -> dict:
-        """A JSON-safe dict (arrays as nested lists) with ``kind`` and ``schema_version``."""
+        """A JSON-safe dict (arrays as nested lists) with ``record`` (the type) and ``schema_version``."""
         return _json_safe(self._tree())
 
     def _tree(self) -> dict:
-        out: dict[str, Any] = {"kind": type(self).__name__, "schema_version": self.SCHEMA_VERSION}
+        out: dict[str, Any] = {"record": type(self).__name__, "schema_version": self.SCHEMA_VERSION}
         for f in dataclasses.fields(self):  # type: ignore[arg-type]
             out[f.name] = _to_tree(getattr(self, f.name))
         return out
@@ -98,7 +98,7 @@ class Record:
     def from_dict(cls: type[R], data: dict) -> R:
         if not isinstance(data, dict):
             raise SchemaError(f"{cls.__name__}: expected a mapping, got {type(data).__name__}")
-        kind = data.get("kind", cls.__name__)
+        kind = data.get("record", cls.__name__)
         if kind != cls.__name__:
             raise SchemaError(f"{cls.__name__}: record kind is {kind!r}")
         version = data.get("schema_version", cls.SCHEMA_VERSION)
@@ -109,7 +109,7 @@ class Record:
         hints = typing.get_type_hints(cls)
         kwargs: dict[str, Any] = {}
         names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-        unknown = set(data) - names - {"kind", "schema_version"}
+        unknown = set(data) - names - {"record", "schema_version"}
         if unknown:
             raise SchemaError(f"{cls.__name__}: unknown field(s) {sorted(unknown)}")
         for f in dataclasses.fields(cls):  # type: ignore[arg-type]

@@ -499,3 +499,68 @@ class TrialResult(Record):
             raise SchemaError("TrialResult: a trial that meets TSR and SCR cannot carry a failure category")
         if not (self.tsr and self.scr) and self.failure_category is None:
             raise SchemaError("TrialResult: a trial that fails TSR or SCR must carry a failure category")
+
+
+# ----------------------------------------------------------------------------------------------
+# Physics replay
+# ----------------------------------------------------------------------------------------------
+SIM_EVENT_KINDS = ("first_contact", "lift_off", "drop", "collision", "release", "settled", "divergence")
+
+
+@dataclass(frozen=True)
+class SimEvent(Record):
+    """Something that happened during a physics replay, at simulated time ``time`` (s)."""
+
+    kind: str
+    time: float
+    detail: str = ""
+    other: str = ""
+
+    def validate(self) -> None:
+        if self.kind not in SIM_EVENT_KINDS:
+            raise SchemaError(f"SimEvent.kind: {self.kind!r} is not one of {SIM_EVENT_KINDS}")
+
+
+@dataclass(frozen=True)
+class ReplayResult(Record):
+    """What a physics backend recorded while replaying an HOISequence, then settling.
+
+    Samples are taken every ``record_dt`` seconds (N samples). The interaction object is
+    ``object_id``; the K other dynamic scene objects are ``other_ids`` in that order.
+    ``sequence_end_time`` is when the kinematic sequence (incl. release and retreat) ended and
+    settling began; ``diverged`` marks a simulation that blew up (never a success).
+    """
+
+    backend: str
+    object_id: str
+    record_dt: float
+    times: np.ndarray = array_field(("N",), doc="(N,) s")
+    object_positions: np.ndarray = array_field(("N", 3), doc="(N, 3) m, body origin = canonical object origin")
+    object_quat_wxyz: np.ndarray = array_field(("N", 4), doc="(N, 4)")
+    wrist_positions: np.ndarray = array_field(("N", 3), doc="(N, 3) m, simulated wrist")
+    wrist_quat_wxyz: np.ndarray = array_field(("N", 4), doc="(N, 4)")
+    finger_qpos: np.ndarray = array_field(("N", -1), doc="(N, J) rad, simulated finger hinges")
+    hand_object_contacts: np.ndarray = array_field(("N",), dtype="int64", doc="(N,) contact points hand-object")
+    hand_object_force: np.ndarray = array_field(("N",), doc="(N,) N, summed normal force hand-object")
+    object_support_contacts: np.ndarray = array_field(("N",), dtype="int64", doc="(N,) contacts object-support/goal")
+    other_ids: tuple[str, ...]
+    other_positions: np.ndarray = array_field(("N", "K", 3), doc="(N, K, 3) m")
+    other_quat_wxyz: np.ndarray = array_field(("N", "K", 4), doc="(N, K, 4)")
+    hand_other_contacts: np.ndarray = array_field(("N", "K"), dtype="int64", doc="(N, K) contact points hand-other")
+    object_other_contacts: np.ndarray = array_field(("N", "K"), dtype="int64", doc="(N, K) contact points object-other")
+    events: tuple[SimEvent, ...] = ()
+    sequence_end_time: float = 0.0
+    diverged: bool = False
+    message: str = ""
+    config: dict[str, Any] = field(default_factory=dict)
+
+    def validate(self) -> None:
+        if len(self.other_ids) != self.other_positions.shape[1]:
+            raise SchemaError(f"ReplayResult.other_positions: {self.other_positions.shape[1]} objects but {len(self.other_ids)} other_ids")
+
+    @property
+    def num_samples(self) -> int:
+        return len(self.times)
+
+    def first_event(self, kind: str) -> SimEvent | None:
+        return next((e for e in self.events if e.kind == kind), None)

@@ -1,0 +1,337 @@
+"""The ``photohoi-bench`` command.
+
+Subcommands: ``demo``, ``ls``, ``validate``, ``hand info``, ``hand fit``, ``show scene``.
+Every ``--json`` output is a single JSON document on stdout whose keys are documented in the
+README ("JSON output"); scripts may rely on them. Human output, progress bars and logging go to
+stderr except tables, which go to stdout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import sys
+import time
+from pathlib import Path
+
+from photohoi_bench import __version__
+from photohoi_bench.core.errors import PhotoHOIError
+
+logger = logging.getLogger("photohoi_bench.cli")
+
+MESH_SUFFIXES = (".obj", ".ply", ".stl", ".glb", ".gltf", ".off")
+SCENE_SUFFIXES = (".yaml", ".yml")
+
+
+def _emit_json(doc) -> None:
+    sys.stdout.write(json.dumps(doc, indent=2, sort_keys=True) + "\n")
+
+
+def _table(rows: list[list[str]], header: list[str]) -> str:
+    widths = [max(len(str(r[i])) for r in [header, *rows]) for i in range(len(header))]
+    line = lambda r: "  ".join(str(c).ljust(w) for c, w in zip(r, widths)).rstrip()  # noqa: E731
+    return "\n".join([line(header), line(["-" * w for w in widths]), *map(line, rows)])
+
+
+# --- ls ------------------------------------------------------------------------------------------
+def _ls_objects() -> list[dict]:
+    from photohoi_bench.objects import OBJECTS, get_object
+
+    out = []
+    for oid in OBJECTS.names():
+        model = get_object(oid)
+        out.append(
+            {
+                "id": oid,
+                "name": model.display_name,
+                "category": model.category,
+                "parts": list(model.part_names),
+                "receptacle": bool(model.is_receptacle),
+                "keep_upright": bool(model.keep_upright),
+                "density_kg_m3": float(model.density),
+            }
+        )
+    return out
+
+
+def _ls_scenes() -> list[dict]:
+    from photohoi_bench.recover.scene_files import load_scene_file, scene_paths
+
+    out = []
+    for sid, path in scene_paths().items():
+        scene = load_scene_file(path)
+        out.append(
+            {
+                "id": sid,
+                "path": str(path),
+                "objects": [o.object_id for o in scene.objects],
+                "instructions": len(scene.instructions),
+                "relations": sorted({i.task.relation for i in scene.instructions}),
+                "interaction_objects": sorted({scene.object(i.task.interaction_object).object_id for i in scene.instructions}),
+            }
+        )
+    return out
+
+
+def _ls_registry(registry) -> list[dict]:
+    return [{"id": name, **registry.metadata(name)} for name in registry.names()]
+
+
+def cmd_ls(args) -> int:
+    if args.what == "objects":
+        items = _ls_objects()
+        rows = [[i["id"], i["category"], ",".join(i["parts"])] for i in items]
+        header = ["id", "category", "parts"]
+    elif args.what == "scenes":
+        items = _ls_scenes()
+        rows = [[i["id"], str(len(i["objects"])), str(i["instructions"]), ",".join(i["relations"])] for i in items]
+        header = ["id", "objects", "instructions", "relations"]
+    elif args.what == "methods":
+        from photohoi_bench.methods.registry import METHODS
+
+        items = _ls_registry(METHODS)
+        rows, header = [[i["id"]] for i in items], ["id"]
+    else:
+        from photohoi_bench.metrics.registry import METRICS
+
+        items = _ls_registry(METRICS)
+        rows = [[i["id"], str(i.get("unit", "")), "higher" if i.get("higher_is_better") else "lower"] for i in items]
+        header = ["id", "unit", "better"]
+    if args.json:
+        _emit_json({"kind": args.what, "count": len(items), "items": items})
+    elif not items:
+        sys.stdout.write(f"no {args.what} registered yet\n")
+    else:
+        sys.stdout.write(_table(rows, header) + "\n")
+    return 0
+
+
+# --- validate ------------------------------------------------------------------------------------
+def _validate_mesh(path: Path) -> dict:
+    from photohoi_bench.geometry.mesh_io import load_mesh_with_report
+
+    try:
+        mesh, report = load_mesh_with_report(path)
+    except PhotoHOIError as exc:
+        return {"path": str(path), "kind": "mesh", "ok": False, "errors": [str(exc)]}
+    return {"path": str(path), "kind": "mesh", "ok": bool(report.watertight), "errors": [] if report.watertight else [f"{path}: not watertight after repair"], **report.to_dict()}
+
+
+def _validation_targets(path: Path) -> list[Path]:
+    if path.is_dir():
+        return sorted(p for p in path.rglob("*") if p.suffix.lower() in SCENE_SUFFIXES + MESH_SUFFIXES)
+    return [path]
+
+
+def cmd_validate(args) -> int:
+    from photohoi_bench.recover.scene_files import validate_scene_file
+
+    items = []
+    for target in args.paths:
+        target = Path(target)
+        if not target.exists():
+            items.append({"path": str(target), "kind": "unknown", "ok": False, "errors": [f"{target}: no such file or folder"]})
+            continue
+        for path in _validation_targets(target):
+            if path.suffix.lower() in SCENE_SUFFIXES:
+                items.append(validate_scene_file(path).to_dict())
+            elif path.suffix.lower() in MESH_SUFFIXES:
+                items.append(_validate_mesh(path))
+            else:
+                items.append({"path": str(path), "kind": "unknown", "ok": False, "errors": [f"{path}: unknown file type {path.suffix!r} (scenes: {SCENE_SUFFIXES}, meshes: {MESH_SUFFIXES})"]})
+    ok = all(i["ok"] for i in items) and bool(items)
+    if args.json:
+        _emit_json({"ok": ok, "count": len(items), "failed": sum(not i["ok"] for i in items), "items": items})
+    else:
+        for i in items:
+            sys.stdout.write(f"{'ok  ' if i['ok'] else 'FAIL'} {i['kind']:5s} {i['path']}\n")
+            for e in i["errors"]:
+                sys.stdout.write(f"       {e}\n")
+        sys.stdout.write(f"{sum(i['ok'] for i in items)}/{len(items)} valid\n")
+    return 0 if ok else 1
+
+
+# --- hand ----------------------------------------------------------------------------------------
+def cmd_hand_info(args) -> int:
+    from photohoi_bench.hand import default_rig, rig_info
+
+    info = rig_info(default_rig(side=args.side, scale=args.scale))
+    if args.json:
+        _emit_json(info)
+    else:
+        for key in ("side", "scale", "n_vertices", "n_faces", "watertight", "is_volume", "dof_finger", "dof_total", "hand_length_m", "hand_breadth_m", "thumb_pinky_span_m"):
+            if key in info:
+                sys.stdout.write(f"{key:15s} {info[key]}\n")
+        sys.stdout.write(f"{'joints':15s} {', '.join(info.get('joint_names', []))}\n")
+    return 0
+
+
+def _read_keypoints(path: Path):
+    import numpy as np
+
+    if not path.is_file():
+        raise PhotoHOIError(f"{path}: keypoints file not found")
+    if path.suffix == ".npy":
+        kp = np.load(path, allow_pickle=False)
+        unit = "m"
+    elif path.suffix == ".json":
+        try:
+            doc = json.loads(path.read_text())
+        except json.JSONDecodeError as exc:
+            raise PhotoHOIError(f"{path}: not valid JSON ({exc})") from exc
+        if "keypoints" not in doc:
+            raise PhotoHOIError(f"{path}: missing field 'keypoints' (a 21 x 3 list)")
+        kp = np.asarray(doc["keypoints"], dtype=float)
+        unit = doc.get("unit", "m")
+    else:
+        raise PhotoHOIError(f"{path}: expected a .json ({{'keypoints': 21x3, 'unit': 'm'|'mm'}}) or .npy (21x3, metres) file")
+    scale = {"m": 1.0, "mm": 1e-3, "cm": 1e-2}.get(unit)
+    if scale is None:
+        raise PhotoHOIError(f"{path}: field 'unit' must be m, cm or mm, got {unit!r}")
+    kp = np.asarray(kp, dtype=float) * scale
+    if kp.shape != (21, 3) or not np.all(np.isfinite(kp)):
+        raise PhotoHOIError(f"{path}: field 'keypoints' must be 21 x 3 finite numbers (21-keypoint order), got shape {kp.shape}")
+    return kp
+
+
+def cmd_hand_fit(args) -> int:
+    import numpy as np
+
+    from photohoi_bench.core.types import HandState
+    from photohoi_bench.hand import default_rig, fit_to_keypoints
+
+    kp = _read_keypoints(Path(args.keypoints))
+    fit = fit_to_keypoints(default_rig(side=args.side), kp, fit_scale=args.fit_scale)
+    params = fit.params.to_numpy()
+    state = HandState(params.global_orient[0], params.hand_pose[0], params.transl[0], float(params.scale[0]), args.side)
+    out = Path(args.out) if args.out else Path(args.keypoints).with_suffix(".hand.json")
+    state.save_json(out)
+    residual = np.asarray(fit.residual)[0]
+    doc = {"out": str(out), "mean_error_mm": float(residual.mean() * 1e3), "max_error_mm": float(residual.max() * 1e3), "per_keypoint_error_mm": (residual * 1e3).round(3).tolist()}
+    if args.json:
+        _emit_json(doc)
+    else:
+        sys.stdout.write(f"wrote {out}: mean keypoint error {doc['mean_error_mm']:.2f} mm, max {doc['max_error_mm']:.2f} mm\n")
+    return 0
+
+
+# --- show / demo ---------------------------------------------------------------------------------
+def cmd_show_scene(args) -> int:
+    from photohoi_bench.recover.scene_files import load_scene
+    from photohoi_bench.viz.preview import render_scene_preview, write_scene_preview
+    from photohoi_bench.viz.rerun_log import write_scene_recording
+
+    scene = load_scene(args.scene_id)
+    out = Path(args.out)
+    written = {}
+    image = render_scene_preview(scene) if args.image or args.rerun else None
+    if args.image:
+        written["image"] = str(write_scene_preview(scene, out / f"{scene.scene_id}.png"))
+    if args.rerun:
+        written["rerun"] = str(write_scene_recording(scene, out / f"{scene.scene_id}.rrd", image))
+    if args.json:
+        _emit_json({"scene_id": scene.scene_id, **written})
+    else:
+        for kind, path in written.items():
+            sys.stdout.write(f"wrote {kind}: {path}\n")
+    return 0
+
+
+def cmd_demo(args) -> int:
+    """The main job (for now): validate every scene and write a preview and a recording of each."""
+    from tqdm import tqdm
+
+    from photohoi_bench.recover.scene_files import load_scene_file, scene_paths, validate_scene_file
+    from photohoi_bench.viz.preview import render_scene_preview, write_scene_preview
+    from photohoi_bench.viz.rerun_log import write_scene_recording
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    rows, failures = [], 0
+    for sid, path in tqdm(scene_paths().items(), desc="scenes", unit="scene", file=sys.stderr):
+        report = validate_scene_file(path)
+        row = {"scene_id": sid, "ok": report.ok, "errors": list(report.errors)}
+        if report.ok:
+            scene = load_scene_file(path)
+            image = render_scene_preview(scene)
+            row["preview"] = str(write_scene_preview(scene, out / "previews" / f"{sid}.png").relative_to(out))
+            row["recording"] = str(write_scene_recording(scene, out / "recordings" / f"{sid}.rrd", image).relative_to(out))
+            row["objects"] = len(scene.objects)
+            row["instructions"] = len(scene.instructions)
+        else:
+            failures += 1
+        rows.append(row)
+    summary = {"version": __version__, "scenes": len(rows), "valid": len(rows) - failures, "seconds": round(time.perf_counter() - start, 1), "items": rows}
+    (out / "scenes.json").write_text(json.dumps(summary, indent=2) + "\n")
+    lines = ["# photohoi-bench demo: scene validation", "", f"{summary['valid']}/{summary['scenes']} scenes valid.", "", "| scene | ok | objects | instructions | preview |", "|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['scene_id']} | {'yes' if r['ok'] else 'NO'} | {r.get('objects', '')} | {r.get('instructions', '')} | {r.get('preview', '; '.join(r['errors']))} |")
+    (out / "report.md").write_text("\n".join(lines) + "\n")
+    sys.stdout.write(f"{summary['valid']}/{summary['scenes']} scenes valid; report {out / 'report.md'}; previews in {out / 'previews'}; recordings in {out / 'recordings'}\n")
+    return 0 if failures == 0 else 1
+
+
+# --- parser --------------------------------------------------------------------------------------
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="photohoi-bench", description=__doc__.split("\n")[0])
+    parser.add_argument("--version", action="version", version=f"photohoi-bench {__version__}")
+    parser.add_argument("-v", "--verbose", action="count", default=0, help="more logging on stderr (-v info, -vv debug)")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("demo", help="the main job: validate all scenes, write previews and rerun recordings")
+    p.add_argument("--out", default="out/demo", help="output folder (default: out/demo)")
+    p.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser("ls", help="list registered objects, scenes, methods or metrics")
+    p.add_argument("what", choices=["objects", "scenes", "methods", "metrics"])
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_ls)
+
+    p = sub.add_parser("validate", help="validate scene files and meshes (files or folders)")
+    p.add_argument("paths", nargs="+", metavar="PATH")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_validate)
+
+    hand = sub.add_parser("hand", help="the MANO-like hand rig").add_subparsers(dest="hand_command", required=True)
+    p = hand.add_parser("info", help="rig figures: vertices, faces, watertight, DoF, joints, limits")
+    p.add_argument("--side", choices=["right", "left"], default="right")
+    p.add_argument("--scale", type=float, default=1.0)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_hand_info)
+    p = hand.add_parser("fit", help="fit the rig to 21 keypoints (inverse kinematics)")
+    p.add_argument("--keypoints", required=True, help=".json {'keypoints': 21x3, 'unit': 'm'} or .npy (21x3, metres)")
+    p.add_argument("--side", choices=["right", "left"], default="right")
+    p.add_argument("--fit-scale", action="store_true", help="also fit the hand size (default: mean adult hand)")
+    p.add_argument("--out", help="output HandState JSON (default: next to the keypoints file)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_hand_fit)
+
+    show = sub.add_parser("show", help="render or record something").add_subparsers(dest="show_command", required=True)
+    p = show.add_parser("scene", help="write a preview image and/or a rerun recording of a scene")
+    p.add_argument("scene_id")
+    p.add_argument("--out", default="out/show")
+    p.add_argument("--image", action=argparse.BooleanOptionalAction, default=True)
+    p.add_argument("--rerun", action=argparse.BooleanOptionalAction, default=True)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_show_scene)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    os.environ.setdefault("RERUN_ANALYTICS", "false")
+    args = build_parser().parse_args(argv)
+    level = {0: logging.WARNING, 1: logging.INFO}.get(args.verbose, logging.DEBUG)
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr)
+    try:
+        return int(args.func(args) or 0)
+    except PhotoHOIError as exc:
+        sys.stderr.write(f"error: {exc}\n")
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
