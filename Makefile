@@ -9,7 +9,7 @@ OUT    ?= out/demo
 export MUJOCO_GL ?= egl
 export RERUN_ANALYTICS ?= false
 
-.PHONY: setup demo test clean
+.PHONY: setup demo test lint clean
 
 setup: $(STAMP)
 
@@ -28,3 +28,6 @@ test: setup
 
 clean:
 	rm -rf $(VENV) out .pytest_cache
+
+lint: setup
+	$(BIN)/ruff check photohoi_bench baselines tests scenes

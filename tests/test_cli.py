@@ -7,7 +7,6 @@ import shutil
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from photohoi_bench.cli.main import main
 from photohoi_bench.recover.scene_files import scene_paths

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -21,14 +20,6 @@ from photohoi_bench.geometry.convex import (
 from photohoi_bench.geometry.mesh_io import load_mesh
 
 
-def _ycb_dir() -> Path:
-    env = os.environ.get("PHOTOHOI_SHARED_DIR")
-    shared = Path(env) if env else Path(__file__).resolve().parents[1].parent / "shared"
-    return shared / "data" / "ycb"
-
-
-YCB = _ycb_dir()
-needs_ycb = pytest.mark.skipif(not YCB.is_dir(), reason=f"YCB meshes not found at {YCB}")
 
 FAST = dict(resolution=300, max_convex_hull=8, mcts_iterations=40, mcts_nodes=10, preprocess_mode="off")
 
@@ -67,11 +58,9 @@ def test_l_shape_needs_two_hulls_and_is_covered(_tmp_cache: Path) -> None:
     assert len(list((_tmp_cache / "coacd").glob("*.npz"))) == 1
 
 
-@needs_ycb
-def test_ycb_banana_decomposition_cached_and_deterministic(
-    _tmp_cache: Path, monkeypatch: pytest.MonkeyPatch, capfd: pytest.CaptureFixture
+def test_ycb_banana_decomposition_cached_and_deterministic(ycb_dir: Path, _tmp_cache: Path, monkeypatch: pytest.MonkeyPatch, capfd: pytest.CaptureFixture
 ) -> None:
-    mesh = load_mesh(YCB / "YcbBanana.obj")
+    mesh = load_mesh(ycb_dir / "YcbBanana.obj")
     capfd.readouterr()
     a = convex_decomposition(mesh, use_cache=False, **FAST)
     b = convex_decomposition(mesh, use_cache=False, **FAST)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -20,14 +19,6 @@ from photohoi_bench.geometry.mesh_io import (
 )
 
 
-def _ycb_dir() -> Path:
-    env = os.environ.get("PHOTOHOI_SHARED_DIR")
-    shared = Path(env) if env else Path(__file__).resolve().parents[1].parent / "shared"
-    return shared / "data" / "ycb"
-
-
-YCB = _ycb_dir()
-needs_ycb = pytest.mark.skipif(not YCB.is_dir(), reason=f"YCB meshes not found at {YCB}")
 
 # volume after merging seam vertices, from PROVENANCE.md (cm^3)
 YCB_VOLUMES_CM3 = {
@@ -53,10 +44,9 @@ def _sphere(sub: int = 3, r: float = 0.05) -> trimesh.Trimesh:
     return _plain(s.vertices, s.faces)
 
 
-@needs_ycb
 @pytest.mark.parametrize("stem", sorted(YCB_VOLUMES_CM3))
-def test_ycb_loads_watertight_with_correct_volume(stem: str) -> None:
-    mesh, report = load_mesh_with_report(YCB / f"{stem}.obj")
+def test_ycb_loads_watertight_with_correct_volume(ycb_dir: Path, stem: str) -> None:
+    mesh, report = load_mesh_with_report(ycb_dir / f"{stem}.obj")
     assert not report.watertight_before  # seam-split as stored
     assert report.merged_vertices > 0
     assert report.watertight and is_watertight(mesh.faces) and mesh.is_watertight
@@ -192,10 +182,9 @@ def test_repair_false_returns_as_stored(tmp_path: Path) -> None:
     assert len(m.faces) == 12
 
 
-@needs_ycb
-def test_repair_false_rejects_unrepaired_scan() -> None:
+def test_repair_false_rejects_unrepaired_scan(ycb_dir: Path) -> None:
     with pytest.raises(MeshError, match="YcbBanana.obj.*not watertight"):
-        load_mesh(YCB / "YcbBanana.obj", repair=False)
+        load_mesh(ycb_dir / "YcbBanana.obj", repair=False)
 
 
 # --- bad input --------------------------------------------------------------------------------

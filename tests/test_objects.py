@@ -49,7 +49,6 @@ PLAUSIBLE = {
 
 CONTAINERS = ("mug", "cup", "bowl", "plate", "tray", "bin")
 
-YCB_DIR = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "ycb"
 
 
 def _assert_valid_solid(geometry: ObjectGeometry) -> None:
@@ -353,11 +352,9 @@ YCB_TABLE = {
 }
 
 
-def test_ycb_banana_loads_through_the_same_interface():
-    if not YCB_DIR.is_dir():
-        pytest.skip(f"YCB meshes not present at {YCB_DIR}")
+def test_ycb_banana_loads_through_the_same_interface(ycb_dir):
     _mesh_io_or_skip()
-    model = load_user_object(YCB_DIR / "YcbBanana.obj", object_id="ycb_banana", mass_kg=0.066)
+    model = load_user_object(ycb_dir / "YcbBanana.obj", object_id="ycb_banana", mass_kg=0.066)
     geometry = model.build()
     _assert_valid_solid(geometry)
     assert geometry.part_names == ("body",)
@@ -367,12 +364,12 @@ def test_ycb_banana_loads_through_the_same_interface():
 
 
 @pytest.mark.parametrize("name", sorted(YCB_TABLE))
-def test_every_ycb_scan_loads_as_a_canonical_solid(name):
-    if not (YCB_DIR / name).is_file():
-        pytest.skip(f"{name} not present in {YCB_DIR}")
+def test_every_ycb_scan_loads_as_a_canonical_solid(ycb_dir, name):
+    if not (ycb_dir / name).is_file():
+        pytest.skip(f"{name} not present in {ycb_dir}")
     _mesh_io_or_skip()
     extents, volume_cm3 = YCB_TABLE[name]
-    geometry = build_object(f"mesh:{YCB_DIR / name}")
+    geometry = build_object(f"mesh:{ycb_dir / name}")
     assert geometry.mesh.is_watertight and geometry.mesh.is_volume
     assert geometry.mesh.bounds[0, 2] == 0.0
     np.testing.assert_allclose(geometry.extents, extents, atol=0.003)

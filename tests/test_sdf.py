@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
@@ -23,14 +22,6 @@ from photohoi_bench.geometry.sdf import (
 )
 
 
-def _ycb_dir() -> Path:
-    env = os.environ.get("PHOTOHOI_SHARED_DIR")
-    shared = Path(env) if env else Path(__file__).resolve().parents[1].parent / "shared"
-    return shared / "data" / "ycb"
-
-
-YCB = _ycb_dir()
-needs_ycb = pytest.mark.skipif(not YCB.is_dir(), reason=f"YCB meshes not found at {YCB}")
 R = 0.05
 PITCH = 0.005
 
@@ -179,9 +170,8 @@ def test_winding_number_and_inside() -> None:
     np.testing.assert_array_equal(inside_mesh(mesh, q), np.r_[np.ones(len(s.vertices), bool), np.zeros(len(s.vertices), bool)])
 
 
-@needs_ycb
-def test_ycb_grid_is_exact_near_surface() -> None:
-    mesh = load_mesh(YCB / "YcbBanana.obj")
+def test_ycb_grid_is_exact_near_surface(ycb_dir: Path) -> None:
+    mesh = load_mesh(ycb_dir / "YcbBanana.obj")
     pitch = 0.004
     g = build_sdf(mesh, pitch=pitch, use_cache=False)
     gp = g.grid_points().reshape(-1, 3)

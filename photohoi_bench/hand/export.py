@@ -281,7 +281,7 @@ def to_urdf(rig, mesh_dir: str | os.PathLike | None = None, prefix: str | None =
 
     hinges = hinge_list(rig)
     names = hinge_names(rig, prefix)
-    out = [f'<?xml version="1.0"?>', f'<robot name="photohoi_hand_{rig.side}">']
+    out = ['<?xml version="1.0"?>', f'<robot name="photohoi_hand_{rig.side}">']
 
     def link(name: str, jid: int | None) -> None:
         caps = [c for c in rig.capsules if jid is not None and c.joint == jid]
