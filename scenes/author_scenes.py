@@ -107,7 +107,7 @@ SCENES: dict[str, tuple[str, list[tuple], list[tuple]]] = {
         ("Put the block on the tray", "place", "block-1", "on", "tray-1"),
         ("Put the bottle behind the tray", "place", "bottle-1", "behind", "tray-1")]),
     "tray-19": ("a tray, a bin, a plate and a marker", [("tray", "brown", 1.0), ("bin", "blue", 1.0), ("plate", "white", 1.0), ("marker", "red", 1.0)], [
-        ("Push the tray in front of the bin", "push", "tray-1", "in_front_of", "bin-1"),
+        ("Push the tray to the left of the bin", "push", "tray-1", "left_of", "bin-1"),
         ("Put the marker on the plate", "place", "marker-1", "on", "plate-1"),
         ("Put the marker in the bin", "place", "marker-1", "in", "bin-1")]),
     "bin-20": ("a bin, a cereal box, a sponge and a remote", [("bin", "grey", 1.0), ("cereal_box", "yellow", 1.0), ("sponge", "pink", 1.0), ("remote", "black", 1.0)], [

@@ -37,8 +37,8 @@ objects:
   color: red
 instructions:
 - id: i1
-  text: Push the tray in front of the bin
-  task: {action: push, interaction: tray-1, relation: in_front_of, goal: bin-1}
+  text: Push the tray to the left of the bin
+  task: {action: push, interaction: tray-1, relation: left_of, goal: bin-1}
 - id: i2
   text: Put the marker on the plate
   task: {action: place, interaction: marker-1, relation: 'on', goal: plate-1}

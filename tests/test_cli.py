@@ -108,3 +108,18 @@ def test_hand_fit_bad_keypoints(capsys, tmp_path):
     bad.write_text(json.dumps({"keypoints": [[0, 0, 0]] * 20}))
     assert main(["hand", "fit", "--keypoints", str(bad)]) == 2
     assert "21 x 3" in capsys.readouterr().err
+
+
+def test_plan_command_json(capsys, tmp_path):
+    code, doc = run_json(capsys, "plan", "--scene", "kitchen-01", "--instruction", "I am hungry, put the banana on the plate", "--out", str(tmp_path))
+    assert code == 0 and doc["ok"] is True
+    assert doc["task"]["interaction_object"] == "banana-1" and doc["task"]["goal_object"] == "plate-1"
+    from photohoi_bench.core.types import ObjectTrajectory
+
+    traj = ObjectTrajectory.load_npz(doc["trajectory_path"])
+    assert traj.num_frames == doc["num_frames"] and Path(doc["recording_path"]).is_file()
+
+
+def test_plan_unknown_reference_is_an_error(capsys, tmp_path):
+    assert main(["plan", "--scene", "kitchen-01", "--instruction", "put the teapot on the plate", "--out", str(tmp_path)]) == 2
+    assert "teapot" in capsys.readouterr().err

@@ -1,6 +1,6 @@
 """The ``photohoi-bench`` command.
 
-Subcommands: ``demo``, ``ls``, ``validate``, ``hand info``, ``hand fit``, ``show scene``.
+Subcommands: ``demo``, ``ls``, ``validate``, ``hand info``, ``hand fit``, ``plan``, ``show scene``.
 Every ``--json`` output is a single JSON document on stdout whose keys are documented in the
 README ("JSON output"); scripts may rely on them. Human output, progress bars and logging go to
 stderr except tables, which go to stdout.
@@ -274,6 +274,29 @@ def cmd_demo(args) -> int:
     return 0 if failures == 0 else 1
 
 
+# --- plan --------------------------------------------------------------------------------------
+def cmd_plan(args) -> int:
+    from photohoi_bench.plan.command import run_plan_command
+    from photohoi_bench.viz.plan_log import write_plan_recording
+
+    summary = run_plan_command(
+        args.scene, args.instruction, json_output=args.json, out_dir=args.out, recorder=None if args.no_recording else write_plan_recording
+    )
+    if args.json:
+        _emit_json(summary)
+    else:
+        t = summary["task"]
+        sys.stdout.write(f"task: {t['action']} {t['interaction_object']} {t['relation']} {t['goal_object'] or ''}\n")
+        if summary["ok"]:
+            sys.stdout.write(
+                f"target: {summary['target']['translation']}  replanned: {summary['replanned']} ({summary['strategy']})\n"
+                f"trajectory: {summary['trajectory_path']}\nrecording: {summary.get('recording_path', '-')}\n"
+            )
+        else:
+            sys.stdout.write(f"planning failed [{summary['failure_reason']}]: {summary['failure_message']}\n")
+    return 0 if summary["ok"] else 1
+
+
 # --- parser --------------------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="photohoi-bench", description=__doc__.split("\n")[0])
@@ -308,6 +331,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="output HandState JSON (default: next to the keypoints file)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_hand_fit)
+
+    p = sub.add_parser("plan", help="parse an instruction and plan the object trajectory in a protocol scene")
+    p.add_argument("--scene", required=True, help="protocol scene id (photohoi-bench ls scenes)")
+    p.add_argument("--instruction", required=True, help="free-form instruction text")
+    p.add_argument("--out", default="out/plans", help="output folder for the trajectory .npz and the .rrd")
+    p.add_argument("--no-recording", action="store_true", help="do not write the rerun recording")
+    p.add_argument("--json", action="store_true", help="one JSON document on stdout")
+    p.set_defaults(func=cmd_plan)
 
     show = sub.add_parser("show", help="render or record something").add_subparsers(dest="show_command", required=True)
     p = show.add_parser("scene", help="write a preview image and/or a rerun recording of a scene")
