@@ -1,0 +1,273 @@
+"""The MuJoCo backend (primary).
+
+Model (MJCF text, compiled once per replay; the hulls come from the CoACD cache):
+
+- floor plane at z = 0 and the support as a static box whose top face is the table top;
+- every scene object a free body made of its convex hulls (mesh geoms) with the mass, centre of
+  mass and inertia of its solid mesh (``<inertial>``), condim 4 (sliding + torsional friction);
+- the rig of :mod:`photohoi_bench.hand` (``mjcf_parts``: 22 hinges with position servos and
+  human-hand torque caps, capsule collision) on a free joint, its wrist pulled to a mocap body
+  by a soft weld (``solref = (weld_timeconst, weld_dampratio)``); the mocap body follows the
+  sequence. Nothing ties the object to the hand: it moves only through contacts.
+- every geom gets the trial's sliding friction (MuJoCo combines a pair by the max, so hand and
+  object must carry the same value for the trial's coefficient to be the one in effect).
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+
+from photohoi_bench.core.errors import OptionalDependencyError, PhotoHOIError
+from photohoi_bench.core.types import HOISequence, Scene, TrialConditions
+from photohoi_bench.hand import mjcf_parts
+from photohoi_bench.sim.contract import Backend, ContactSummary, SimConfig, SimState, StepTargets
+from photohoi_bench.sim.scene_model import BodySpec, PhysicsScene, physics_scene
+
+logger = logging.getLogger(__name__)
+
+HAND_PREFIX = "hand_"
+MOCAP_BODY = "wrist_target"
+# geom categories used to classify contacts
+_HAND, _OBJECT, _SUPPORT, _FLOOR, _OTHER0 = 0, 1, 2, 3, 4
+
+
+class SimulationBuildError(PhotoHOIError, RuntimeError):
+    """A replay scene could not be compiled into a physics model."""
+
+
+def _import_mujoco():
+    try:
+        import mujoco
+    except ImportError as exc:  # pragma: no cover - mujoco is a core dependency
+        raise OptionalDependencyError("the MuJoCo backend needs the 'mujoco' package (pip install mujoco)") from exc
+    return mujoco
+
+
+def _vec(v) -> str:
+    return " ".join(f"{float(x):.9g}" for x in np.ravel(v))
+
+
+def _body_xml(prefix: str, body: BodySpec, friction: str) -> tuple[str, str]:
+    """(asset xml, body xml) of a free body made of hulls."""
+    assets, geoms = [], []
+    for i, (v, f) in enumerate(zip(body.hull_vertices, body.hull_faces)):
+        mesh = f"{prefix}{body.instance_id}_hull{i}"
+        assets.append(f'<mesh name="{mesh}" vertex="{_vec(v)}" face="{_vec(f)}" inertia="convex"/>')
+        geoms.append(f'<geom name="{mesh}" type="mesh" mesh="{mesh}" class="photohoi_obj" friction="{friction}"/>')
+    i = body.inertia
+    full = _vec([i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]])
+    xml = (f'<body name="{prefix}{body.instance_id}" pos="{_vec(body.pos)}" quat="{_vec(body.quat)}">'
+           f'<freejoint name="{prefix}{body.instance_id}_free"/>'
+           f'<inertial pos="{_vec(body.com)}" mass="{body.mass:.9g}" fullinertia="{full}"/>'
+           + "".join(geoms) + "</body>")
+    return "\n".join(assets), xml
+
+
+def scene_xml(ps: PhysicsScene, config: SimConfig) -> tuple[str, dict[str, bytes], list[str]]:
+    """MJCF text, assets and hinge names of a physics scene."""
+    parts = mjcf_parts(ps.rig, prefix=HAND_PREFIX, wrist_pos=ps.wrist_pos0, wrist_quat=ps.wrist_quat0,
+                       free_joint=True, visual_meshes=False)
+    friction = f"{ps.friction:.9g} {config.torsional_friction:.9g} {config.rolling_friction:.9g}"
+    assets, bodies = [], []
+    for prefix, body in [("obj_", ps.target)] + [("other_", b) for b in ps.others]:
+        a, b = _body_xml(prefix, body, friction)
+        assets.append(a)
+        bodies.append(b)
+    sup = ps.support
+    half = [sup.size[0] / 2, sup.size[1] / 2, sup.thickness / 2]
+    centre = [sup.center_xy[0], sup.center_xy[1], sup.top_height - sup.thickness / 2]
+    wt, wd = config.weld_timeconst, config.weld_dampratio
+    xml = f"""<mujoco model="photohoi_replay">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="{config.timestep:.9g}" integrator="{config.integrator}" solver="{config.solver.capitalize() if config.solver.lower() != 'cg' else 'CG'}"
+          cone="{config.cone}" iterations="{config.iterations}" ls_iterations="{config.ls_iterations}"
+          impratio="{config.impratio:.9g}" gravity="0 0 {-config.gravity:.9g}"/>
+  <default>
+    {parts.default}
+    <default class="photohoi_obj"><geom condim="4" density="0" rgba="0.3 0.5 0.8 1"/></default>
+  </default>
+  <asset>
+    {parts.asset}
+    {"".join(assets)}
+  </asset>
+  <worldbody>
+    <geom name="floor" type="plane" size="0 0 1" friction="{friction}"/>
+    <geom name="support" type="box" pos="{_vec(centre)}" size="{_vec(half)}" friction="{friction}" condim="4"/>
+    {"".join(bodies)}
+    <body name="{MOCAP_BODY}" mocap="true" pos="{_vec(ps.wrist_pos0)}" quat="{_vec(ps.wrist_quat0)}"/>
+{parts.body}
+  </worldbody>
+  <equality>
+    <weld name="wrist_weld" body1="{MOCAP_BODY}" body2="{parts.wrist_body}" relpose="0 0 0 1 0 0 0"
+          solref="{wt:.9g} {wd:.9g}" solimp="{_vec(config.weld_solimp)}"/>
+  </equality>
+  <contact>
+    {parts.contact}
+  </contact>
+  <actuator>
+    {parts.actuator}
+  </actuator>
+</mujoco>
+"""
+    return xml, parts.assets, list(parts.hinge_names)
+
+
+class MujocoBackend(Backend):
+    """MuJoCo replay scene (see the module docstring)."""
+
+    name = "mujoco"
+
+    def __init__(self, ps: PhysicsScene, config: SimConfig) -> None:
+        mujoco = _import_mujoco()
+        self._mj = mujoco
+        self.config = config
+        self.physics_scene = ps
+        xml, assets, hinges = scene_xml(ps, config)
+        try:
+            self.model = mujoco.MjModel.from_xml_string(xml, assets)
+        except ValueError as exc:
+            raise SimulationBuildError(f"MuJoCo could not compile the replay scene: {exc}") from exc
+        m = self.model
+        # every geom carries the trial's sliding friction (the hand's default class has its own)
+        m.geom_friction[:] = [ps.friction, config.torsional_friction, config.rolling_friction]
+        # servo gains / caps of the rig, scaled as configured (position actuator: bias = -kp q - kv qdot)
+        m.actuator_gainprm[:, 0] *= config.finger_gain_scale
+        m.actuator_biasprm[:, 1] *= config.finger_gain_scale
+        m.actuator_biasprm[:, 2] *= config.finger_gain_scale
+        m.actuator_forcerange[:] *= config.finger_force_scale
+        self.data = mujoco.MjData(m)
+        self.object_id = ps.target.instance_id
+        self.other_ids = tuple(b.instance_id for b in ps.others)
+        self.hinge_names = tuple(hinges)
+        name2id = lambda kind, n: mujoco.mj_name2id(m, kind, n)
+        body = mujoco.mjtObj.mjOBJ_BODY
+        self._obj_body = name2id(body, f"obj_{self.object_id}")
+        self._other_bodies = np.array([name2id(body, f"other_{o}") for o in self.other_ids], dtype=np.int64)
+        self._wrist_body = name2id(body, f"{HAND_PREFIX}wrist")
+        self._mocap = int(m.body_mocapid[name2id(body, MOCAP_BODY)])
+        jnt = mujoco.mjtObj.mjOBJ_JOINT
+        self._hinge_qadr = np.array([m.jnt_qposadr[name2id(jnt, h)] for h in hinges], dtype=np.int64)
+        self._obj_dof = int(m.jnt_dofadr[name2id(jnt, f"obj_{self.object_id}_free")])
+        self._other_dof = np.array([m.jnt_dofadr[name2id(jnt, f"other_{o}_free")] for o in self.other_ids], dtype=np.int64)
+        self._free_dofs = np.array([m.jnt_dofadr[j] for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE])
+        # actuator k drives hinge k (mjcf_parts writes them in the same order)
+        act_joint = m.actuator_trnid[:, 0]
+        if not np.array_equal(m.jnt_qposadr[act_joint], self._hinge_qadr):
+            raise SimulationBuildError("finger actuators are not in hinge order")
+        # geom -> category
+        cat = np.full(m.ngeom, -1, dtype=np.int64)
+        root = m.body_rootid[m.geom_bodyid]
+        cat[root == m.body_rootid[self._wrist_body]] = _HAND
+        cat[m.geom_bodyid == self._obj_body] = _OBJECT
+        for k, b in enumerate(self._other_bodies):
+            cat[m.geom_bodyid == b] = _OTHER0 + k
+        cat[name2id(mujoco.mjtObj.mjOBJ_GEOM, "support")] = _SUPPORT
+        cat[name2id(mujoco.mjtObj.mjOBJ_GEOM, "floor")] = _FLOOR
+        self._geom_cat = cat
+        self._ncat = _OTHER0 + len(self.other_ids)
+        self._bad_warnings = [mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
+                              mujoco.mjtWarning.mjWARN_BADQVEL]
+        self._steps = 0
+        self._force = np.zeros(6)
+        # frame 0: hand at its first pose, servos holding it
+        d = self.data
+        d.qpos[self._hinge_qadr] = ps.fingers0
+        d.ctrl[:] = ps.fingers0
+        d.mocap_pos[self._mocap] = ps.wrist_pos0
+        d.mocap_quat[self._mocap] = ps.wrist_quat0
+        mujoco.mj_forward(m, d)
+
+    @classmethod
+    def build(cls, scene: Scene, sequence: HOISequence, conditions: TrialConditions, config: SimConfig) -> MujocoBackend:
+        return cls(physics_scene(scene, sequence, conditions, config), config)
+
+    @property
+    def time(self) -> float:
+        # counted here: MuJoCo resets data.time when it resets a diverged simulation
+        return self._steps * self.config.timestep
+
+    def step(self, targets: StepTargets) -> int:
+        m, d, mj_step = self.model, self.data, self._mj.mj_step
+        mp, mq, ctrl, k = d.mocap_pos, d.mocap_quat, d.ctrl, self._mocap
+        wp, wq, fg = targets.wrist_pos, targets.wrist_quat, targets.fingers
+        for i in range(len(wp)):
+            mp[k] = wp[i]
+            mq[k] = wq[i]
+            ctrl[:] = fg[i]
+            mj_step(m, d)
+        self._steps += len(wp)
+        return len(wp)
+
+    def state(self) -> SimState:
+        d = self.data
+        ob, others = self._obj_body, self._other_bodies
+
+        def ang_world(body, dof):
+            # free-joint angular velocity is in the body frame
+            return d.xmat[body].reshape(3, 3) @ d.qvel[dof + 3:dof + 6]
+
+        other_ang = np.array([ang_world(b, a) for b, a in zip(others, self._other_dof)]).reshape(-1, 3)
+        other_lin = np.array([d.qvel[a:a + 3] for a in self._other_dof]).reshape(-1, 3)
+        return SimState(
+            time=self.time,
+            object_pos=d.xpos[ob].copy(),
+            object_quat=d.xquat[ob].copy(),
+            object_linvel=d.qvel[self._obj_dof:self._obj_dof + 3].copy(),
+            object_angvel=ang_world(ob, self._obj_dof),
+            wrist_pos=d.xpos[self._wrist_body].copy(),
+            wrist_quat=d.xquat[self._wrist_body].copy(),
+            finger_qpos=d.qpos[self._hinge_qadr].copy(),
+            other_pos=d.xpos[others].copy().reshape(-1, 3),
+            other_quat=d.xquat[others].copy().reshape(-1, 4),
+            other_linvel=other_lin,
+            other_angvel=other_ang,
+        )
+
+    def contacts(self) -> ContactSummary:
+        d = self.data
+        n = d.ncon
+        k = len(self.other_ids)
+        if n == 0:
+            z = np.zeros(k, dtype=np.int64)
+            return ContactSummary(0, 0.0, 0, 0, z, z.copy())
+        pairs = self._geom_cat[np.asarray(d.contact.geom[:n])]
+        a, b = pairs.min(1), pairs.max(1)
+        # only active contacts (distance <= 0 would also count margin-only ones; margin is 0 here)
+        counts = np.zeros((self._ncat, self._ncat), dtype=np.int64)
+        valid = a >= 0
+        np.add.at(counts, (a[valid], b[valid]), 1)
+        force = 0.0
+        for i in np.flatnonzero((a == _HAND) & (b == _OBJECT)):
+            self._mj.mj_contactForce(self.model, d, int(i), self._force)
+            force += float(self._force[0])
+        return ContactSummary(
+            hand_object=int(counts[_HAND, _OBJECT]),
+            hand_object_force=force,
+            object_support=int(counts[_OBJECT, _SUPPORT]),
+            hand_support=int(counts[_HAND, _SUPPORT]),
+            hand_other=counts[_HAND, _OTHER0:_OTHER0 + k].copy(),
+            object_other=counts[_OBJECT, _OTHER0:_OTHER0 + k].copy(),
+        )
+
+    def check_divergence(self) -> str | None:
+        d = self.data
+        for w in self._bad_warnings:
+            if d.warning[w].number > 0:
+                return f"MuJoCo warning {self._mj.mjtWarning(w).name} (dof {d.warning[w].lastinfo}) at t = {self.time:.3f} s"
+        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            return f"non-finite state at t = {self.time:.3f} s"
+        for dof in self._free_dofs:
+            v = float(np.linalg.norm(d.qvel[dof:dof + 3]))
+            w = float(np.linalg.norm(d.qvel[dof + 3:dof + 6]))
+            if v > self.config.max_speed:
+                return f"a free body moves at {v:.3g} m/s (> max_speed {self.config.max_speed} m/s) at t = {self.time:.3f} s"
+            if w > self.config.max_angular_speed:
+                return (f"a free body spins at {w:.3g} rad/s (> max_angular_speed {self.config.max_angular_speed} rad/s) "
+                        f"at t = {self.time:.3f} s")
+        return None
+
+    def close(self) -> None:
+        self.model = None  # type: ignore[assignment]
+        self.data = None  # type: ignore[assignment]

@@ -1,0 +1,53 @@
+"""The PyBullet backend behind the same API: the controls give the same verdicts as in MuJoCo.
+
+PyBullet registers contacts a few millimetres early (Bullet's collision margin), which pushes the
+object sideways by 1-2 cm while the fingers close and again while it is set down, so its
+final-position tolerance is 4 cm (MuJoCo: 2 cm); measured 2.0-2.6 cm for the can and box. The
+in-hand slip while carried is also looser: < 1.5 cm (measured 1.5 and 8.8 mm; MuJoCo 2 and 4 mm)."""
+
+import numpy as np
+import pytest
+
+from photohoi_bench.core.types import TrialConditions
+from photohoi_bench.sim import get_backend, replay
+from photohoi_bench.sim.controls import scripted_grasp_and_carry
+
+from photohoi_bench.sim.controls import control_scene as tabletop_scene
+from photohoi_bench.sim.controls import write_box_mesh
+from test_sim_replay import TARGET, in_hand_slip, mass_factor_for
+
+pytest.importorskip("pybullet")
+
+PYBULLET_FINAL_TOLERANCE_M = 0.04
+PYBULLET_SLIP_TOLERANCE_M = 0.015
+
+
+def run(scene, object_id, variant="good"):
+    seq = scripted_grasp_and_carry(scene, "obj", TARGET, variant=variant, obstacle_id="obstacle")
+    res = replay(scene, seq, backend="pybullet", conditions=TrialConditions(mass_factor=mass_factor_for(object_id)))
+    return seq, res
+
+
+def test_registry_gives_pybullet():
+    assert get_backend("pybullet").name == "pybullet"
+
+
+@pytest.mark.parametrize("shape", ["cylinder", "box"])
+def test_good_grasp_carries(shape, tmp_path):
+    object_id = "can" if shape == "cylinder" else "mesh:" + write_box_mesh(tmp_path)
+    scene = tabletop_scene(object_id)
+    seq, res = run(scene, object_id)
+    assert res.backend == "pybullet" and not res.diverged, res.message
+    assert res.first_event("lift_off") is not None and res.first_event("drop") is None
+    final = np.asarray(seq.metadata["planned_final_position"])
+    assert np.linalg.norm(res.object_positions[-1] - final) < PYBULLET_FINAL_TOLERANCE_M
+    assert in_hand_slip(seq, res) < PYBULLET_SLIP_TOLERANCE_M
+
+
+def test_offset_and_drop():
+    scene = tabletop_scene("can")
+    _, res = run(scene, "can", "offset")
+    assert res.hand_object_contacts.max() == 0
+    assert np.linalg.norm(res.object_positions - res.object_positions[0], axis=1).max() < 0.005
+    _, res = run(scene, "can", "drop_from_height")
+    assert res.first_event("drop") is not None
