@@ -4,22 +4,31 @@ It stands in for the paper's VLM: the same :class:`~photohoi_bench.core.types.Ta
 ``tau = (a, o_int, o_goal, r)`` plus ``O_task``, but computed from the instruction text and the
 recovered scene only (no photo). The grammar it understands::
 
-    [free-form preamble ,]  VERB  OBJECT-PHRASE  [RELATION  GOAL-PHRASE]  [filler]
+    [free-form preamble ,]  VERB  OBJECT-PHRASE  [RELATION  GOAL-PHRASE]  [, filler]
     VERB OBJECT-PHRASE and VERB it RELATION GOAL-PHRASE      ("grab the cup and put it on ...")
+    RELATION GOAL-PHRASE ,  VERB  OBJECT-PHRASE              ("onto the tray, put the can")
+    [I'd like | I want | I need]  OBJECT-PHRASE  RELATION  GOAL-PHRASE          (no verb: place)
+    OBJECT-PHRASE  [should] go(es) | belongs  RELATION  GOAL-PHRASE              (no verb: place)
 
-- **Actions** (:data:`ACTION_VERBS`): place / put / move / set / ... -> ``place``; pick up / lift /
-  grab / raise / take -> ``pick_up`` (relation ``lifted``, no goal, unless a relation follows,
-  which makes it a ``place``); push / slide / shove / nudge / drag -> ``push``.
-- **Relations** (:data:`RELATION_PHRASES`, longest phrase wins): on / onto / on top of -> on;
-  in / into / inside -> in; next to / beside / by / near -> next_to; (to the) left of, (to the)
-  right of, in front of, behind -> the camera-frame relations. A bare "to" takes the goal's
-  placement relation (``in`` for a cavity, ``on`` for a plate/tray) or ``next_to``.
+- **Actions** (:data:`ACTION_VERBS`): place / put / move / set / drop / stick / pop / toss / ...
+  -> ``place``; pick up / lift / grab / raise / take -> ``pick_up`` (relation ``lifted``, no goal,
+  unless a relation follows, which makes it a ``place``); push / slide / shove / nudge / drag ->
+  ``push``. Each verb also matches its -s and -ing forms ("would you mind placing ..."); an
+  imperative (base form) anywhere wins over an inflected one ("I'm setting the table, lay ...").
+- **Relations** (:data:`RELATION_PHRASES`, longest phrase wins): on / onto / on top of / across
+  -> on; in / into / inside -> in; next to / beside / by / near -> next_to; (to the) left of,
+  (to the) right of, in front of, behind -> the camera-frame relations; a possessive side
+  ("to the plate's left") -> left_of the plate. A bare "to" takes the goal's placement relation
+  (``in`` for a cavity, ``on`` for a plate/tray) or ``next_to``. A goal phrase ends at a
+  trailing clause ("... the bowl so I can wash it", "... for me": :data:`PHRASE_END`).
 - **Object phrases** resolve to scene instances: the head noun matches an object's id, display
   name or synonym (plurals folded to the singular), or a category word ("fruit"); modifiers
   filter: a colour word (the instance's ``color`` or an attribute value), a size word ("bigger",
   "smallest": volume x scale^3), a position word in the camera frame ("left" = smallest image
-  x, "front"/"nearest" = smallest camera depth). Unknown modifiers ("ripe", "coffee") are
-  ignored unless they form a name with the head.
+  x, "front"/"nearest" = smallest camera depth, "middle" = median image x). Unknown modifiers
+  ("ripe", "coffee") are ignored unless they form a name with the head. Words after the head
+  are dropped except colour/size/position words, which qualify it ("the block at the back",
+  "the can on the right behind the bowl", "the mug for me").
 - An unknown or ambiguous reference raises :class:`~photohoi_bench.core.errors.ParseError`
   listing the candidates.
 """
@@ -45,10 +54,12 @@ __all__ = ["RuleBasedParser", "ACTION_VERBS", "RELATION_PHRASES", "tokenize"]
 # ---------------------------------------------------------------------------------------------
 # Lexicon
 # ---------------------------------------------------------------------------------------------
-#: verb token sequences -> action (a "pick" verb needs "up" somewhere after it)
-ACTION_VERBS: dict[tuple[str, ...], str] = {
+#: base-form verb token sequences -> action (a "pick" verb needs "up" somewhere after it)
+_BASE_VERBS: dict[tuple[str, ...], str] = {
     **{(v,): "place" for v in ("put", "place", "move", "set", "position", "bring", "transfer", "drop", "lay",
-                               "carry", "relocate", "stash", "stow", "store", "deposit", "stand", "get")},
+                               "carry", "relocate", "stash", "stow", "store", "deposit", "stand", "get",
+                               "stick", "pop", "toss", "throw", "chuck", "stack", "leave", "rest", "hide", "tuck", "plop",
+                               "park")},
     ("pick", "up"): "pick_up",
     ("pick",): "pick_up",
     ("hold", "up"): "pick_up",
@@ -56,6 +67,33 @@ ACTION_VERBS: dict[tuple[str, ...], str] = {
     **{(v,): "pick_up" for v in ("lift", "grab", "raise", "take", "grasp", "hoist", "elevate")},
     **{(v,): "push" for v in ("push", "slide", "shove", "nudge", "drag", "scoot", "shift")},
 }
+
+
+def _inflections(verb: str) -> set[str]:
+    """The base form, 3rd person ("puts", "pushes") and -ing form ("putting", "placing") of ``verb``."""
+    forms = {verb, verb + ("es" if verb.endswith(("sh", "ch", "s", "x")) else "s")}
+    if verb.endswith("e") and not verb.endswith("ee"):
+        forms.add(verb[:-1] + "ing")
+    elif len(verb) <= 4 and re.fullmatch(r"[^aeiou]*[aeiou][bdgkmnprt]", verb):
+        forms.add(verb + verb[-1] + "ing")  # put -> putting, drop -> dropping
+    else:
+        forms.add(verb + "ing")
+    return forms
+
+
+#: verb token sequences (every inflection of the first word) -> action
+ACTION_VERBS: dict[tuple[str, ...], str] = {
+    (form,) + key[1:]: action for key, action in _BASE_VERBS.items() for form in _inflections(key[0])
+}
+#: with no action verb, "I'd like / I want / I need THE X REL THE Y" asks for a placement
+DESIRE_WORDS = frozenset({"like", "want", "need", "prefer", "love", "wanna"})
+#: "THE X goes / should go / belongs REL THE Y": the object phrase comes before the verb
+GO_VERBS = frozenset({"go", "goes", "belong", "belongs"})
+#: words that end an object or goal phrase (a trailing reason or clause: "... so I can wash it")
+PHRASE_END = frozenset({"so", "because", "cause", "since", "as", "while", "until", "when", "if", "for", "then",
+                        "thanks", "thank", "cheers"})
+#: side words after a possessive goal ("to the plate's left") -> relation
+POSSESSIVE_SIDES: dict[str, str] = {"left": "left_of", "right": "right_of", "front": "in_front_of", "back": "behind"}
 
 _LR = {"left": "left_of", "right": "right_of"}
 #: relation token sequences -> relation (matched longest first)
@@ -70,7 +108,7 @@ RELATION_PHRASES: dict[tuple[str, ...], str] = {
     ("to", "the", "front", "of"): "in_front_of", ("at", "the", "front", "of"): "in_front_of",
     ("behind",): "behind", ("in", "back", "of"): "behind", ("at", "the", "back", "of"): "behind",
     ("to", "the", "back", "of"): "behind", ("in", "the", "back", "of"): "behind", ("back", "behind"): "behind",
-    ("in", "behind"): "behind",
+    ("in", "behind"): "behind", ("across",): "on", ("over", "on"): "on",
 }
 for _side, _rel in _LR.items():
     for _pre in ((), ("to", "the"), ("on", "the"), ("at", "the"), ("over", "to", "the"), ("just", "to", "the")):
@@ -92,6 +130,7 @@ POSITION_WORDS: dict[str, tuple[str, str]] = {
     **{w: ("image_x", "max") for w in ("right", "rightmost", "right-hand", "righthand")},
     **{w: ("depth", "min") for w in ("front", "nearest", "nearer", "closest", "closer", "near", "frontmost")},
     **{w: ("depth", "max") for w in ("back", "far", "farther", "farthest", "further", "furthest", "rear", "backmost")},
+    **{w: ("image_x", "median") for w in ("middle", "center", "centre", "central", "centermost", "centremost")},
 }
 #: category words that name several library kinds
 CATEGORY_WORDS: dict[str, str] = {"fruit": "food", "food": "food", "utensil": "utensil", "cutlery": "utensil",
@@ -99,7 +138,7 @@ CATEGORY_WORDS: dict[str, str] = {"fruit": "food", "food": "food", "utensil": "u
 #: words dropped from object phrases
 FILLER = frozenset(
     "the a an that this these those my your our his her their some one ones of please kindly carefully gently "
-    "slowly quickly now then over down up back again there here object thing item just also so it".split()
+    "slowly quickly now then over down up back again there here object thing item just also so it away 's".split()
 )
 _IRREGULAR_PLURALS = {"knives": "knife", "boxes": "box", "dishes": "dish", "tomatoes": "tomato", "mice": "mouse",
                       "cereal boxes": "cereal box", "loaves": "loaf"}
@@ -110,7 +149,7 @@ def tokenize(text: str) -> list[str]:
     """Lower-case word tokens; punctuation becomes the token ``","`` (a clause break)."""
     text = text.lower().replace("\u2019", "'")
     text = re.sub(r"\b(i'm|i am|i'd|i would|i'll|let's|it's)\b", " ", text)
-    text = re.sub(r"'s\b", "", text)
+    text = re.sub(r"(?<=[a-z])'s\b", " 's", text)  # possessive: a token of its own
     text = re.sub(r"[.,;:!?()\"]", " , ", text)
     text = text.replace("-", " ")
     return [t for t in re.split(r"\s+", text) if t]
@@ -136,7 +175,7 @@ def _object_names(object_id: str) -> frozenset[str]:
     model = get_object(object_id)
     names = {object_id.lower(), object_id.replace("_", " ").lower(), model.display_name.lower()}
     names.update(s.lower() for s in model.synonyms)
-    return frozenset(" ".join(n.split()) for n in names)
+    return frozenset(" ".join(n.replace("-", " ").split()) for n in names)  # as tokenize splits "felt-tip"
 
 
 @functools.lru_cache(maxsize=256)
@@ -178,6 +217,14 @@ def _match_phrase(tokens: list[str], i: int, table) -> tuple[tuple[str, ...], in
         if key in table:
             return key, n
     return None
+
+
+def _phrase(tokens: list[str]) -> list[str]:
+    """An object or goal phrase without a trailing clause ("the bowl so I can wash it" -> "the bowl")."""
+    for k, t in enumerate(tokens):
+        if t in PHRASE_END and k > 0:
+            return tokens[:k]
+    return tokens
 
 
 @dataclass(frozen=True)
@@ -239,17 +286,23 @@ class RuleBasedParser(TaskParser):
 
     # -- sentence structure -----------------------------------------------------------------
     def _find_verb(self, tokens: list[str], start: int = 0) -> tuple[int, str, int] | None:
-        for i in range(start, len(tokens)):
-            m = _match_phrase(tokens, i, ACTION_VERBS)
-            if m is not None:
-                return i, ACTION_VERBS[m[0]], m[1]
+        """The first command verb: an imperative (base form) if there is one, else an inflected form
+        ("would you mind placing ..."), so that "I'm setting the table, lay the knife ..." finds "lay"."""
+        for table in (_BASE_VERBS, ACTION_VERBS):
+            for i in range(start, len(tokens)):
+                m = _match_phrase(tokens, i, table)
+                if m is not None:
+                    return i, table[m[0]], m[1]
         return None
 
     def _split(self, text: str) -> _Command:
         tokens = tokenize(text)
         found = self._find_verb(tokens)
         if found is None:
-            raise ParseError(f"{text!r}: no action verb (expected one of put/place/move/pick up/lift/push/...)")
+            cmd = self._verbless(tokens)
+            if cmd is None:
+                raise ParseError(f"{text!r}: no action verb (expected one of put/place/move/pick up/lift/push/...)")
+            return cmd
         i, action, n = found
         rest = tokens[i + n :]
         # "grab the cup and put it on the plate": the second verb carries the relation
@@ -263,6 +316,16 @@ class RuleBasedParser(TaskParser):
                 rest = rest[:k] + tail
                 if second[1] != "pick_up":
                     action = second[1]
+        cmd = self._command(action, rest)
+        if cmd.relation is None:
+            # "Onto the tray, put the can": a relation phrase fronted before the verb
+            fronted = self._fronted_goal(tokens[:i])
+            if fronted is not None:
+                return _Command(action, cmd.object_tokens, *fronted)
+        return cmd
+
+    def _command(self, action: str, rest: list[str]) -> _Command:
+        """Split ``OBJECT-PHRASE [RELATION GOAL-PHRASE]`` (the tokens after the verb)."""
         # a clause break after the command ends it ("..., please"); leading breaks are dropped
         while rest and rest[0] == ",":
             rest = rest[1:]
@@ -273,11 +336,65 @@ class RuleBasedParser(TaskParser):
                 continue  # the object phrase comes first
             m = _match_phrase(rest, j, RELATION_PHRASES)
             if m is not None:
-                return _Command(action, rest[:j], RELATION_PHRASES[m[0]], rest[j + m[1] :])
+                if self._is_postnominal_position(rest, j + m[1]):
+                    continue  # "the can on the right behind the bowl": part of the object phrase
+                return self._with_possessive_side(_Command(action, rest[:j], RELATION_PHRASES[m[0]], _phrase(rest[j + m[1] :])))
             for generic in sorted(GENERIC_TO, key=len, reverse=True):
                 if tuple(rest[j : j + len(generic)]) == generic:
-                    return _Command(action, rest[:j], "to", rest[j + len(generic) :])
-        return _Command(action, rest, None, [])
+                    return self._with_possessive_side(_Command(action, rest[:j], "to", _phrase(rest[j + len(generic) :])))
+        return _Command(action, _phrase(rest), None, [])
+
+    @staticmethod
+    def _is_postnominal_position(tokens: list[str], k: int) -> bool:
+        """True where tokens[k:] is ``[the] POSITION [side|end|one]`` and then another relation."""
+        j = k + (k < len(tokens) and tokens[k] == "the")
+        if j >= len(tokens) or tokens[j] not in POSITION_WORDS:
+            return False
+        j += 1
+        while j < len(tokens) and tokens[j] in ("side", "end", "one", "hand"):
+            j += 1
+        return any(_match_phrase(tokens, t, RELATION_PHRASES) for t in range(j, len(tokens)))
+
+    @staticmethod
+    def _with_possessive_side(cmd: _Command) -> _Command:
+        """``to/on/at the plate's left [side]`` -> left_of the plate (the side names the relation)."""
+        goal = cmd.goal_tokens
+        if "'s" not in goal:
+            return cmd
+        k = goal.index("'s")
+        side = [t for t in goal[k + 1 :] if t not in ("side", "hand", "of", "it")]
+        if len(side) == 1 and side[0] in POSSESSIVE_SIDES and cmd.relation in ("to", "on", "next_to"):
+            return _Command(cmd.action, cmd.object_tokens, POSSESSIVE_SIDES[side[0]], goal[:k])
+        return cmd
+
+    def _fronted_goal(self, preamble: list[str]) -> tuple[str, list[str]] | None:
+        """``RELATION GOAL-PHRASE ,`` opening the sentence (before the verb): (relation, goal tokens)."""
+        words = list(preamble)
+        while words and (words[0] in ("please", "ok", "okay", "now", "so", "and", "hey") or words[0] == ","):
+            words = words[1:]
+        m = _match_phrase(words, 0, RELATION_PHRASES) if words else None
+        if m is None:
+            return None
+        goal = words[m[1] :]
+        if "," in goal:
+            goal = goal[: goal.index(",")]
+        return (RELATION_PHRASES[m[0]], goal) if goal else None
+
+    def _verbless(self, tokens: list[str]) -> _Command | None:
+        """Requests without an action verb, read as ``place``: "I'd like the cup on the tray",
+        "the block goes on the tray" / "the spoon should go in the mug"."""
+        for k, t in enumerate(tokens):
+            if t in GO_VERBS:
+                start = max((j + 1 for j in range(k) if tokens[j] == ","), default=0)
+                cmd = self._command("place", tokens[start:k] + tokens[k + 1 :])
+                # "goes" must be followed by the relation: the object phrase is what precedes it
+                if cmd.relation is not None and len(cmd.object_tokens) >= k - start:
+                    return cmd
+            if t in DESIRE_WORDS:
+                cmd = self._command("place", tokens[k + 1 :])
+                if cmd.relation is not None:
+                    return cmd
+        return None
 
     @staticmethod
     def _generic_relation(goal: SceneObject) -> str:
@@ -290,12 +407,23 @@ class RuleBasedParser(TaskParser):
 
     # -- grounding -----------------------------------------------------------------------------
     def _resolve(self, tokens: list[str], scene: Scene, *, exclude: str | None, role: str, text: str) -> SceneObject:
-        words = [t for t in tokens if t not in FILLER and t != ","]
+        # "back" is filler ("put the cup back on ...") except after "the" ("the back mug", "at the back")
+        words = [t for k, t in enumerate(tokens) if t != "," and (t not in FILLER or (t in POSITION_WORDS and k > 0 and tokens[k - 1] == "the"))]
         pool = [o for o in scene.objects if o.instance_id != exclude]
         phrase = " ".join(tokens).strip(" ,")
         if not words:
             raise ParseError(f"{text!r}: no {role} named", candidates=tuple(o.instance_id for o in pool))
         head_len, matched = self._match_head(words, pool)
+        if head_len == 0:
+            # a head noun followed by other words ("the mug for me", "the block at the back"):
+            # the trailing colour/size/position words still qualify the head, the rest is dropped
+            for end in range(len(words) - 1, 0, -1):
+                n, hits = self._match_head(words[:end], pool)
+                if n:
+                    trailing = [w for w in words[end:] if w in COLOR_WORDS or w in SIZE_WORDS or w in POSITION_WORDS]
+                    words = words[: end - n] + trailing + words[end - n : end]
+                    head_len, matched = n, hits
+                    break
         modifiers = words[: len(words) - head_len]
         if head_len == 0:
             matched = list(pool)
@@ -367,6 +495,13 @@ class RuleBasedParser(TaskParser):
                 values = scene.camera.project(centres)[:, 0]
             else:
                 values = scene.camera.world_to_camera(centres)[:, 2]
+        if extreme == "median":
+            if len(candidates) % 2 == 0:
+                raise ParseError(
+                    f"no middle one of {len(candidates)}: {', '.join(_describe(o) for o in candidates)}",
+                    candidates=tuple(o.instance_id for o in candidates),
+                )
+            return candidates[int(np.argsort(values)[len(values) // 2])]
         return candidates[int(np.argmin(values) if extreme == "min" else np.argmax(values))]
 
     def _obstacles(self, scene: Scene, interaction: SceneObject, goal: SceneObject) -> list[str]:
