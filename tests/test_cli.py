@@ -7,6 +7,7 @@ import shutil
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from photohoi_bench.cli.main import main
 from photohoi_bench.recover.scene_files import scene_paths
@@ -27,9 +28,11 @@ def test_ls_objects_and_scenes(capsys):
     assert all(item["instructions"] >= 2 for item in doc["items"])
 
 
-def test_ls_methods_is_empty_but_well_formed(capsys):
+def test_ls_methods_lists_the_reference_method(capsys):
     code, doc = run_json(capsys, "ls", "methods")
-    assert code == 0 and doc == {"kind": "methods", "count": 0, "items": []}
+    assert code == 0 and doc["kind"] == "methods" and doc["count"] == len(doc["items"]) >= 1
+    ref = next(i for i in doc["items"] if i["id"] == "heuristic-grasp-v1")
+    assert ref["kind"] == "reference" and ref["published"] is False
 
 
 def test_validate_scenes_folder(capsys):
@@ -123,3 +126,125 @@ def test_plan_command_json(capsys, tmp_path):
 def test_plan_unknown_reference_is_an_error(capsys, tmp_path):
     assert main(["plan", "--scene", "kitchen-01", "--instruction", "put the teapot on the plate", "--out", str(tmp_path)]) == 2
     assert "teapot" in capsys.readouterr().err
+
+
+# --- evaluate-grasp, replay, controls write ------------------------------------------------------
+CONTROL_SCENE = "control:can"
+CAN_TOP = 0.75  # control_scene's table height: the can's canonical origin in the world
+
+
+@pytest.fixture(scope="module")
+def control_sequences(tmp_path_factory):
+    """Good (.npz) and offset (.json) pick-up controls of the can, written by ``controls write``."""
+    folder = tmp_path_factory.mktemp("controls")
+    paths = {"good": folder / "good.npz", "offset": folder / "offset.json"}
+    for variant, path in paths.items():
+        assert main(["controls", "write", "--scene", CONTROL_SCENE, "--instance", "obj", "--variant", variant, "--out", str(path)]) == 0
+        assert path.is_file()
+    return paths
+
+
+def _grasp_state(sequence_path):
+    from photohoi_bench.core.types import HOISequence
+
+    seq = HOISequence.load_npz(sequence_path)
+    return seq.hand.state(seq.phase("grasp").end - 1)
+
+
+def test_evaluate_grasp_json(capsys, tmp_path, control_sequences):
+    from photohoi_bench.core.types import HandState
+
+    state = _grasp_state(control_sequences["good"])
+    hand = tmp_path / "hand.json"
+    # in the can's own frame (the can stands at (0, 0, CAN_TOP) in the control scene)
+    HandState(state.global_orient, state.hand_pose, state.transl - np.array([0.0, 0.0, CAN_TOP]), state.scale, state.side).save_json(hand)
+    code, doc = run_json(capsys, "evaluate-grasp", "--hand", str(hand), "--object", "can")
+    assert code == 0
+    assert {"hand", "hand_frame", "object", "object_pose", "geometric", "simulation_displacement_cm", "hold_test",
+            "lift_and_shake", "backend", "friction", "side", "scale", "timing"} <= set(doc)
+    assert set(doc["geometric"]) >= {"iv_cm3", "id_mm", "cr_percent", "cr_coupled_percent", "sp_mm"}
+    hold = doc["hold_test"]
+    assert hold["passed"] is True and hold["directions"] == ["+x", "-x", "+y", "-y", "+z", "-z"]
+    assert len(hold["per_direction_displacement_m"]) == 6 and all(hold["per_direction_contact"])
+    assert doc["lift_and_shake"]["passed"] is True
+    assert doc["hand_frame"] == "object" and doc["geometric"]["cr_percent"] > 5.0
+
+
+def test_evaluate_grasp_failing_grasp_exits_0(capsys, tmp_path):
+    from photohoi_bench.core.types import HandState, RigidPose
+
+    hand, pose = tmp_path / "hand.json", tmp_path / "pose.json"
+    HandState(transl=np.array([0.3, 0.0, 1.0])).save_json(hand)  # far from the object
+    RigidPose(np.eye(3), np.array([0.0, 0.0, 0.75])).save_json(pose)
+    code, doc = run_json(capsys, "evaluate-grasp", "--hand", str(hand), "--object", "block", "--object-pose", str(pose))
+    assert code == 0 and doc["hand_frame"] == "world"
+    assert doc["hold_test"]["passed"] is False and doc["lift_and_shake"]["passed"] is False
+    assert doc["geometric"]["cr_percent"] == 0.0
+
+
+def test_evaluate_grasp_bad_inputs(capsys, tmp_path):
+    bad = tmp_path / "hand.json"
+    bad.write_text(json.dumps({"record": "HandState", "hand_pose": [0.0] * 44}))
+    assert main(["evaluate-grasp", "--hand", str(bad), "--object", "can"]) == 2
+    err = capsys.readouterr().err
+    assert "hand.json" in err and "hand_pose" in err
+    good = tmp_path / "ok.json"
+    from photohoi_bench.core.types import HandState
+
+    HandState().save_json(good)
+    assert main(["evaluate-grasp", "--hand", str(good), "--object", "teapot"]) == 2
+    assert "teapot" in capsys.readouterr().err
+    assert main(["evaluate-grasp", "--hand", str(good), "--object", str(tmp_path / "absent.obj")]) == 2
+    assert "absent.obj" in capsys.readouterr().err
+    pose = tmp_path / "pose.json"
+    pose.write_text(json.dumps({"rotation_matrix": [[2, 0, 0], [0, 1, 0], [0, 0, 1]], "translation": [0, 0, 0]}))
+    assert main(["evaluate-grasp", "--hand", str(good), "--object", "can", "--object-pose", str(pose)]) == 2
+    err = capsys.readouterr().err
+    assert "pose.json" in err and "rotation_matrix" in err
+
+
+def test_replay_good_control(capsys, tmp_path, control_sequences):
+    record = tmp_path / "good.rrd"
+    code, doc = run_json(capsys, "replay", str(control_sequences["good"]), "--scene", CONTROL_SCENE, "--record", str(record))
+    assert code == 0 and doc["tsr"] is True and doc["scr"] is True and doc["failure_category"] is None
+    assert {"sequence", "scene_id", "backend", "task", "diverged", "message", "events", "tsr", "scr", "failure_category",
+            "failure_message", "conditions", "reasons", "geometric", "recording", "timing"} <= set(doc)
+    kinds = [e["kind"] for e in doc["events"]]
+    assert "first_contact" in kinds and "lift_off" in kinds
+    assert doc["reasons"] == [] and all(c["passed"] for c in doc["conditions"])
+    assert set(doc["geometric"]) >= {"iv_cm3", "id_mm", "cr_percent", "cr_coupled_percent", "sp_mm", "frames"}
+    assert Path(doc["recording"]).stat().st_size > 10_000
+
+
+def test_replay_offset_control_fails_with_reason(capsys, control_sequences):
+    code, doc = run_json(capsys, "replay", str(control_sequences["offset"]), "--scene", CONTROL_SCENE)
+    assert code == 0 and doc["tsr"] is False and doc["failure_category"] == "not_grasped"
+    carried = next(c for c in doc["conditions"] if c["name"] == "carried")
+    assert carried["passed"] is False and "never carried" in carried["reason"]
+    assert any(r.startswith("carried:") for r in doc["reasons"])
+    assert "first_contact" not in [e["kind"] for e in doc["events"]]
+
+
+def test_replay_and_controls_bad_inputs(capsys, tmp_path, control_sequences):
+    assert main(["replay", str(tmp_path / "absent.npz"), "--scene", CONTROL_SCENE]) == 2
+    assert "absent.npz" in capsys.readouterr().err
+    wrong = tmp_path / "seq.txt"
+    wrong.write_text("hello")
+    assert main(["replay", str(wrong), "--scene", CONTROL_SCENE]) == 2
+    assert "seq.txt" in capsys.readouterr().err
+    broken = tmp_path / "broken.json"
+    doc = json.loads(Path(control_sequences["offset"]).read_text())
+    doc["hand"]["hand_pose"] = [row[:44] for row in doc["hand"]["hand_pose"]]
+    broken.write_text(json.dumps(doc))
+    assert main(["replay", str(broken), "--scene", CONTROL_SCENE]) == 2
+    err = capsys.readouterr().err
+    assert "broken.json" in err and "hand_pose" in err
+    # a sequence of another scene
+    assert main(["replay", str(control_sequences["good"]), "--scene", "control:block"]) == 2
+    assert "scene_id" in capsys.readouterr().err
+    assert main(["replay", str(control_sequences["good"]), "--scene", "kitchen-99"]) == 2
+    assert "kitchen-99" in capsys.readouterr().err
+    assert main(["controls", "write", "--scene", CONTROL_SCENE, "--instance", "nope", "--out", str(tmp_path / "x.npz")]) == 2
+    assert "--instance" in capsys.readouterr().err
+    assert main(["controls", "write", "--scene", CONTROL_SCENE, "--instance", "obj", "--variant", "wobbly", "--out", str(tmp_path / "x.npz")]) == 2
+    assert "--variant" in capsys.readouterr().err

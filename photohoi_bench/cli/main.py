@@ -1,6 +1,7 @@
 """The ``photohoi-bench`` command.
 
-Subcommands: ``demo``, ``ls``, ``validate``, ``hand info``, ``hand fit``, ``plan``, ``show scene``.
+Subcommands: ``demo``, ``ls``, ``validate``, ``hand info``, ``hand fit``, ``plan``, ``show scene``,
+``evaluate-grasp``, ``replay``, ``controls write``.
 Every ``--json`` output is a single JSON document on stdout whose keys are documented in the
 README ("JSON output"); scripts may rely on them. Human output, progress bars and logging go to
 stderr except tables, which go to stdout.
@@ -297,6 +298,263 @@ def cmd_plan(args) -> int:
     return 0 if summary["ok"] else 1
 
 
+# --- evaluate-grasp ------------------------------------------------------------------------------
+def _finite_or_none(x):
+    """JSON has no infinity/NaN: non-finite figures (an object that flew off, a diverged run) are null."""
+    import math
+
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: _finite_or_none(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_finite_or_none(v) for v in x]
+    return x
+
+
+def _load_object_arg(spec: str):
+    """(object id, ObjectGeometry) of a library id or a mesh path."""
+    from photohoi_bench.objects import USER_MESH_PREFIX, build_object
+
+    path = Path(spec[len(USER_MESH_PREFIX):] if spec.startswith(USER_MESH_PREFIX) else spec)
+    if spec.startswith(USER_MESH_PREFIX) or path.suffix.lower() in MESH_SUFFIXES or path.exists():
+        if not path.is_file():
+            raise PhotoHOIError(f"{path}: --object mesh file not found")
+        if path.suffix.lower() not in MESH_SUFFIXES:
+            raise PhotoHOIError(f"{path}: --object: unknown mesh type {path.suffix!r} (meshes: {MESH_SUFFIXES})")
+        object_id = USER_MESH_PREFIX + str(path.resolve())
+    else:
+        object_id = spec
+    try:
+        return object_id, build_object(object_id)
+    except PhotoHOIError as exc:
+        raise PhotoHOIError(f"--object {spec}: {exc}") from exc
+
+
+def evaluate_grasp(state, object_id: str, geometry, object_pose, *, backend: str = "mujoco", friction: float = 1.0) -> dict:
+    """The ``evaluate-grasp`` document of one HandState (world frame) and object (see the README)."""
+    import numpy as np
+
+    from photohoi_bench.geometry.convex import convex_decomposition
+    from photohoi_bench.hand import forward
+    from photohoi_bench.metrics.geometric import measure_frames, prepare_object, self_penetration_depth
+    from photohoi_bench.metrics.simulation_displacement import grasp_simulation_displacement
+    from photohoi_bench.sim.contract import SimConfig
+    from photohoi_bench.sim.grasp_tests import hold_test, lift_and_shake_test, state_params
+
+    config = SimConfig()
+    rig, params = state_params(state)
+    pose = np.asarray(object_pose, dtype=float)
+    t0 = time.perf_counter()
+    obj = prepare_object(geometry.mesh, name=object_id)
+    out = forward(rig, params)
+    geo = measure_frames(out.vertices, rig.faces, obj, pose[None], sp_m=self_penetration_depth(rig, params))
+    t_geo = time.perf_counter() - t0
+    hulls = convex_decomposition(geometry.mesh, threshold=config.coacd_threshold, max_convex_hull=config.coacd_max_hulls,
+                                 resolution=config.coacd_resolution, name=object_id)
+    t1 = time.perf_counter()
+    sd = grasp_simulation_displacement(rig, params, geometry.mesh, object_pose=pose, object_hulls=hulls)
+    t_sd = time.perf_counter() - t1
+    hold = hold_test(rig, params, geometry, pose, backend=backend, config=config, friction=friction)
+    shake = lift_and_shake_test(rig, params, geometry, pose, backend=backend, config=config, friction=friction)
+    rep = geo.reported()
+    return _finite_or_none({
+        "object": {"id": object_id, "mass_kg": float(geometry.mass_kg), "density_kg_m3": float(geometry.density_kg_m3),
+                   "volume_m3": float(geometry.volume_m3)},
+        "object_pose": pose.tolist(),
+        "side": state.side,
+        "scale": float(state.scale),
+        "backend": backend,
+        "friction": float(friction),
+        "geometric": {**{k: float(v) for k, v in rep.items()}, "contact_threshold_m": geo.to_dict()["contact_threshold_m"],
+                      "iv_method": geo.iv_method},
+        "simulation_displacement_cm": float(sd.displacement_cm),
+        "hold_test": hold.to_dict(),
+        "lift_and_shake": shake.to_dict(),
+        "timing": {"geometric_s": t_geo, "simulation_displacement_s": t_sd, "hold_test_s": hold.timing.get("wall_s"),
+                   "lift_and_shake_s": shake.timing.get("wall_s")},
+    })
+
+
+def cmd_evaluate_grasp(args) -> int:
+    import numpy as np
+
+    from photohoi_bench.core.types import HandState, RigidPose
+
+    hand_path = Path(args.hand)
+    state = HandState.load_json(hand_path)  # SchemaError names the file and the field
+    object_id, geometry = _load_object_arg(args.object)
+    if args.object_pose:
+        pose = RigidPose.load_json(Path(args.object_pose)).matrix
+        frame = "world"
+    else:
+        pose = np.eye(4)
+        frame = "object"
+    if not (args.friction > 0 and np.isfinite(args.friction)):
+        raise PhotoHOIError(f"--friction: expected a positive coefficient, got {args.friction}")
+    doc = {"hand": str(hand_path), "hand_frame": frame,
+           **evaluate_grasp(state, object_id, geometry, pose, backend=args.backend, friction=args.friction)}
+    if args.json:
+        _emit_json(doc)
+        return 0
+    g, h, s = doc["geometric"], doc["hold_test"], doc["lift_and_shake"]
+    fmt = lambda v, f="{:.2f}": "-" if v is None else f.format(v)  # noqa: E731
+    w = sys.stdout.write
+    w(f"grasp of {object_id} ({doc['object']['mass_kg']:.3f} kg), hand in the {frame} frame, backend {args.backend}\n")
+    w(f"  IV {fmt(g['iv_cm3'])} cm^3   ID {fmt(g['id_mm'])} mm   CR {fmt(g['cr_percent'], '{:.1f}')} %   "
+      f"CR-coupled {fmt(g['cr_coupled_percent'], '{:.1f}')} %   SP {fmt(g['sp_mm'])} mm\n")
+    w(f"  simulation displacement {fmt(doc['simulation_displacement_cm'])} cm\n")
+    w(f"  hold test: {'PASS' if h['passed'] else 'FAIL'} (tolerance {h['tolerance_m'] * 100:.0f} cm, {h['duration_s']} s per direction)\n")
+    for name, d, c in zip(h["directions"], h["per_direction_displacement_m"], h["per_direction_contact"]):
+        w(f"    gravity {name}: moved {fmt(None if d is None else d * 100)} cm, {'in contact' if c else 'no contact'}\n")
+    w(f"  lift-and-shake: {'PASS' if s['passed'] else 'FAIL'} (max {fmt(None if s['max_displacement_m'] is None else s['max_displacement_m'] * 100)} cm "
+      f"in the wrist frame, {'in contact' if s['contact_at_end'] else 'no contact'} at the end)\n")
+    if h["diverged"] or s["diverged"]:
+        w(f"  simulation diverged: {h['message'] or s['message']}\n")
+    return 0
+
+
+# --- replay / controls -------------------------------------------------------------------------
+CONTROL_SCENE_PREFIX = "control:"
+#: ``controls write``: the pick-up control lifts the object straight up this far (m); TSR's
+#: ``lifted`` needs 10 cm at the end of manipulation
+CONTROL_PICKUP_LIFT_M = 0.12
+
+
+def _scene_arg(scene_id: str):
+    """A protocol scene by id, or ``control:<object id>``: the small control table of
+    :func:`photohoi_bench.sim.controls.control_scene` (the object ``obj`` and a block ``obstacle``)."""
+    if scene_id.startswith(CONTROL_SCENE_PREFIX):
+        from photohoi_bench.objects import get_object
+        from photohoi_bench.sim.controls import control_scene
+
+        object_id = scene_id[len(CONTROL_SCENE_PREFIX):]
+        get_object(object_id)  # did-you-mean error for an unknown id
+        return control_scene(object_id, scene_id=scene_id)
+    from photohoi_bench.recover.scene_files import load_scene
+
+    return load_scene(scene_id)
+
+
+def _load_sequence(path: Path):
+    from photohoi_bench.core.types import HOISequence
+
+    if path.suffix.lower() == ".npz":
+        return HOISequence.load_npz(path)
+    if path.suffix.lower() == ".json":
+        return HOISequence.load_json(path)
+    raise PhotoHOIError(f"{path}: expected an HOISequence .npz or .json file")
+
+
+def _event_dict(e) -> dict:
+    return {"kind": e.kind, "time": float(e.time), "detail": e.detail, "other": e.other}
+
+
+def cmd_replay(args) -> int:
+    from photohoi_bench.metrics.geometric import measure_sequence
+    from photohoi_bench.metrics.task import evaluate_task
+    from photohoi_bench.sim import replay
+
+    seq_path = Path(args.sequence)
+    sequence = _load_sequence(seq_path)
+    scene = _scene_arg(args.scene)
+    t0 = time.perf_counter()
+    try:
+        result = replay(scene, sequence, backend=args.backend)
+    except PhotoHOIError as exc:
+        raise PhotoHOIError(f"{seq_path}: {exc}") from exc
+    t1 = time.perf_counter()
+    verdict = evaluate_task(scene, sequence, result)
+    t2 = time.perf_counter()
+    geo = measure_sequence(sequence, scene)
+    t3 = time.perf_counter()
+    recording = None
+    if args.record:
+        from photohoi_bench.viz.replay_log import write_replay_recording
+
+        recording = str(write_replay_recording(scene, sequence, result, args.record))
+    v = verdict.to_dict()
+    doc = _finite_or_none({
+        "sequence": str(seq_path),
+        "scene_id": scene.scene_id,
+        "backend": result.backend,
+        "task": {"action": sequence.task.action, "interaction_object": sequence.task.interaction_object,
+                 "relation": sequence.task.relation, "goal_object": sequence.task.goal_object},
+        "diverged": bool(result.diverged),
+        "message": result.message,
+        "events": [_event_dict(e) for e in result.events],
+        "tsr": v["tsr"],
+        "scr": v["scr"],
+        "failure_category": v["failure_category"],
+        "failure_message": v["failure_message"],
+        "conditions": v["conditions"],
+        "reasons": list(verdict.reasons),
+        "geometric": geo.to_dict(),
+        "recording": recording,
+        "timing": {"replay_s": t1 - t0, "judge_s": t2 - t1, "geometric_s": t3 - t2, "simulated_s": float(result.times[-1]) if len(result.times) else 0.0},
+    })
+    if args.json:
+        _emit_json(doc)
+        return 0
+    w = sys.stdout.write
+    t = doc["task"]
+    head = f"replay of {seq_path} in {scene.scene_id} ({result.backend}): {t['action']} {t['interaction_object']} {t['relation']} {t['goal_object'] or ''}"
+    w(head.rstrip() + "\n")
+    w("events:\n")
+    for e in doc["events"]:
+        w(f"  {e['time']:7.3f} s  {e['kind']:13s} {e['other']} {e['detail']}".rstrip() + "\n")
+    w(f"TSR {'yes' if doc['tsr'] else 'no'}   SCR {'yes' if doc['scr'] else 'no'}   failure: {doc['failure_category'] or '-'}\n")
+    for c in doc["conditions"]:
+        mark = "ok  " if c["passed"] else "FAIL"
+        w(f"  {mark} {c['name']:28s} [{'/'.join(c['measures'])}]{'  ' + c['reason'] if not c['passed'] else ''}\n")
+    g = doc["geometric"]
+    fmt = lambda x: "-" if x is None else f"{x:.2f}"  # noqa: E731
+    w(f"geometric (K = {len(g['frames'])} frames): IV {fmt(g['iv_cm3'])} cm^3  ID {fmt(g['id_mm'])} mm  CR {fmt(g['cr_percent'])} %  "
+      f"CR-coupled {fmt(g['cr_coupled_percent'])} %  SP {fmt(g['sp_mm'])} mm\n")
+    if recording:
+        w(f"recording: {recording}\n")
+    return 0
+
+
+def cmd_controls_write(args) -> int:
+    import numpy as np
+
+    from photohoi_bench.core.types import TaskSpec
+    from photohoi_bench.sim.controls import VARIANTS, scripted_grasp_and_carry
+
+    if args.variant not in VARIANTS:
+        raise PhotoHOIError(f"--variant: {args.variant!r} is not one of {VARIANTS}")
+    scene = _scene_arg(args.scene)
+    ids = [o.instance_id for o in scene.objects]
+    if args.instance not in ids:
+        raise PhotoHOIError(f"--instance: {args.instance!r} is not in scene {scene.scene_id} (objects: {', '.join(ids)})")
+    if args.obstacle is not None and args.obstacle not in ids:
+        raise PhotoHOIError(f"--obstacle: {args.obstacle!r} is not in scene {scene.scene_id} (objects: {', '.join(ids)})")
+    if args.variant == "through_obstacle" and args.obstacle is None:
+        raise PhotoHOIError("--obstacle: the through_obstacle variant needs the instance to pass through")
+    start = scene.object(args.instance).pose.translation
+    target = start + np.array([0.0, 0.0, CONTROL_PICKUP_LIFT_M])
+    sequence = scripted_grasp_and_carry(scene, args.instance, target, variant=args.variant, side=args.side,
+                                        lift_height=0.0, task=TaskSpec("pick_up", args.instance, "lifted"),
+                                        obstacle_id=args.obstacle)
+    out = Path(args.out)
+    if out.suffix.lower() == ".json":
+        sequence.save_json(out)
+    elif out.suffix.lower() == ".npz":
+        sequence.save_npz(out)
+    else:
+        raise PhotoHOIError(f"--out {out}: expected a .npz or .json file name")
+    doc = {"out": str(out), "scene_id": scene.scene_id, "instance": args.instance, "variant": args.variant,
+           "num_frames": int(sequence.num_frames), "task": {"action": "pick_up", "interaction_object": args.instance,
+                                                            "relation": "lifted"}}
+    if args.json:
+        _emit_json(doc)
+    else:
+        sys.stdout.write(f"wrote {out}: scripted {args.variant} pick-up of {args.instance} in {scene.scene_id} "
+                         f"({sequence.num_frames} frames)\n")
+    return 0
+
+
 # --- parser --------------------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="photohoi-bench", description=__doc__.split("\n")[0])
@@ -348,6 +606,34 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rerun", action=argparse.BooleanOptionalAction, default=True)
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_show_scene)
+
+    p = sub.add_parser("evaluate-grasp", help="static grasp evaluation: IV/ID/CR/SP, simulation displacement, hold and lift-and-shake tests")
+    p.add_argument("--hand", required=True, help="HandState JSON (object frame, or world frame with --object-pose)")
+    p.add_argument("--object", required=True, help="library object id (photohoi-bench ls objects) or a mesh file")
+    p.add_argument("--object-pose", help="RigidPose JSON: object-to-world (default: identity, the hand in the object frame)")
+    p.add_argument("--backend", default="mujoco", choices=["mujoco"], help="physics backend of the hold tests")
+    p.add_argument("--friction", type=float, default=1.0, help="sliding friction of the hold tests (default 1.0)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_evaluate_grasp)
+
+    p = sub.add_parser("replay", help="replay an HOISequence in physics and judge it (events, TSR/SCR, geometric measures)")
+    p.add_argument("sequence", help="HOISequence .npz or .json")
+    p.add_argument("--scene", required=True, help="protocol scene id, or control:<object id> (the control table)")
+    p.add_argument("--backend", default="mujoco", choices=["mujoco", "pybullet"])
+    p.add_argument("--record", metavar="OUT.rrd", help="write a rerun recording of the replay")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_replay)
+
+    controls = sub.add_parser("controls", help="scripted control sequences (known-good and known-bad)").add_subparsers(dest="controls_command", required=True)
+    p = controls.add_parser("write", help="write a scripted pick-up control sequence of one scene object")
+    p.add_argument("--scene", required=True, help="protocol scene id, or control:<object id> (the control table)")
+    p.add_argument("--instance", required=True, help="the scene object to pick up (instance id)")
+    p.add_argument("--variant", default="good", help="good, offset, sunk, through_obstacle, drop_from_height, loose")
+    p.add_argument("--obstacle", help="instance the through_obstacle variant passes through")
+    p.add_argument("--side", choices=["right", "left"], default="right")
+    p.add_argument("--out", required=True, help="output HOISequence (.npz or .json)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_controls_write)
     return parser
 
 

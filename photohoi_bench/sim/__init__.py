@@ -4,7 +4,8 @@
 - :mod:`~photohoi_bench.sim.mujoco_backend` (primary) and :mod:`~photohoi_bench.sim.pybullet_backend`;
 - :mod:`~photohoi_bench.sim.replay`: ``replay(scene, sequence) -> ReplayResult``;
 - :mod:`~photohoi_bench.sim.checks`: input checks (``SequenceError``);
-- :mod:`~photohoi_bench.sim.controls`: scripted control sequences (calibration and tests).
+- :mod:`~photohoi_bench.sim.controls`: scripted control sequences (calibration and tests);
+- :mod:`~photohoi_bench.sim.grasp_tests`: static grasp tests (``hold_test``, ``lift_and_shake_test``).
 """
 
 from photohoi_bench.sim.checks import SequenceError, check_replay_inputs

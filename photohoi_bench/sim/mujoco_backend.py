@@ -2,7 +2,8 @@
 
 Model (MJCF text, compiled once per replay; the hulls come from the CoACD cache):
 
-- floor plane at z = 0 and the support as a static box whose top face is the table top;
+- floor plane at z = 0 and the support as a static box whose top face is the table top (neither
+  when ``PhysicsScene.support`` is None: the grasp tests of :mod:`photohoi_bench.sim.grasp_tests`);
 - every scene object a free body made of its convex hulls (mesh geoms) with the mass, centre of
   mass and inertia of its solid mesh (``<inertial>``), condim 4 (sliding + torsional friction);
 - the rig of :mod:`photohoi_bench.hand` (``mjcf_parts``: 22 hinges with position servos and
@@ -76,8 +77,12 @@ def scene_xml(ps: PhysicsScene, config: SimConfig) -> tuple[str, dict[str, bytes
         assets.append(a)
         bodies.append(b)
     sup = ps.support
-    half = [sup.size[0] / 2, sup.size[1] / 2, sup.thickness / 2]
-    centre = [sup.center_xy[0], sup.center_xy[1], sup.top_height - sup.thickness / 2]
+    statics = ""
+    if sup is not None:
+        half = [sup.size[0] / 2, sup.size[1] / 2, sup.thickness / 2]
+        centre = [sup.center_xy[0], sup.center_xy[1], sup.top_height - sup.thickness / 2]
+        statics = (f'<geom name="floor" type="plane" size="0 0 1" friction="{friction}"/>\n    '
+                   f'<geom name="support" type="box" pos="{_vec(centre)}" size="{_vec(half)}" friction="{friction}" condim="4"/>')
     wt, wd = config.weld_timeconst, config.weld_dampratio
     xml = f"""<mujoco model="photohoi_replay">
   <compiler angle="radian" autolimits="true"/>
@@ -93,8 +98,7 @@ def scene_xml(ps: PhysicsScene, config: SimConfig) -> tuple[str, dict[str, bytes
     {"".join(assets)}
   </asset>
   <worldbody>
-    <geom name="floor" type="plane" size="0 0 1" friction="{friction}"/>
-    <geom name="support" type="box" pos="{_vec(centre)}" size="{_vec(half)}" friction="{friction}" condim="4"/>
+    {statics}
     {"".join(bodies)}
     <body name="{MOCAP_BODY}" mocap="true" pos="{_vec(ps.wrist_pos0)}" quat="{_vec(ps.wrist_quat0)}"/>
 {parts.body}
@@ -163,8 +167,10 @@ class MujocoBackend(Backend):
         cat[m.geom_bodyid == self._obj_body] = _OBJECT
         for k, b in enumerate(self._other_bodies):
             cat[m.geom_bodyid == b] = _OTHER0 + k
-        cat[name2id(mujoco.mjtObj.mjOBJ_GEOM, "support")] = _SUPPORT
-        cat[name2id(mujoco.mjtObj.mjOBJ_GEOM, "floor")] = _FLOOR
+        for geom_name, kind in (("support", _SUPPORT), ("floor", _FLOOR)):
+            gid = name2id(mujoco.mjtObj.mjOBJ_GEOM, geom_name)
+            if gid >= 0:  # absent in a scene without support
+                cat[gid] = kind
         self._geom_cat = cat
         self._ncat = _OTHER0 + len(self.other_ids)
         self._bad_warnings = [mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,

@@ -51,9 +51,13 @@ class BodySpec:
 class PhysicsScene:
     """Everything a backend needs: the support, the interaction object, the other objects,
     the hand rig (at the sequence's scale) with its frame-0 wrist pose and hinge angles, and
-    the sliding friction of the trial."""
+    the sliding friction of the trial.
 
-    support: SupportSurface
+    ``support=None`` builds a scene with neither table nor floor (the hand and the object in
+    empty space: the static grasp tests of :mod:`photohoi_bench.sim.grasp_tests`; MuJoCo only).
+    """
+
+    support: SupportSurface | None
     target: BodySpec
     others: tuple[BodySpec, ...]
     rig: HandRig
@@ -92,6 +96,41 @@ def body_spec(instance_id: str, object_id: str, params: dict, rotation: np.ndarr
     inertia = rho * inertia_unit * scale**5
     return BodySpec(instance_id, tuple(v * scale for v in verts), faces, float(mass), com * scale, inertia,
                     np.asarray(translation, dtype=np.float64), rot.matrix_to_quat(np.asarray(rotation)), float(scale))
+
+
+_GEOMETRY_PARTS: dict[tuple, tuple] = {}
+_GEOMETRY_PARTS_MAX = 64
+
+
+def geometry_body_spec(instance_id: str, mesh, density_kg_m3: float, rotation: np.ndarray, translation: np.ndarray,
+                       config, hulls=None) -> BodySpec:
+    """A free body of an arbitrary watertight mesh (object frame, m) at world pose (rotation
+    (3, 3), translation (3,)): its CoACD hulls (``hulls``, a list of trimesh pieces, overrides
+    them), mass = volume x ``density_kg_m3`` and the solid mesh's centre of mass and inertia.
+    Hulls and unit-density mass properties are memoised per mesh content and CoACD settings,
+    so that testing thousands of grasps of one object decomposes it once."""
+    from photohoi_bench.geometry.mesh_io import mesh_digest
+
+    key = (mesh_digest(mesh), config.coacd_threshold, config.coacd_max_hulls, config.coacd_resolution,
+           config.cache_dir, hulls is None)
+    parts = _GEOMETRY_PARTS.get(key) if hulls is None else None
+    if parts is None:
+        pieces = hulls if hulls is not None else convex_decomposition(
+            mesh, threshold=config.coacd_threshold, max_convex_hull=config.coacd_max_hulls,
+            resolution=config.coacd_resolution, cache_dir=config.cache_dir, name=instance_id)
+        kept = [h for h in pieces if h.volume > MIN_HULL_VOLUME] or list(pieces)
+        props = mesh.mass_properties  # at density 1
+        parts = (tuple(np.array(h.vertices, dtype=np.float64) for h in kept),
+                 tuple(np.array(h.faces, dtype=np.int64) for h in kept),
+                 float(props["volume"]), np.array(props["center_mass"]), np.array(props["inertia"]))
+        if hulls is None:
+            if len(_GEOMETRY_PARTS) >= _GEOMETRY_PARTS_MAX:
+                _GEOMETRY_PARTS.pop(next(iter(_GEOMETRY_PARTS)))
+            _GEOMETRY_PARTS[key] = parts
+    verts, faces, vol, com, inertia_unit = parts
+    rho = float(density_kg_m3)
+    return BodySpec(instance_id, verts, faces, rho * vol, com.copy(), rho * inertia_unit,
+                    np.asarray(translation, dtype=np.float64), rot.matrix_to_quat(np.asarray(rotation, dtype=np.float64)), 1.0)
 
 
 def yaw_matrix(yaw: float) -> np.ndarray:
