@@ -555,6 +555,34 @@ def cmd_controls_write(args) -> int:
     return 0
 
 
+# --- data engine -------------------------------------------------------------------------------
+def cmd_data_generate(args) -> int:
+    from photohoi_bench.datagen import generate_dataset
+
+    manifest = generate_dataset(
+        Path(args.out), shapes=args.shapes, grasps_per_shape=args.grasps_per_shape, seed=args.seed,
+        resume=not args.no_resume, progress=not args.no_progress, workers=args.workers,
+    )
+    doc = manifest.to_dict()
+    if args.json:
+        _emit_json(doc)
+    else:
+        counts = doc.get("counts", {})
+        sys.stdout.write(f"dataset {args.out}: {json.dumps(counts, sort_keys=True)}\n")
+    return 0
+
+
+def cmd_data_stats(args) -> int:
+    from photohoi_bench.datagen import dataset_stats
+
+    stats = dataset_stats(Path(args.dir))
+    if args.json:
+        _emit_json(stats)
+    else:
+        sys.stdout.write(json.dumps(stats, indent=2, sort_keys=True, default=str) + "\n")
+    return 0
+
+
 # --- parser --------------------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="photohoi-bench", description=__doc__.split("\n")[0])
@@ -597,6 +625,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-recording", action="store_true", help="do not write the rerun recording")
     p.add_argument("--json", action="store_true", help="one JSON document on stdout")
     p.set_defaults(func=cmd_plan)
+
+    data = sub.add_parser("data", help="the grasp data engine").add_subparsers(dest="data_command", required=True)
+    p = data.add_parser("generate", help="generate a physics-validated grasp dataset (resumable, deterministic for a seed)")
+    p.add_argument("--out", required=True, help="dataset folder (NPZ shards + manifest.json)")
+    p.add_argument("--shapes", type=int, default=500, help="shapes of the corpus to use")
+    p.add_argument("--grasps-per-shape", type=int, default=32, help="candidates optimised per shape")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--workers", type=int, default=1)
+    p.add_argument("--no-resume", action="store_true", help="refuse to continue an existing dataset folder")
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_data_generate)
+    p = data.add_parser("stats", help="yield and measure distributions of a dataset")
+    p.add_argument("dir")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_data_stats)
 
     show = sub.add_parser("show", help="render or record something").add_subparsers(dest="show_command", required=True)
     p = show.add_parser("scene", help="write a preview image and/or a rerun recording of a scene")

@@ -1,0 +1,503 @@
+"""The grasp data engine: shapes -> optimised grasps -> physics validation -> labelled NPZ shards.
+
+:func:`generate_dataset` walks the corpus (:mod:`~photohoi_bench.datagen.corpus`, interleaved
+round-robin over objects and primitive kinds so that any prefix covers every category) and, per
+shape:
+
+1. builds the shape, its SDF grid (``metrics.geometric.prepare_object``: 2 mm, cached) and M
+   area-uniform surface samples with normals and part labels;
+2. derives the coarse affordance class of every sample for every action (``tasks``) and the
+   actions that apply to the shape;
+3. spreads ``grasps_per_shape`` candidates over those actions and optimises them in one batch per
+   action (``synthesis.optimise_grasps``);
+4. measures every candidate (``synthesis.grasp_figures``); those that pass the geometric
+   pre-filter (penetration of the skin <= 4 mm and of the collision capsules <= 3 mm, >= 2
+   anchors in contact with an opposing thumb or palm, self-penetration <= 2 mm, above the
+   table) are replayed in MuJoCo: the hold test, and for those that hold, the lift-and-shake test
+   (``sim.grasp_tests``, object at the identity pose); the rest are rejected unreplayed;
+5. keeps the grasps that pass both tests, with their validation figures, their geometric
+   measures (IV cm^3 at 5 mm voxels, ID mm, CR %, the benchmark's own definitions) and their
+   per-point contact maps (``labels.contact_map``);
+6. writes one shard ``shards/<shape_id>.npz`` (atomically) and updates ``manifest.json``.
+
+**Determinism**: shape i draws everything from ``SeedSequence([seed, i])`` (i = corpus index), the
+optimiser uses no other randomness, and shards are written with fixed zip timestamps, so a shard
+is byte-identical for a seed whatever the order, the number of workers, or interruptions.
+
+**Resume**: a shape whose shard exists is not recomputed; the manifest is rebuilt from the shards.
+A directory made with another generator config (anything but ``shapes``) is refused.
+
+Shard arrays (M surface samples, K kept grasps, A = 6 actions in ``ACTIONS`` order):
+``points`` (M, 3) f32, ``normals`` (M, 3) f32, ``point_parts`` (M,) i32, ``part_names`` (P,),
+``affordance`` (A, M) i8 (0 avoid, 1 neutral, 2 target), ``actions_applicable`` (A,) bool,
+``attempted`` (A,) / ``prefiltered`` (A,) / ``held`` (A,) / ``kept`` (A,) i64 counts,
+``global_orient`` (K, 3), ``hand_pose`` (K, 45), ``transl`` (K, 3), ``scale`` (K,) f64 (MANO-style
+params in the object's canonical frame), ``action`` (K,) i64, ``template`` (K,) str,
+``contact_distance`` (K, M) f32 m, ``contact_prob`` (K, M) f32, ``energy_terms`` (K, T) f64
+(``energy.TERM_NAMES`` order), ``energy_final`` (K,), ``iv_cm3`` / ``id_mm`` / ``cr_percent`` (K,),
+``contact_points`` (K,) count of samples with contact_prob > 0.5, ``anchors_in_contact`` (K,),
+``tips_in_contact`` (K, 5), ``palm_in_contact`` (K,), ``hold_displacement_m`` (K, 6),
+``squeeze_displacement_m`` (K,), ``squeeze_contacts`` (K,), ``shake_max_displacement_m`` (K,),
+``shake_final_displacement_m`` (K,), ``mass_kg`` (), ``shape`` () JSON of the ShapeSpec.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import logging
+import math
+import os
+import time
+import zipfile
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from photohoi_bench.core.errors import PhotoHOIError
+from photohoi_bench.core.types import ACTIONS
+from photohoi_bench.datagen.corpus import ShapeSpec, build_corpus, build_shape
+from photohoi_bench.datagen.energy import TERM_NAMES
+from photohoi_bench.datagen.labels import contact_map, sample_surface
+from photohoi_bench.datagen.synthesis import (
+    GraspProblem, OptConfig, grasp_figures, optimise_grasps, passes_prefilter,
+)
+from photohoi_bench.datagen.tasks import AFFORDANCE_AVOID, AFFORDANCE_TARGET, affordance_classes, applicable_actions
+
+logger = logging.getLogger(__name__)
+
+__all__ = [
+    "DATASET_FORMAT", "DATASET_VERSION", "DatasetError", "GeneratorConfig", "Manifest", "dataset_stats",
+    "generate_dataset", "load_shard", "process_shape", "shape_order",
+]
+
+DATASET_FORMAT = "photohoi-grasps"
+DATASET_VERSION = "1.0"
+MANIFEST = "manifest.json"
+SHARD_DIR = "shards"
+
+
+class DatasetError(PhotoHOIError, ValueError):
+    """A dataset directory that cannot be written or read as asked."""
+
+
+@dataclass(frozen=True)
+class GeneratorConfig:
+    """Everything that decides a shard's content (``shapes`` only decides how many).
+
+    grasps_per_shape: candidates optimised per shape (spread evenly over its applicable actions;
+    the kept ones are those that pass physics). n_points: M surface samples. corpus_*: corpus sizes
+    (``build_corpus``). object_filter: restrict to these object ids (``"mug"``,
+    ``"primitive:box"``); empty = all. friction: of the grasp tests. cache_dir: SDF/CoACD cache.
+    """
+
+    seed: int = 0
+    grasps_per_shape: int = 32
+    n_points: int = 2048
+    opt: OptConfig = field(default_factory=OptConfig)
+    corpus_variants_per_object: int = 40
+    corpus_primitives_per_kind: int = 60
+    object_filter: tuple[str, ...] = ()
+    friction: float = 1.0
+    cache_dir: str | None = None
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["opt"] = self.opt.to_dict()
+        d["object_filter"] = list(self.object_filter)
+        d.pop("cache_dir")  # where the cache lives does not change the data
+        return d
+
+
+@dataclass
+class Manifest:
+    """``manifest.json``: format, version, generator config, counts and the shard list."""
+
+    format: str
+    version: str
+    config: dict
+    shapes_requested: int
+    counts: dict
+    shards: list[dict]
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @staticmethod
+    def load(path: str | os.PathLike) -> Manifest:
+        path = Path(path)
+        try:
+            d = json.loads(path.read_text())
+            if d.get("format") != DATASET_FORMAT:
+                raise DatasetError(f"{path}: format {d.get('format')!r}, expected {DATASET_FORMAT!r}")
+            return Manifest(d["format"], d["version"], d["config"], int(d["shapes_requested"]), d["counts"], d["shards"])
+        except (OSError, json.JSONDecodeError, KeyError) as e:
+            raise DatasetError(f"{path}: not a readable dataset manifest ({e})") from None
+
+
+# ----------------------------------------------------------------------------------------------
+# shards
+# ----------------------------------------------------------------------------------------------
+def _write_npz(path: Path, arrays: dict[str, np.ndarray]) -> str:
+    """Write an NPZ with fixed timestamps (byte-identical for identical arrays), atomically;
+    returns its sha256."""
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        for name in sorted(arrays):
+            data = io.BytesIO()
+            np.lib.format.write_array(data, np.asarray(arrays[name]), allow_pickle=False)
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            zf.writestr(info, data.getvalue())
+    raw = buf.getvalue()
+    tmp = path.with_suffix(".tmp")
+    tmp.write_bytes(raw)
+    os.replace(tmp, path)
+    return hashlib.sha256(raw).hexdigest()
+
+
+def load_shard(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """All arrays of one shard (no pickles)."""
+    with np.load(path, allow_pickle=False) as z:
+        return {k: z[k] for k in z.files}
+
+
+# ----------------------------------------------------------------------------------------------
+# one shape
+# ----------------------------------------------------------------------------------------------
+def _grasp_parts(spec: ShapeSpec) -> tuple[str, ...]:
+    if spec.source != "library":
+        return ()
+    from photohoi_bench.objects import get_object
+
+    return tuple(get_object(spec.object_id).grasp_parts)
+
+
+def _split(total: int, k: int) -> list[int]:
+    return [total // k + (1 if i < total % k else 0) for i in range(k)]
+
+
+def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, validator=None) -> dict[str, np.ndarray]:
+    """The shard arrays of one shape (module docstring). ``validator(rig, params, geom) ->
+    (hold_result, shake_result or None)`` replaces the MuJoCo tests (for tests of this module)."""
+    import torch
+
+    from photohoi_bench.hand import default_rig, forward, make_params
+    from photohoi_bench.metrics.geometric import (
+        contact_ratio, interpenetration_depth, interpenetration_volume, prepare_object,
+    )
+
+    torch.set_num_threads(1)
+    validator = validator or _physics_validator(config.friction)
+    rig = default_rig()
+    geom = build_shape(spec)
+    obj = prepare_object(geom.mesh, cache_dir=config.cache_dir, name=spec.shape_id)
+    rng = np.random.default_rng(np.random.SeedSequence([int(config.seed), int(index)]))
+    pts, nrm, parts = sample_surface(geom.mesh, geom.face_labels, config.n_points, rng)
+    sphere = geom.mesh.bounding_sphere.primitive
+    problem = GraspProblem(obj.sdf, pts, nrm, np.asarray(sphere.center, dtype=np.float64), float(sphere.radius),
+                           float(math.sqrt(geom.mesh.area / config.n_points)))
+    classes = {a: affordance_classes(a, pts, nrm, parts, geom.part_names, _grasp_parts(spec)) for a in ACTIONS}
+    actions = applicable_actions(spec.object_id, classes)
+    counts = {k: np.zeros(len(ACTIONS), dtype=np.int64) for k in ("attempted", "prefiltered", "held", "kept")}
+    kept: dict[str, list] = {k: [] for k in ("params", "action", "template", "terms", "energy", "fig", "hold", "shake")}
+    for action, n in zip(actions, _split(config.grasps_per_shape, max(1, len(actions)))):
+        if n == 0:
+            continue
+        a = ACTIONS.index(action)
+        res = optimise_grasps(rig, problem, classes[action] == AFFORDANCE_TARGET, classes[action] == AFFORDANCE_AVOID,
+                              n, rng, config.opt, push=action == "push")
+        fig = grasp_figures(rig, problem, res.params, contact_threshold=config.opt.contact_threshold)
+        ok = passes_prefilter(fig, config.opt)
+        counts["attempted"][a] += n
+        counts["prefiltered"][a] += int(ok.sum())
+        for b in np.flatnonzero(ok):
+            p = make_params(res.params.hand_pose[b:b + 1], res.params.global_orient[b:b + 1], res.params.transl[b:b + 1])
+            hold, shake = validator(rig, p, geom)
+            counts["held"][a] += int(hold.passed)
+            if not (hold.passed and shake is not None and shake.passed):
+                continue
+            counts["kept"][a] += 1
+            kept["params"].append(p)
+            kept["action"].append(a)
+            kept["template"].append(res.templates[b])
+            kept["terms"].append([float(res.terms.get(t, np.zeros(n))[b]) for t in TERM_NAMES])
+            kept["energy"].append(float(res.history[-1, b]))
+            kept["fig"].append({k: v[b] for k, v in fig.items()})
+            kept["hold"].append(hold)
+            kept["shake"].append(shake)
+    k = len(kept["params"])
+    m = config.n_points
+    out: dict[str, np.ndarray] = {
+        "shape": np.array(json.dumps(spec.to_dict(), sort_keys=True)),
+        "corpus_index": np.array(index, dtype=np.int64),
+        "points": pts.astype(np.float32), "normals": nrm.astype(np.float32), "point_parts": parts.astype(np.int32),
+        "part_names": np.array(geom.part_names, dtype=str),
+        "affordance": np.stack([classes[a] for a in ACTIONS]).astype(np.int8),
+        "actions_applicable": np.array([a in actions for a in ACTIONS]),
+        "mass_kg": np.array(geom.mass_kg),
+        **counts,
+    }
+    if k:
+        gop = np.concatenate([p.global_orient for p in kept["params"]])
+        hp = np.concatenate([p.hand_pose for p in kept["params"]])
+        tr = np.concatenate([p.transl for p in kept["params"]])
+        params = make_params(hp, gop, tr)
+        verts = forward(rig, params).vertices
+        faces = np.asarray(rig.faces)
+        dist = np.zeros((k, m), dtype=np.float32)
+        prob = np.zeros((k, m), dtype=np.float32)
+        for i in range(k):
+            d, c = contact_map(pts, verts[i], faces)
+            dist[i], prob[i] = d, c
+        iv = interpenetration_volume(verts, faces, obj) * 1e6
+        idm = interpenetration_depth(verts, obj) * 1e3
+        cr = contact_ratio(verts, obj) * 100.0
+    else:
+        gop = hp = tr = None
+        dist = prob = np.zeros((0, m), dtype=np.float32)
+        iv = idm = cr = np.zeros(0)
+    fig = kept["fig"]
+    out.update({
+        "global_orient": gop if k else np.zeros((0, 3)), "hand_pose": hp if k else np.zeros((0, 45)),
+        "transl": tr if k else np.zeros((0, 3)), "scale": np.ones(k),
+        "action": np.array(kept["action"], dtype=np.int64), "template": np.array(kept["template"], dtype="<U16"),
+        "contact_distance": dist, "contact_prob": prob,
+        "energy_terms": np.array(kept["terms"], dtype=np.float64).reshape(k, len(TERM_NAMES)),
+        "energy_final": np.array(kept["energy"], dtype=np.float64),
+        "iv_cm3": np.asarray(iv, np.float64), "id_mm": np.asarray(idm, np.float64), "cr_percent": np.asarray(cr, np.float64),
+        "contact_points": (prob > 0.5).sum(axis=1).astype(np.int64),
+        "anchors_in_contact": np.array([f["anchors_in_contact"] for f in fig], dtype=np.int64),
+        "tips_in_contact": np.array([f["tips_in_contact"] for f in fig], dtype=bool).reshape(k, 5),
+        "palm_in_contact": np.array([f["palm_in_contact"] for f in fig], dtype=bool),
+        "max_penetration_m": np.array([f["max_penetration_m"] for f in fig], dtype=np.float64),
+        "capsule_penetration_m": np.array([f["capsule_penetration_m"] for f in fig], dtype=np.float64),
+        "hold_displacement_m": np.array([h.per_direction_displacement_m for h in kept["hold"]], dtype=np.float64).reshape(k, 6),
+        "squeeze_displacement_m": np.array([h.squeeze_displacement_m for h in kept["hold"]], dtype=np.float64),
+        "squeeze_contacts": np.array([h.squeeze_contacts for h in kept["hold"]], dtype=np.int64),
+        "shake_max_displacement_m": np.array([s.max_displacement_m for s in kept["shake"]], dtype=np.float64),
+        "shake_final_displacement_m": np.array([s.final_displacement_m for s in kept["shake"]], dtype=np.float64),
+    })
+    return out
+
+
+def _physics_validator(friction: float):
+    def validate(rig, params, geom):
+        from photohoi_bench.sim.grasp_tests import hold_test, lift_and_shake_test
+
+        hold = hold_test(rig, params, geom, np.eye(4), friction=friction)
+        if not hold.passed:
+            return hold, None
+        return hold, lift_and_shake_test(rig, params, geom, np.eye(4), friction=friction)
+    return validate
+
+
+# ----------------------------------------------------------------------------------------------
+# the dataset
+# ----------------------------------------------------------------------------------------------
+def shape_order(config: GeneratorConfig) -> list[tuple[int, ShapeSpec]]:
+    """(corpus index, spec) in generation order: round-robin over object ids / primitive kinds."""
+    corpus = build_corpus(seed=config.seed, variants_per_object=config.corpus_variants_per_object,
+                          primitives_per_kind=config.corpus_primitives_per_kind)
+    groups: dict[str, list[tuple[int, ShapeSpec]]] = {}
+    for i, s in enumerate(corpus):
+        if config.object_filter and s.object_id not in config.object_filter:
+            continue
+        groups.setdefault(s.object_id, []).append((i, s))
+    out = []
+    for r in range(max((len(g) for g in groups.values()), default=0)):
+        for g in groups.values():
+            if r < len(g):
+                out.append(g[r])
+    return out
+
+
+def _summary(arrays: dict[str, np.ndarray], spec: ShapeSpec, file: str, sha: str) -> dict:
+    return {"file": file, "sha256": sha, "shape_id": spec.shape_id, "object_id": spec.object_id,
+            "category": spec.category, "attempted": arrays["attempted"].tolist(), "prefiltered": arrays["prefiltered"].tolist(),
+            "held": arrays["held"].tolist(), "kept": arrays["kept"].tolist()}
+
+
+def _counts(shards: list[dict]) -> dict:
+    def per(key: str, field_: str) -> dict:
+        out: dict = {}
+        for s in shards:
+            for a, action in enumerate(ACTIONS):
+                name = s[key] if key != "action" else action
+                row = out.setdefault(name, {"attempted": 0, "prefiltered": 0, "held": 0, "kept": 0})
+                row[field_] += int(s[field_][a])
+        return out
+
+    by_cat: dict = {}
+    by_action: dict = {}
+    for f in ("attempted", "prefiltered", "held", "kept"):
+        for k, v in per("category", f).items():
+            by_cat.setdefault(k, {}).update({f: v[f]})
+        for k, v in per("action", f).items():
+            by_action.setdefault(k, {}).update({f: v[f]})
+    total = {f: sum(sum(s[f]) for s in shards) for f in ("attempted", "prefiltered", "held", "kept")}
+    return {"shapes": len(shards), "shapes_with_grasps": sum(1 for s in shards if sum(s["kept"]) > 0),
+            **total, "by_category": by_cat, "by_action": by_action}
+
+
+def _work(args):
+    index, spec, config, path = args
+    t0 = time.perf_counter()
+    arrays = process_shape(spec, index, config)
+    sha = _write_npz(Path(path), arrays)
+    return index, _summary(arrays, spec, f"{SHARD_DIR}/{Path(path).name}", sha), time.perf_counter() - t0
+
+
+def generate_dataset(out_dir: str | os.PathLike, *, shapes: int, grasps_per_shape: int, seed: int,
+                     resume: bool = True, progress: bool = True, workers: int = 1,
+                     config: GeneratorConfig | None = None, validator=None) -> Manifest:
+    """Generate (or resume) a dataset of the first ``shapes`` shapes of the generation order.
+
+    ``config`` overrides the other generator settings (its seed / grasps_per_shape are replaced
+    by the arguments). ``validator`` replaces the MuJoCo tests (tests only; needs workers=1).
+    Raises :class:`DatasetError` when ``out_dir`` holds a dataset of another config, or holds
+    shards and ``resume`` is False.
+    """
+    from dataclasses import replace
+
+    if shapes < 1 or grasps_per_shape < 1:
+        raise DatasetError(f"shapes and grasps_per_shape must be >= 1, got {shapes}, {grasps_per_shape}")
+    config = replace(config or GeneratorConfig(), seed=int(seed), grasps_per_shape=int(grasps_per_shape))
+    out = Path(out_dir)
+    (out / SHARD_DIR).mkdir(parents=True, exist_ok=True)
+    manifest_path = out / MANIFEST
+    if manifest_path.exists():
+        old = Manifest.load(manifest_path)
+        if old.config != json.loads(json.dumps(config.to_dict())):
+            raise DatasetError(f"{manifest_path}: made with another generator config; use a new directory")
+        if not resume:
+            raise DatasetError(f"{out}: already holds a dataset and resume=False")
+    order = shape_order(config)[:shapes]
+    if len(order) < shapes:
+        logger.warning("only %d shapes match the corpus/filter (asked %d)", len(order), shapes)
+    summaries: dict[int, dict] = {}
+    todo = []
+    for index, spec in order:
+        path = out / SHARD_DIR / f"{spec.shape_id}.npz"
+        if resume and path.exists():
+            try:
+                arrays = load_shard(path)
+                sha = hashlib.sha256(path.read_bytes()).hexdigest()
+                summaries[index] = _summary(arrays, spec, f"{SHARD_DIR}/{path.name}", sha)
+                continue
+            except (OSError, ValueError, KeyError, zipfile.BadZipFile):
+                logger.warning("recomputing unreadable shard %s", path)
+        todo.append((index, spec, config, str(path)))
+
+    def write_manifest() -> Manifest:
+        shards = [summaries[i] for i, _ in order if i in summaries]
+        man = Manifest(DATASET_FORMAT, DATASET_VERSION, config.to_dict(), shapes, _counts(shards), shards)
+        tmp = manifest_path.with_suffix(".tmp")
+        tmp.write_text(json.dumps(man.to_dict(), indent=1, sort_keys=True))
+        os.replace(tmp, manifest_path)
+        return man
+
+    bar = None
+    if progress:
+        try:
+            import sys
+
+            from tqdm import tqdm
+
+            bar = tqdm(total=len(order), initial=len(order) - len(todo), desc="shapes", unit="shape", file=sys.stderr)
+        except ImportError:
+            bar = None
+    timing = []
+    write_manifest()
+    try:
+        if workers <= 1 or validator is not None:
+            for index, spec, cfg, path in todo:
+                t0 = time.perf_counter()
+                arrays = process_shape(spec, index, cfg, validator=validator)
+                sha = _write_npz(Path(path), arrays)
+                summaries[index] = _summary(arrays, spec, f"{SHARD_DIR}/{Path(path).name}", sha)
+                timing.append(time.perf_counter() - t0)
+                write_manifest()
+                if bar is not None:
+                    bar.update(1)
+                    bar.set_postfix(kept=sum(sum(s["kept"]) for s in summaries.values()))
+        else:
+            import multiprocessing as mp
+            from concurrent.futures import ProcessPoolExecutor, as_completed
+
+            with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
+                futures = [pool.submit(_work, t) for t in todo]
+                for fut in as_completed(futures):
+                    index, summary, dt = fut.result()
+                    summaries[index] = summary
+                    timing.append(dt)
+                    write_manifest()
+                    if bar is not None:
+                        bar.update(1)
+                        bar.set_postfix(kept=sum(sum(s["kept"]) for s in summaries.values()))
+    finally:
+        if bar is not None:
+            bar.close()
+    man = write_manifest()
+    if timing:
+        logger.info("generated %d shapes in %.1f s (%.1f s/shape)", len(timing), sum(timing), sum(timing) / len(timing))
+    return man
+
+
+# ----------------------------------------------------------------------------------------------
+# stats
+# ----------------------------------------------------------------------------------------------
+def _dist(x: np.ndarray) -> dict:
+    x = np.asarray(x, dtype=np.float64)
+    if x.size == 0:
+        return {"n": 0}
+    q = np.percentile(x, [5, 25, 50, 75, 95])
+    return {"n": int(x.size), "mean": float(x.mean()), "std": float(x.std()), "min": float(x.min()),
+            "p5": float(q[0]), "p25": float(q[1]), "median": float(q[2]), "p75": float(q[3]), "p95": float(q[4]),
+            "max": float(x.max())}
+
+
+def dataset_stats(dir: str | os.PathLike) -> dict:
+    """Yield per category and action, distributions of IV / ID / CR / contact counts of the kept
+    grasps, and grasp types per action (JSON-ready)."""
+    root = Path(dir)
+    man = Manifest.load(root / MANIFEST)
+    cols: dict[str, list] = {k: [] for k in ("iv_cm3", "id_mm", "cr_percent", "contact_points", "anchors_in_contact",
+                                             "action", "palm_in_contact", "fingers", "shake_max_displacement_m")}
+    templates: list[str] = []
+    for s in man.shards:
+        z = load_shard(root / s["file"])
+        for k in ("iv_cm3", "id_mm", "cr_percent", "contact_points", "anchors_in_contact", "action", "palm_in_contact",
+                  "shake_max_displacement_m"):
+            cols[k].append(z[k])
+        cols["fingers"].append(z["tips_in_contact"].sum(axis=1))
+        templates.extend(z["template"].tolist())
+    cat = {k: np.concatenate(v) if v else np.zeros(0) for k, v in cols.items()}
+
+    def with_yield(rows: dict) -> dict:
+        return {k: {**v, "yield": (v["kept"] / v["attempted"]) if v.get("attempted") else 0.0} for k, v in rows.items()}
+
+    by_action_type = {}
+    for a, action in enumerate(ACTIONS):
+        sel = cat["action"] == a
+        tmpl = [t for t, s in zip(templates, sel) if s]
+        by_action_type[action] = {
+            "kept": int(sel.sum()),
+            "fingers_in_contact_mean": float(cat["fingers"][sel].mean()) if sel.any() else None,
+            "palm_contact_share": float(cat["palm_in_contact"][sel].mean()) if sel.any() else None,
+            "cr_percent_mean": float(cat["cr_percent"][sel].mean()) if sel.any() else None,
+            "templates": {t: tmpl.count(t) for t in sorted(set(tmpl))},
+        }
+    c = man.counts
+    return {
+        "format": man.format, "version": man.version, "shapes": c["shapes"], "shapes_with_grasps": c["shapes_with_grasps"],
+        "attempted": c["attempted"], "prefiltered": c["prefiltered"], "held": c["held"], "kept": c["kept"],
+        "yield": c["kept"] / c["attempted"] if c["attempted"] else 0.0,
+        "by_category": with_yield(c["by_category"]), "by_action": with_yield(c["by_action"]),
+        "iv_cm3": _dist(cat["iv_cm3"]), "id_mm": _dist(cat["id_mm"]), "cr_percent": _dist(cat["cr_percent"]),
+        "contact_points": _dist(cat["contact_points"]), "anchors_in_contact": _dist(cat["anchors_in_contact"]),
+        "shake_max_displacement_mm": _dist(cat["shake_max_displacement_m"] * 1e3),
+        "grasp_types_by_action": by_action_type,
+    }

@@ -1,0 +1,160 @@
+"""The grasp data engine (issue 5): corpus, energies, generation, resume, physics re-check."""
+
+from __future__ import annotations
+
+import json
+import types
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from photohoi_bench.datagen import GeneratorConfig, dataset_stats, generate_dataset, load_shard
+from photohoi_bench.datagen.corpus import build_corpus, build_shape, is_held_out, protocol_instances, ShapeSpec
+from photohoi_bench.datagen.dataset import DATASET_FORMAT, DATASET_VERSION, DatasetError, shape_order
+from photohoi_bench.datagen.labels import sample_surface
+from photohoi_bench.datagen.synthesis import GraspProblem, OptConfig, optimise_grasps
+from photohoi_bench.datagen.tasks import AFFORDANCE_AVOID, AFFORDANCE_TARGET, affordance_classes
+from photohoi_bench.objects import get_object
+
+FAST = OptConfig(steps=30)
+PRIMS = ("primitive:box", "primitive:cylinder", "primitive:sphere")
+
+
+def test_corpus_has_1000_distinct_shapes_without_protocol_instances():
+    corpus = build_corpus()
+    assert len(corpus) >= 1000
+    assert len({s.key for s in corpus}) == len(corpus)
+    assert {s.category for s in corpus} >= {"container", "utensil", "primitive"}
+    instances = protocol_instances()
+    assert instances
+    keys = {s.key for s in corpus}
+    for object_id, params, scale in instances:
+        assert ShapeSpec("x", "library", object_id, "", params, scale).key not in keys
+        assert is_held_out(ShapeSpec("x", "library", object_id, "", params, scale), instances)
+    assert not any(is_held_out(s, instances) for s in corpus)
+
+
+def test_shapes_carry_part_labels():
+    corpus = build_corpus(variants_per_object=1, primitives_per_kind=1)
+    for spec in corpus[::5]:
+        g = build_shape(spec)
+        assert g.mesh.is_watertight and g.mesh.volume > 0
+        assert g.face_labels.shape == (len(g.mesh.faces),) and g.face_labels.max() < len(g.part_names)
+        assert abs(g.mesh.bounds[0, 2]) < 1e-9
+
+
+def test_affordance_rules_follow_parts():
+    g = build_shape(ShapeSpec("m", "library", "mug", "container", get_object("mug").default_params(), 1.0))
+    pts, nrm, lab = sample_surface(g.mesh, g.face_labels, 2048, np.random.default_rng(0))
+    names = np.array(g.part_names)[lab]
+    use = affordance_classes("use", pts, nrm, lab, g.part_names, get_object("mug").grasp_parts)
+    pour = affordance_classes("pour", pts, nrm, lab, g.part_names, get_object("mug").grasp_parts)
+    place = affordance_classes("place", pts, nrm, lab, g.part_names, get_object("mug").grasp_parts)
+    assert np.all(names[use == AFFORDANCE_TARGET] == "handle")
+    assert np.all(pour[names == "rim"] == AFFORDANCE_AVOID)
+    assert np.all(place[pts[:, 2] < 0.005] == AFFORDANCE_AVOID)
+
+
+def _problem(spec):
+    from photohoi_bench.metrics.geometric import prepare_object
+
+    g = build_shape(spec)
+    obj = prepare_object(g.mesh)
+    pts, nrm, lab = sample_surface(g.mesh, g.face_labels, 1024, np.random.default_rng(1))
+    s = g.mesh.bounding_sphere.primitive
+    return g, GraspProblem(obj.sdf, pts, nrm, np.asarray(s.center), float(s.radius), float(np.sqrt(g.mesh.area / 1024))), lab
+
+
+def test_energy_decreases_over_optimisation():
+    spec = next(s for _, s in shape_order(GeneratorConfig(object_filter=("primitive:box",))))
+    g, problem, lab = _problem(spec)
+    cls = affordance_classes("pick_up", problem.points, problem.normals, lab, g.part_names, ())
+    res = optimise_grasps(__import__("photohoi_bench.hand", fromlist=["default_rig"]).default_rig(), problem,
+                          cls == AFFORDANCE_TARGET, cls == AFFORDANCE_AVOID, 6, np.random.default_rng(0), FAST)
+    assert res.history.shape == (FAST.steps + 1, 6)
+    assert np.all(res.history[-1] < res.history[0])
+    assert np.median(res.history[-1]) < 0.2 * np.median(res.history[0])
+
+
+def _fake_validator(calls):
+    """Accept every pre-filtered candidate (keeps these tests fast and independent of physics)."""
+    def validate(rig, params, geom):
+        calls.append(1)
+        hold = types.SimpleNamespace(passed=True, per_direction_displacement_m=np.zeros(6), squeeze_displacement_m=0.0,
+                                     squeeze_contacts=1)
+        shake = types.SimpleNamespace(passed=True, max_displacement_m=0.0, final_displacement_m=0.0)
+        return hold, shake
+    return validate
+
+
+def _config(tmp_path):
+    return GeneratorConfig(opt=FAST, n_points=512, object_filter=PRIMS, cache_dir=str(tmp_path / "cache"))
+
+
+def test_generation_is_deterministic_valid_and_resumable(tmp_path):
+    cfg = _config(tmp_path)
+    calls: list = []
+    a = generate_dataset(tmp_path / "a", shapes=3, grasps_per_shape=6, seed=3, progress=False, config=cfg,
+                         validator=_fake_validator(calls))
+    b = generate_dataset(tmp_path / "b", shapes=3, grasps_per_shape=6, seed=3, progress=False, config=cfg,
+                         validator=_fake_validator([]))
+    files_a = sorted((tmp_path / "a" / "shards").glob("*.npz"))
+    assert len(files_a) == 3
+    for fa in files_a:
+        assert fa.read_bytes() == (tmp_path / "b" / "shards" / fa.name).read_bytes()
+    # a valid manifest
+    man = json.loads((tmp_path / "a" / "manifest.json").read_text())
+    assert man["format"] == DATASET_FORMAT and man["version"] == DATASET_VERSION
+    assert man["config"]["seed"] == 3 and man["config"]["grasps_per_shape"] == 6
+    assert man["counts"]["shapes"] == 3 and man["counts"]["attempted"] == 18
+    kept = 0
+    for s in man["shards"]:
+        z = load_shard(tmp_path / "a" / s["file"])
+        assert sum(s["kept"]) == len(z["action"]) == len(z["hand_pose"]) == len(z["contact_prob"])
+        assert z["contact_prob"].shape[1:] == (512,) and z["affordance"].shape == (6, 512)
+        assert np.all(z["max_penetration_m"] <= cfg.opt.max_penetration)
+        assert np.all((z["contact_prob"] >= 0) & (z["contact_prob"] <= 1))
+        kept += len(z["action"])
+    assert kept == man["counts"]["kept"] == a.counts["kept"] == len(calls)
+    assert a.to_dict() == b.to_dict()
+    # interruption: a lost shard (and a stale manifest) -> only that shape is recomputed
+    lost = files_a[1]
+    before = {f.name: f.stat().st_mtime_ns for f in files_a if f != lost}
+    original = lost.read_bytes()
+    lost.unlink()
+    calls.clear()
+    c = generate_dataset(tmp_path / "a", shapes=3, grasps_per_shape=6, seed=3, progress=False, config=cfg,
+                         validator=_fake_validator(calls))
+    assert lost.read_bytes() == original
+    assert {f.name: f.stat().st_mtime_ns for f in files_a if f != lost} == before
+    assert c.to_dict() == a.to_dict() and len(c.shards) == 3
+    # extending resumes too; another config is refused
+    generate_dataset(tmp_path / "a", shapes=4, grasps_per_shape=6, seed=3, progress=False, config=cfg,
+                     validator=_fake_validator([]))
+    assert len(list((tmp_path / "a" / "shards").glob("*.npz"))) == 4
+    with pytest.raises(DatasetError):
+        generate_dataset(tmp_path / "a", shapes=4, grasps_per_shape=7, seed=3, progress=False, config=cfg)
+    stats = dataset_stats(tmp_path / "a")
+    assert stats["shapes"] == 4 and set(stats["by_action"]) >= {"pick_up", "place"}
+
+
+def test_kept_grasps_pass_the_hold_test_when_rechecked(tmp_path):
+    from photohoi_bench.hand import default_rig, make_params
+    from photohoi_bench.sim.grasp_tests import hold_test
+
+    cfg = replace(_config(tmp_path), opt=OptConfig(steps=120), object_filter=("primitive:box",))
+    man = generate_dataset(tmp_path / "d", shapes=1, grasps_per_shape=40, seed=1, progress=False, config=cfg)
+    assert man.counts["attempted"] == 40
+    rig = default_rig()
+    n = 0
+    for s in man.shards:
+        z = load_shard(tmp_path / "d" / s["file"])
+        geom = build_shape(ShapeSpec.from_dict(json.loads(str(z["shape"]))))
+        for i in range(len(z["action"])):
+            p = make_params(z["hand_pose"][i:i + 1], z["global_orient"][i:i + 1], z["transl"][i:i + 1])
+            assert hold_test(rig, p, geom, np.eye(4)).passed
+            assert z["max_penetration_m"][i] <= cfg.opt.max_penetration
+            n += 1
+    if n == 0:
+        pytest.skip("no grasp survived physics in this tiny run (yield is low; see the datagen report)")
