@@ -259,3 +259,32 @@ def test_evaluation_record(scene, geo):
     with pytest.raises(ValueError):
         bad = dataclasses.replace(seq.task, interaction_object="nope", task_objects=("nope", "block-2"))
         evaluate_task(scene, dataclasses.replace(seq, task=bad, object_trajectory=dataclasses.replace(seq.object_trajectory, instance_id="nope")), _replay(scene, seq), geometry=geo)
+
+
+def test_hand_inside_the_object_fails_scr(scene, geo):
+    """hand_penetration_free: the kinematic hand sunk into the carried block (the physics replay
+    itself follows the plan) is an SCR failure of category ``penetration``."""
+    from photohoi_bench.metrics.task import HAND_OBJECT_MAX_PENETRATION_M, hand_object_penetration
+
+    lift = _sequence(TaskSpec("pick_up", "block-1", "lifted", task_objects=("block-1",)),
+                     _path([0.0, 0.0, TOP], [0.0, 0.0, TOP]))
+    assert evaluate_task(scene, lift, _replay(scene, lift), geometry=geo).condition("hand_penetration_free").passed
+    # the wrist rides at the block's centre (2 cm above its base), the fingers to -x, away from
+    # the other blocks: the palm is inside block-1 and nothing else is touched
+    hand = dataclasses.replace(lift.hand, transl=lift.object_trajectory.positions + [0.0, 0.0, 0.02],
+                               global_orient=np.tile([0.0, 0.0, np.pi], (N, 1)))
+    sunk = dataclasses.replace(lift, hand=hand)
+    frames, depth = hand_object_penetration(scene, sunk)
+    assert frames[0] == 20 and frames[-1] == 69  # every grasp + manipulation frame
+    assert depth.min() > HAND_OBJECT_MAX_PENETRATION_M
+    ev = evaluate_task(scene, sunk, _replay(scene, sunk), geometry=geo)
+    assert not ev.scr and ev.failure_category == "penetration", ev.reasons
+    assert ev.condition("kinematic_collision_free").passed
+    assert "mm deep inside block-1" in ev.condition("hand_penetration_free").reason
+
+
+def test_released_in_the_air_is_not_set_down(scene, geo):
+    seq = _place("on", "block-2", ON_BLOCK2)
+    ev = evaluate_task(scene, seq, _replay(scene, seq, events=(SimEvent("drop", 2.45),)), geometry=geo)
+    assert not ev.tsr and ev.failure_category == "dropped"
+    assert ev.condition("carried").passed and not ev.condition("set_down").passed

@@ -45,6 +45,7 @@ FAILURE_CATEGORIES = (
     "dropped",
     "relation_not_met",
     "collision",
+    "penetration",
     "scene_disturbed",
     "unstable",
     "timeout",

@@ -15,8 +15,9 @@ axes projected onto it ("left of" = towards the image's left, "behind" = farther
 Success Conditions (TSR: the instructed task was done)
     - ``replay_valid``: the simulation did not diverge and recorded finite samples.
     - ``carried`` (place, pick_up): during the manipulation phase the simulated object's centre
-      of mass stays within CARRY_POSITION_TOLERANCE_M (3 cm) and its orientation within
-      CARRY_ROTATION_TOLERANCE_RAD (30 deg) of the planned pose, and no ``drop`` event occurs
+      of mass follows the planned motion within CARRY_POSITION_TOLERANCE_M (3 cm) and its
+      orientation within CARRY_ROTATION_TOLERANCE_RAD (30 deg), both measured relative to the
+      pose at the start of manipulation (the seat of the object in the grasp is not judged here), and no ``drop`` event occurs
       before the end of manipulation. Failing it is ``not_grasped`` if the object never moved
       more than CARRY_POSITION_TOLERANCE_M from its start, else ``dropped``.
     - ``pushed`` (push): the same with PUSH_POSITION_TOLERANCE_M (5 cm) and
@@ -24,6 +25,9 @@ Success Conditions (TSR: the instructed task was done)
       object's lowest point stays within PUSH_MAX_LIFT_M (2 cm) of the support top and it tilts
       at most PUSH_MAX_TILT_RAD (30 deg) (else ``unstable``).
     - ``held`` (pick_up): hand-object contact at the end of manipulation (else ``dropped``).
+    - ``set_down`` (all but pick_up): no ``drop`` event after the end of manipulation: the hand
+      let go of an object that already rested on a support, rather than releasing it in the air
+      (a 20 cm release falls at ~2 m/s, far above the event's 0.3 m/s) (else ``dropped``).
     - ``released`` (all but pick_up): no hand-object contact once the sequence has ended
       (else ``relation_not_met``: the relation must hold without the hand).
     - ``relation`` (else ``relation_not_met``), at the last sample, goal at its simulated pose:
@@ -56,6 +60,13 @@ Success Conditions (SCR: the interaction respected the scene)
       (neither interaction nor goal object) by more than KINEMATIC_COLLISION_TOLERANCE_M (1 mm)
       beyond what the pair already shared at frame 0 (fcl, exact convex depth) (else
       ``collision``).
+    - ``hand_penetration_free``: over every frame of the kinematic sequence's contact phases
+      (grasp + manipulation; the whole sequence if it has neither, as
+      :func:`photohoi_bench.metrics.geometric.contact_frames`), the hand mesh's deepest vertex
+      inside the interaction object at its planned pose (the per-frame ID of
+      :func:`photohoi_bench.metrics.geometric.interpenetration_depth`, object SDF) is at most
+      HAND_OBJECT_MAX_PENETRATION_M (5 mm) (else ``penetration``). Physics cannot judge this:
+      the simulator pushes a sunk hand out of the object (or squeezes it) instead of failing.
     - ``scene_undisturbed``: no other object's centre of mass moves more than
       SCENE_DISPLACEMENT_TOLERANCE_M (1 cm) from its first sample (else ``scene_disturbed``).
     - ``at_rest`` as above (all but pick_up).
@@ -95,6 +106,7 @@ __all__ = [
     "SceneGeometry",
     "TaskEvaluation",
     "evaluate_task",
+    "hand_object_penetration",
     "scene_constraint_success",
     "task_success",
 ]
@@ -129,6 +141,13 @@ REST_MAX_ANGULAR_SPEED_RAD_S = 0.2
 SCENE_DISPLACEMENT_TOLERANCE_M = 0.01
 KINEMATIC_COLLISION_TOLERANCE_M = 0.001
 PLACEMENT_PENETRATION_TOLERANCE_M = 0.003
+#: hand_penetration_free: deepest hand vertex inside the interaction object on the contact frames.
+#: A fingertip or palm pad compresses by a few millimetres under grasping forces, and a rigid
+#: hand model stands in for that soft tissue by overlapping the object; the object SDF is
+#: exact to well under a millimetre near the surface (2 mm grid, exact band). 5 mm lets a
+#: firm grasp through and fails a hand sunk 1 cm into the object (ID ~ 11 mm); the scripted
+#: good grasps measure 0 mm.
+HAND_OBJECT_MAX_PENETRATION_M = 0.005
 #: a planned object counts as moving (for sequences without a manipulation phase)
 _MOVED_M = 0.01
 
@@ -137,10 +156,12 @@ CONDITION_ORDER = (
     "replay_valid",
     "scene_consistent",
     "kinematic_collision_free",
+    "hand_penetration_free",
     "carried",
     "pushed",
     "stays_on_support",
     "held",
+    "set_down",
     "scene_undisturbed",
     "released",
     "relation",
@@ -152,10 +173,12 @@ _MEASURES = {
     "replay_valid": ("tsr", "scr"),
     "scene_consistent": ("scr",),
     "kinematic_collision_free": ("scr",),
+    "hand_penetration_free": ("scr",),
     "carried": ("tsr",),
     "pushed": ("tsr",),
     "stays_on_support": ("tsr",),
     "held": ("tsr",),
+    "set_down": ("tsr",),
     "scene_undisturbed": ("scr",),
     "released": ("tsr",),
     "relation": ("tsr",),
@@ -460,8 +483,15 @@ def _tracking(t: _Trial, name: str, pos_tol: float, rot_tol: float) -> Condition
     idx = t.samples_between(t0, t1)
     if len(idx) == 0:
         return _cond(name, False, "sim_error", f"no replay sample in the manipulation window [{t0:.2f}, {t1:.2f}] s")
-    pos_err = np.linalg.norm(t.com[idx] - t.plan_com[idx], axis=1)
-    rot_err = _rotation_angle(np.einsum("nji,njk->nik", t.plan_rot[idx], t.rot[idx]))
+    # Tracking is judged relative to the grasp: the offset between simulated and planned pose at
+    # the start of manipulation (the object seated in the hand) is removed, so that a few mm to
+    # cm of shove while the fingers close (engine-dependent) is not called a failed carry; where
+    # the object ends up is judged by ``relation``.
+    k0 = idx[0]
+    pos_err = np.linalg.norm((t.com[idx] - t.com[k0]) - (t.plan_com[idx] - t.plan_com[k0]), axis=1)
+    sim_delta = np.einsum("nij,kj->nik", t.rot[idx], t.rot[k0])  # R_sim(t) R_sim(t0)^T
+    plan_delta = np.einsum("nij,kj->nik", t.plan_rot[idx], t.plan_rot[k0])
+    rot_err = _rotation_angle(np.einsum("nji,njk->nik", plan_delta, sim_delta))
     bad = np.flatnonzero((pos_err > pos_tol) | (rot_err > rot_tol))
     drops = [e for e in t.replay.events if e.kind == "drop" and e.time <= t1 + 1e-9]
     moved = float(np.linalg.norm(t.com[idx] - t.com[0], axis=1).max())
@@ -500,6 +530,16 @@ def _held(t: _Trial) -> ConditionResult:
     k = t.sample_at(t.window[1])
     n = int(t.replay.hand_object_contacts[k])
     return _cond("held", n > 0, "dropped", f"no hand-object contact at the end of manipulation (t = {t.times[k]:.2f} s)", n)
+
+
+def _set_down(t: _Trial) -> ConditionResult:
+    t1 = t.window[1]
+    drops = [e for e in t.replay.events if e.kind == "drop" and e.time > t1 + 1e-9]
+    if drops:
+        return _cond("set_down", False, "dropped",
+                     f"the object fell after the manipulation (drop event at t = {drops[0].time:.2f} s: {drops[0].detail}); "
+                     "it was released in the air instead of being set down", len(drops))
+    return _cond("set_down", True, value=0)
 
 
 def _released(t: _Trial) -> ConditionResult:
@@ -778,6 +818,38 @@ def _kinematic_collision_free(t: _Trial) -> ConditionResult:
                  f"{len({h[0] for h in hits})} frames)", d)
 
 
+def hand_object_penetration(scene: Scene, sequence: HOISequence, measure_object=None, *, rig=None) -> tuple[np.ndarray, np.ndarray]:
+    """Per-frame hand-object interpenetration depth (m) on every contact-phase frame.
+
+    The frames are :func:`~photohoi_bench.metrics.geometric.contact_frames` with K = all frames
+    (grasp + manipulation, or the whole sequence without them); the depth is the per-frame ID
+    of :func:`~photohoi_bench.metrics.geometric.interpenetration_depth` against the
+    interaction object at its planned pose. ``measure_object`` is the prepared object
+    (:func:`~photohoi_bench.metrics.geometric.prepare_scene_object`; default: prepared here).
+
+    Returns:
+        (frames (K,) int64, depth (K,) m).
+    """
+    from photohoi_bench.metrics import geometric as gm
+
+    obj = measure_object or gm.prepare_scene_object(scene.object(sequence.task.interaction_object))
+    frames = gm.contact_frames(sequence, max(sequence.num_frames, 1))
+    verts, _, _ = gm.hand_surface(sequence, frames, rig)
+    return frames, gm.interpenetration_depth(verts, obj, gm.object_poses_at(sequence, frames))
+
+
+def _hand_penetration_free(t: _Trial, measure_object) -> ConditionResult:
+    frames, depth = hand_object_penetration(t.scene, t.seq, measure_object)
+    if len(depth) == 0:
+        return _cond("hand_penetration_free", True, value=0.0)
+    k = int(np.argmax(depth))
+    worst = float(depth[k])
+    deep = int(np.count_nonzero(depth > HAND_OBJECT_MAX_PENETRATION_M))
+    return _cond("hand_penetration_free", worst <= HAND_OBJECT_MAX_PENETRATION_M, "penetration",
+                 f"the hand is {worst * 1000:.1f} mm deep inside {t.oid} at frame {int(frames[k])} "
+                 f"(max {HAND_OBJECT_MAX_PENETRATION_M * 1000:.0f} mm; {deep} of {len(depth)} contact frames deeper)", worst)
+
+
 def evaluate_task(
     scene: Scene,
     sequence: HOISequence,
@@ -785,6 +857,7 @@ def evaluate_task(
     *,
     geometry: SceneGeometry | None = None,
     scene_problems: list[str] | None = None,
+    measure_object=None,
 ) -> TaskEvaluation:
     """Judge one trial: TSR, SCR, every condition and the failure category.
 
@@ -794,6 +867,9 @@ def evaluate_task(
         replay: the physics replay of ``sequence`` in ``scene``.
         geometry: meshes/hulls of the scene (default: CoACD hulls from the cache).
         scene_problems: precomputed ``check_physical_consistency(scene)`` (skips recomputing).
+        measure_object: the interaction object prepared for the geometric measures
+            (:func:`~photohoi_bench.metrics.geometric.prepare_scene_object`; default: prepared
+            here, memoised per mesh).
     """
     if sequence.task.interaction_object not in {o.instance_id for o in scene.objects}:
         raise SchemaError(f"sequence.task.interaction_object: {sequence.task.interaction_object!r} is not in scene {scene.scene_id}")
@@ -806,6 +882,7 @@ def evaluate_task(
         t.prepare()
     conds.append(_scene_consistent(t, scene_problems))
     conds.append(_kinematic_collision_free(t))
+    conds.append(_hand_penetration_free(t, measure_object))
     if valid:
         pick = action == "pick_up" or sequence.task.relation == "lifted"
         if action == "push":
@@ -814,6 +891,8 @@ def evaluate_task(
             conds.append(_tracking(t, "carried", CARRY_POSITION_TOLERANCE_M, CARRY_ROTATION_TOLERANCE_RAD))
         if pick:
             conds.append(_held(t))
+        else:
+            conds.append(_set_down(t))
         conds.append(_scene_undisturbed(t))
         if not pick:
             conds.append(_released(t))

@@ -1,0 +1,226 @@
+"""Pure-geometry power grasps of the rig against an object's convex hulls (no physics).
+
+Shared by the judge's scripted controls (:mod:`photohoi_bench.sim.controls`) and the harness's
+reference method ``heuristic-grasp-v1`` (:mod:`photohoi_bench.methods.heuristic`), which may not
+import ``sim/``. Everything here works on arrays: the object is given as convex hulls in the world
+frame (vertices (n_i, 3), faces (m_i, 3)), the hand is the rig's collision capsules.
+
+The grasp (GraspIt-style "auto-grasp"):
+
+- :func:`approach_axis`: horizontal, along the object's thinner horizontal axis, from the goal's
+  side (so that carrying moves the hand away from where the object stood);
+- :func:`grasp_frame`: palm (-y) facing along the approach axis, fingers horizontal, thumb up;
+- :func:`place_power_grasp`: the wrist so that the palm is ``PALM_GAP`` off the object's near face,
+  the object's centre ``GRASP_BEHIND_MCP`` behind the MCP line, the fingers' band centred on the
+  object's mid-height and the lowest capsule ``TABLE_CLEARANCE`` above the support;
+- :func:`close_fingers`: every finger (and the thumb) bends joint by joint, proximal first,
+  until its capsules touch the hulls (signed distance to the halfspaces of the hull union).
+
+Timing helpers: :func:`min_jerk` time scaling, :func:`bezier` cubic curves and
+:func:`carry_duration` (a min-jerk traversal timed for a peak acceleration). SI units.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from photohoi_bench.core.errors import SchemaError
+from photohoi_bench.hand.constants import FINGER_JOINTS, NUM_JOINTS
+from photohoi_bench.hand.kinematics import forward_kinematics
+from photohoi_bench.hand.params import euler_to_hand_pose, local_rotations, make_params
+
+__all__ = [
+    "APPROACH_DISTANCE", "CAPSULE_SAMPLES", "GRASP_BEHIND_MCP", "MAX_GRASP_DEPTH", "MIN_GRASP_X", "PALM_GAP",
+    "SCAN_STEPS", "TABLE_CLEARANCE", "approach_axis", "bezier", "carry_duration", "close_fingers", "grasp_frame",
+    "hull_planes", "hull_sdf", "min_jerk", "place_power_grasp", "place_wrist", "posed_capsules",
+]
+
+# Geometry of the grasp (m, rad).
+APPROACH_DISTANCE = 0.10  # pre-grasp stand-off along the approach axis
+PALM_GAP = 0.001  # palm surface to the object's near face
+GRASP_BEHIND_MCP = 0.025  # the object's centre sits this far behind the MCP line (towards the wrist)
+MIN_GRASP_X = 0.035  # the object's centre along the fingers is never closer to the wrist
+TABLE_CLEARANCE = 0.006  # lowest hand capsule above the table top
+MAX_GRASP_DEPTH = 0.075  # thicker objects (along the approach axis) cannot be wrapped
+SCAN_STEPS = 121  # closure candidates per joint
+CAPSULE_SAMPLES = 7  # points per capsule axis in the distance test
+# Bend limits used by the closure (within the rig's limits: MCP 90, PIP 100, DIP 90 deg).
+_BEND_MAX = {0: np.deg2rad(90.0), 1: np.deg2rad(100.0), 2: np.deg2rad(90.0)}
+_THUMB_BEND_MAX = (np.deg2rad(40.0), np.deg2rad(80.0), np.deg2rad(80.0))
+_MCP_JOINTS = (1, 4, 7, 10)  # index, middle, ring, pinky MCP (MANO order)
+
+
+# ---- timing ----------------------------------------------------------------------------------
+
+
+def min_jerk(s: np.ndarray) -> np.ndarray:
+    """Min-jerk time scaling 10 s^3 - 15 s^4 + 6 s^5 on [0, 1]."""
+    s = np.clip(s, 0.0, 1.0)
+    return s**3 * (10 - 15 * s + 6 * s * s)
+
+
+def bezier(p0, p1, p2, p3, s: np.ndarray) -> np.ndarray:
+    """Cubic Bezier (3,) control points at parameters s (n,) -> (n, 3)."""
+    s = np.asarray(s)[:, None]
+    return (1 - s) ** 3 * p0 + 3 * (1 - s) ** 2 * s * p1 + 3 * (1 - s) * s * s * p2 + s**3 * p3
+
+
+def carry_duration(controls: tuple, peak_acceleration: float, samples: int = 2001) -> float:
+    """Duration (s) of a min-jerk traversal of the Bezier ``controls`` whose peak acceleration
+    magnitude is ``peak_acceleration`` (m/s^2): acceleration scales as 1 / duration^2."""
+    tau = np.linspace(0.0, 1.0, samples)
+    p = bezier(*controls, min_jerk(tau))
+    h = tau[1] - tau[0]
+    acc = (p[2:] - 2 * p[1:-1] + p[:-2]) / h**2
+    peak_unit = float(np.linalg.norm(acc, axis=1).max())
+    return max(np.sqrt(peak_unit / peak_acceleration), 0.2)
+
+
+# ---- distances -------------------------------------------------------------------------------
+
+
+def hull_planes(hull_vertices: Sequence[np.ndarray], hull_faces: Sequence[np.ndarray]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Halfspaces (normals (K, 3), offsets (K,)) of each convex hull (vertices (n, 3), faces (m, 3))."""
+    import trimesh
+
+    from photohoi_bench.geometry.convex import hull_halfspaces
+
+    return [hull_halfspaces(trimesh.Trimesh(v, f, process=False)) for v, f in zip(hull_vertices, hull_faces)]
+
+
+def hull_sdf(points: np.ndarray, planes: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+    """Signed distance (N,) of points (N, 3) to a union of convex hulls given as halfspaces
+    (normals (K, 3), offsets (K,)): exact inside, a lower bound outside near edges and corners
+    (max of the face-plane distances), which only makes the closure stop a little early there."""
+    d = np.full(len(points), np.inf)
+    for n, off in planes:
+        d = np.minimum(d, (points @ n.T - off).max(axis=1))
+    return d
+
+
+def posed_capsules(rig, euler: np.ndarray) -> np.ndarray:
+    """Capsule axis samples in the hand frame: euler (B, 15, 3) -> (B, C, CAPSULE_SAMPLES, 3)."""
+    params = make_params(euler_to_hand_pose(rig, euler))
+    world_r, world_p = forward_kinematics(local_rotations(params), rig.joints)
+    s = np.linspace(0.0, 1.0, CAPSULE_SAMPLES)
+    out = []
+    for cap in rig.capsules:
+        j = cap.joint
+        seg = cap.start[None] * (1 - s[:, None]) + cap.end[None] * s[:, None] - rig.joints[j]  # (S, 3) bone frame
+        out.append(world_p[:, j, None, :] + np.einsum("bik,sk->bsi", world_r[:, j], seg))
+    return np.stack(out, 1)
+
+
+def _radii(rig) -> np.ndarray:
+    return np.array([c.radius for c in rig.capsules])
+
+
+def _hand_distance(rig, euler, wrist_r, wrist_t, planes, capsule_mask=None) -> np.ndarray:
+    """(B,) smallest signed distance from the selected capsules' surfaces to the object."""
+    pts = posed_capsules(rig, euler)  # (B, C, S, 3)
+    if capsule_mask is not None:
+        pts = pts[:, capsule_mask]
+        radii = _radii(rig)[capsule_mask]
+    else:
+        radii = _radii(rig)
+    world = pts @ wrist_r.T + wrist_t
+    b, c, s, _ = world.shape
+    d = hull_sdf(world.reshape(-1, 3), planes).reshape(b, c, s).min(2) - radii[None]
+    return d.min(1)
+
+
+# ---- the grasp -------------------------------------------------------------------------------
+
+
+def close_fingers(rig, wrist_r: np.ndarray, wrist_t: np.ndarray, planes, margin: float = 0.0) -> np.ndarray:
+    """Euler angles (15, 3) of a hand closed onto the object: every finger (and the thumb) bends
+    joint by joint, proximal first, until the capsules from that joint outwards come within
+    ``margin`` of the object (or the joint's bend limit)."""
+    euler = np.zeros((NUM_JOINTS - 1, 3))
+    cap_joint = np.array([c.joint for c in rig.capsules])
+    for finger, joints in FINGER_JOINTS.items():
+        limits = _THUMB_BEND_MAX if finger == "thumb" else tuple(_BEND_MAX[k] for k in range(3))
+        for k, jid in enumerate(joints):
+            mask = np.isin(cap_joint, joints[k:])
+            lo = max(0.0, float(rig.limits[jid, 2, 0]))
+            hi = min(limits[k], float(rig.limits[jid, 2, 1]))
+            cand = np.linspace(lo, hi, SCAN_STEPS)
+            batch = np.repeat(euler[None], SCAN_STEPS, 0)
+            batch[:, jid - 1, 2] = cand
+            d = _hand_distance(rig, batch, wrist_r, wrist_t, planes, mask)
+            hit = np.flatnonzero(d <= margin)
+            euler[jid - 1, 2] = cand[max(hit[0] - 1, 0)] if len(hit) else hi
+    return euler
+
+
+def grasp_frame(approach: np.ndarray) -> np.ndarray:
+    """Wrist rotation (3, 3) for a horizontal approach direction: palm (-y) along ``approach``,
+    hand z down (thumb up), x = y cross z (the fingers' axis, signed by the rig's side)."""
+    a = approach / np.linalg.norm(approach)
+    z = np.array([0.0, 0.0, -1.0])
+    y = -a
+    return np.stack([np.cross(y, z), y, z], axis=1)
+
+
+def approach_axis(world_vertices: np.ndarray, object_rotation: np.ndarray, object_position: np.ndarray,
+                  target_position) -> np.ndarray:
+    """The horizontal unit approach direction (3,): along the thinner of the object's two
+    horizontal axes (world footprint of ``world_vertices`` (N, 3)), pointing from the hand to the
+    object, with the hand on the goal's side of the object."""
+    r_obj = np.asarray(object_rotation, dtype=np.float64)
+    t_obj = np.asarray(object_position, dtype=np.float64)
+    axes = [r_obj[:, 0], r_obj[:, 1]]
+    axes = [np.array([a[0], a[1], 0.0]) / max(np.linalg.norm(a[:2]), 1e-9) for a in axes]
+    widths = [np.ptp(world_vertices @ a) for a in axes]
+    a = axes[int(np.argmin(widths))]
+    # the hand sits on the goal's side, so that carrying moves it away from the start
+    # (an offset hand then never sweeps through the object it missed)
+    toward_goal = np.asarray(target_position, dtype=np.float64)[:2] - t_obj[:2]
+    if np.dot(a[:2], toward_goal) > 0 or (np.linalg.norm(toward_goal) < 1e-6 and a[1] < 0):
+        a = -a
+    return a
+
+
+def place_wrist(a: np.ndarray, b: np.ndarray, along_a: float, along_b: float, z: float) -> np.ndarray:
+    """The point with horizontal coordinates (along_a, along_b) on the (a, b) axes and height z."""
+    p = along_a * a + along_b * b
+    p[2] = z
+    return p
+
+
+def place_power_grasp(rig, world_vertices: np.ndarray, approach: np.ndarray, support_top: float, *,
+                      name: str = "object", max_depth: float = MAX_GRASP_DEPTH) -> tuple[np.ndarray, np.ndarray]:
+    """Wrist rotation (3, 3) and position (3,) of the side power grasp of an object whose hull
+    vertices are ``world_vertices`` (N, 3), approached along the horizontal unit ``approach``.
+
+    Raises :class:`SchemaError` when the object is thicker than ``max_depth`` (default
+    ``MAX_GRASP_DEPTH``) along the approach axis (the power grasp cannot wrap it).
+    """
+    a = np.asarray(approach, dtype=np.float64)
+    sign = rig.mirror_sign
+    wrist_r = grasp_frame(a)
+    b = wrist_r[:, 0] * sign  # the fingers' direction in the world
+    depth = float(np.ptp(world_vertices @ a))
+    if depth > max_depth:
+        raise SchemaError(f"{name}: {depth * 100:.1f} cm thick along the approach axis; the scripted power grasp "
+                          f"wraps at most {max_depth * 100:.1f} cm")
+    lo, hi = world_vertices.min(0), world_vertices.max(0)
+    # wrist placement in the object's horizontal cross-section (hand frame: palm at y = 0)
+    palm_half = max(c.radius for c in rig.capsules if c.joint == 0)
+    mcp_x = float(np.mean([rig.joints[j][0] * sign for j in _MCP_JOINTS]))
+    x_c = max(mcp_x - GRASP_BEHIND_MCP, MIN_GRASP_X)
+    near = float((world_vertices @ a).min())  # the near face along a
+    mid_b = float(0.5 * ((world_vertices @ b).min() + (world_vertices @ b).max()))
+    # height: the four fingers' band (hand z is world down) centred on the object's mid-height,
+    # the lowest hand point TABLE_CLEARANCE above the table (which wins for short objects)
+    caps0 = posed_capsules(rig, np.zeros((1, NUM_JOINTS - 1, 3)))[0]
+    radii = _radii(rig)
+    fingers = np.array([c.joint not in FINGER_JOINTS["thumb"] for c in rig.capsules])
+    z_lo = float((caps0[..., 2] + radii[:, None]).max())  # hand z of the lowest world point
+    z_f_hi = float((caps0[fingers][..., 2] - radii[fingers, None]).min())  # the fingers' highest world point
+    z_centre = 0.5 * (z_lo + z_f_hi)
+    wrist_z = max(0.5 * (lo[2] + hi[2]) + z_centre, support_top + z_lo + TABLE_CLEARANCE)
+    wrist_t = place_wrist(a, b, near - (palm_half + PALM_GAP), mid_b - x_c, wrist_z)
+    return wrist_r, wrist_t

@@ -1,0 +1,390 @@
+"""Calibration of the judge (TSR / SCR) against randomised scripted controls.
+
+    python -m photohoi_bench.metrics.calibration --trials 240 --backends mujoco,pybullet --seed 0 \\
+        [--workers 2] [--kinds good,sunk] [--json] [--out FILE.md]
+
+Every trial is a scripted grasp-and-carry (:func:`photohoi_bench.sim.controls
+.scripted_grasp_and_carry`) of one control kind, replayed on every requested backend (the same
+trial on each) and judged by :func:`photohoi_bench.metrics.task.evaluate_task`. The report says,
+per backend and kind, how often the judge gives the verdict the kind must get, and how often
+MuJoCo and PyBullet agree on TSR and SCR.
+
+Trial draws (deterministic for a seed; drawn up front in the parent, so the worker count does not
+change them):
+
+- kind: a balanced, shuffled assignment of :data:`KINDS` (``trials / 6`` each, the remainder
+  spread over the first kinds);
+- object: ``can`` (6.6 cm x 12.2 cm cylinder, 0.37 kg), ``bottle`` (6.5 x 20.5 cm, 0.52 kg) or a box
+  (density 1000 kg/m^3): half of the boxes the 5 x 5 x 10 cm control box, the others with
+  horizontal sides in BOX_SIDE_RANGE_M (4-6.5 cm: the scripted power grasp wraps at most
+  7.5 cm along the approach axis, ``controls.MAX_GRASP_DEPTH``, and the fingers reach around
+  about 7 cm) and height in BOX_HEIGHT_RANGE_M (8-14 cm: the fingers' band needs the object to
+  reach above the table clearance of the lowest capsule), rounded to BOX_DIM_STEP_M;
+- the object's scene pose: position jitter within OBJECT_XY_JITTER_M of the table centre, yaw
+  uniform in [-pi, pi); the target TARGET_XY (+ TARGET_XY_JITTER_M); the control plans from
+  this scene (it is the scene the method sees, so a good control is not made wrong by it);
+- trial conditions: sliding friction in FRICTION_RANGE, mass factor in MASS_FACTOR_RANGE;
+- scene: the goal block ``CONTROL_GOAL_OFFSET`` from the target (task: place the object behind
+  it, as seen from the camera), a block ``obstacle`` away from the path, or, for
+  ``through_obstacle``, on the path's midpoint (the hand then approaches across the path, so
+  that the carried object, not the hand, runs into the block; automatic approach if the object
+  is too thick that way).
+
+Expected verdicts (:data:`EXPECTED`): ``good`` TSR and SCR true; ``offset`` and ``loose`` TSR false
+(never grasped); ``drop_from_height`` TSR false (dropped, not set down); ``sunk`` SCR false
+(hand-object penetration); ``through_obstacle`` SCR false (collision). Only the expected fields
+are compared; a trial whose replay or judging raises counts as wrong.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import sys
+import tempfile
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+logger = logging.getLogger(__name__)
+
+__all__ = ["EXPECTED", "KINDS", "CalibrationReport", "TrialDraw", "TrialOutcome", "draw_trials", "run_calibration",
+           "run_trial"]
+
+KINDS = ("good", "offset", "sunk", "through_obstacle", "drop_from_height", "loose")
+#: expected (TSR, SCR) per kind; None = not judged for that kind
+EXPECTED: dict[str, tuple[bool | None, bool | None]] = {
+    "good": (True, True),
+    "offset": (False, None),
+    "loose": (False, None),
+    "sunk": (None, False),
+    "through_obstacle": (None, False),
+    "drop_from_height": (False, None),
+}
+OBJECTS = ("can", "bottle", "box")
+DEFAULT_BOX_DIMS_M = (0.05, 0.05, 0.10)
+#: share of the box draws that use DEFAULT_BOX_DIMS_M
+DEFAULT_BOX_SHARE = 0.5
+BOX_SIDE_RANGE_M = (0.04, 0.065)
+BOX_HEIGHT_RANGE_M = (0.08, 0.14)
+BOX_DIM_STEP_M = 0.005
+OBJECT_XY_JITTER_M = 0.03
+TARGET_XY = (0.30, 0.0)
+TARGET_XY_JITTER_M = 0.02
+FRICTION_RANGE = (0.8, 1.2)
+MASS_FACTOR_RANGE = (0.8, 1.2)
+#: the obstacle of the non-``through_obstacle`` kinds (away from the path)
+FAR_OBSTACLE_XY = (0.0, 0.25)
+DEFAULT_WORKERS = 2
+
+
+@dataclass(frozen=True)
+class TrialDraw:
+    """One randomised control trial (SI units, radians)."""
+
+    index: int
+    kind: str
+    object_name: str
+    box_dims: tuple[float, float, float] | None
+    object_xy: tuple[float, float]
+    object_yaw: float
+    target_xy: tuple[float, float]
+    friction: float
+    mass_factor: float
+
+
+@dataclass
+class TrialOutcome:
+    """The judge's verdict on one trial for one backend."""
+
+    index: int
+    backend: str
+    kind: str
+    object_name: str
+    tsr: bool | None
+    scr: bool | None
+    failure_category: str | None
+    correct: bool
+    reasons: list[str] = field(default_factory=list)
+    error: str = ""
+    replay_s: float = 0.0
+    judge_s: float = 0.0
+
+
+def _uniform(rng: np.random.Generator, lo_hi: tuple[float, float]) -> float:
+    return float(rng.uniform(*lo_hi))
+
+
+def _box_dims(rng: np.random.Generator) -> tuple[float, float, float]:
+    if rng.random() < DEFAULT_BOX_SHARE:
+        return DEFAULT_BOX_DIMS_M
+
+    def q(v: float) -> float:
+        return round(round(v / BOX_DIM_STEP_M) * BOX_DIM_STEP_M, 4)
+
+    return (q(_uniform(rng, BOX_SIDE_RANGE_M)), q(_uniform(rng, BOX_SIDE_RANGE_M)), q(_uniform(rng, BOX_HEIGHT_RANGE_M)))
+
+
+def draw_trials(n: int, seed: int = 0, kinds: tuple[str, ...] = KINDS) -> list[TrialDraw]:
+    """``n`` trial draws for ``seed`` (see the module docstring)."""
+    unknown = set(kinds) - set(KINDS)
+    if unknown:
+        raise ValueError(f"unknown control kinds {sorted(unknown)}; expected some of {KINDS}")
+    rng = np.random.default_rng(seed)
+    assignment = np.resize(np.array(kinds), n)
+    rng.shuffle(assignment)
+    out = []
+    for i in range(n):
+        name = OBJECTS[int(rng.integers(len(OBJECTS)))]
+        dims = _box_dims(rng) if name == "box" else None
+        oxy = tuple(float(v) for v in rng.uniform(-OBJECT_XY_JITTER_M, OBJECT_XY_JITTER_M, 2))
+        yaw = float(rng.uniform(-np.pi, np.pi))
+        txy = tuple(float(t + d) for t, d in zip(TARGET_XY, rng.uniform(-TARGET_XY_JITTER_M, TARGET_XY_JITTER_M, 2)))
+        out.append(TrialDraw(i, str(assignment[i]), name, dims, oxy, yaw, txy, _uniform(rng, FRICTION_RANGE),
+                             _uniform(rng, MASS_FACTOR_RANGE)))
+    return out
+
+
+def _verdict_correct(kind: str, tsr: bool, scr: bool) -> bool:
+    want_tsr, want_scr = EXPECTED[kind]
+    return (want_tsr is None or tsr == want_tsr) and (want_scr is None or scr == want_scr)
+
+
+def _object_id(draw: TrialDraw, mesh_dir: str) -> str:
+    if draw.object_name != "box":
+        return draw.object_name
+    from photohoi_bench.sim.controls import write_box_mesh
+
+    return "mesh:" + write_box_mesh(mesh_dir, draw.box_dims)
+
+
+def build_control(draw: TrialDraw, mesh_dir: str):
+    """(scene, sequence, conditions) of a trial draw."""
+    from photohoi_bench.core.errors import SchemaError
+    from photohoi_bench.core.types import TrialConditions
+    from photohoi_bench.sim.controls import (
+        CONTROL_TABLE_TOP, control_goal_xy, control_place_task, control_scene, scripted_grasp_and_carry,
+    )
+
+    oid = _object_id(draw, mesh_dir)
+    target = np.array([*draw.target_xy, CONTROL_TABLE_TOP])
+    kw = {}
+    obstacle_xy = FAR_OBSTACLE_XY
+    if draw.kind == "through_obstacle":
+        obstacle_xy = tuple(0.5 * (np.asarray(draw.object_xy) + np.asarray(draw.target_xy)))
+        path = np.asarray(draw.target_xy) - np.asarray(draw.object_xy)
+        path /= np.linalg.norm(path)
+        kw["approach_direction"] = (-path[1], path[0], 0.0)  # across the path
+    scene = control_scene(oid, obstacle_xy=obstacle_xy, goal_xy=control_goal_xy(target), object_xy=draw.object_xy,
+                          object_yaw=draw.object_yaw, scene_id=f"calibration-{draw.index}")
+    args = dict(variant=draw.kind, obstacle_id="obstacle", task=control_place_task())
+    try:
+        seq = scripted_grasp_and_carry(scene, "obj", target, **args, **kw)
+    except SchemaError:
+        if not kw:
+            raise
+        seq = scripted_grasp_and_carry(scene, "obj", target, **args)  # too thick across the path
+    return scene, seq, TrialConditions(friction=draw.friction, mass_factor=draw.mass_factor)
+
+
+def run_trial(draw: TrialDraw, backends: tuple[str, ...], mesh_dir: str) -> list[TrialOutcome]:
+    """Replay one trial on every backend and judge it."""
+    from photohoi_bench.metrics.geometric import prepare_scene_object
+    from photohoi_bench.metrics.task import SceneGeometry, evaluate_task
+    from photohoi_bench.sim import replay
+
+    out = []
+    try:
+        scene, seq, cond = build_control(draw, mesh_dir)
+        geo = SceneGeometry(scene)
+        measure_obj = prepare_scene_object(scene.object("obj"))
+        problems = None
+    except Exception as exc:  # a draw the control cannot script: every backend is wrong on it
+        logger.warning("trial %d: control not built: %s", draw.index, exc)
+        return [TrialOutcome(draw.index, b, draw.kind, draw.object_name, None, None, None, False,
+                             error=f"{type(exc).__name__}: {exc}") for b in backends]
+    for backend in backends:
+        t0 = time.perf_counter()
+        try:
+            res = replay(scene, seq, backend=backend, conditions=cond)
+            t1 = time.perf_counter()
+            if problems is None:
+                from photohoi_bench.recover.scene_files import check_physical_consistency
+
+                problems = check_physical_consistency(scene)
+            ev = evaluate_task(scene, seq, res, geometry=geo, scene_problems=problems, measure_object=measure_obj)
+            t2 = time.perf_counter()
+            out.append(TrialOutcome(draw.index, backend, draw.kind, draw.object_name, ev.tsr, ev.scr, ev.failure_category,
+                                    _verdict_correct(draw.kind, ev.tsr, ev.scr), ev.reasons, "", t1 - t0, t2 - t1))
+        except Exception as exc:
+            logger.warning("trial %d (%s): %s", draw.index, backend, exc)
+            out.append(TrialOutcome(draw.index, backend, draw.kind, draw.object_name, None, None, None, False,
+                                    error=f"{type(exc).__name__}: {exc}"))
+    return out
+
+
+def _worker(payload) -> list[TrialOutcome]:
+    draw, backends, mesh_dir = payload
+    return run_trial(draw, backends, mesh_dir)
+
+
+@dataclass
+class CalibrationReport:
+    """Per-trial outcomes and the summary tables."""
+
+    seed: int
+    backends: tuple[str, ...]
+    draws: list[TrialDraw]
+    outcomes: list[TrialOutcome]
+    wall_s: float
+
+    def per_kind(self) -> dict[str, dict[str, dict]]:
+        """{backend: {kind: {correct, total, tsr_true, scr_true, errors, categories}}}."""
+        table: dict[str, dict[str, dict]] = {}
+        for b in self.backends:
+            table[b] = {}
+            for k in KINDS:
+                rows = [o for o in self.outcomes if o.backend == b and o.kind == k]
+                if not rows:
+                    continue
+                cats: dict[str, int] = {}
+                for o in rows:
+                    key = o.failure_category or ("error" if o.error else "success")
+                    cats[key] = cats.get(key, 0) + 1
+                table[b][k] = {"correct": sum(o.correct for o in rows), "total": len(rows),
+                               "tsr_true": sum(bool(o.tsr) for o in rows), "scr_true": sum(bool(o.scr) for o in rows),
+                               "errors": sum(bool(o.error) for o in rows), "categories": cats}
+        return table
+
+    def agreement(self, a: str = "mujoco", b: str = "pybullet") -> dict[str, dict] | None:
+        """TSR / SCR agreement of backends ``a`` and ``b`` on the trials both judged, overall and per kind."""
+        if a not in self.backends or b not in self.backends:
+            return None
+        by = {(o.index, o.backend): o for o in self.outcomes}
+        pairs = [(by[(d.index, a)], by[(d.index, b)]) for d in self.draws
+                 if not by[(d.index, a)].error and not by[(d.index, b)].error]
+
+        def agree(ps):
+            return {"n": len(ps), "tsr": sum(x.tsr == y.tsr for x, y in ps), "scr": sum(x.scr == y.scr for x, y in ps),
+                    "both": sum(x.tsr == y.tsr and x.scr == y.scr for x, y in ps)}
+
+        out = {"all": agree(pairs)}
+        for k in KINDS:
+            ps = [p for p in pairs if p[0].kind == k]
+            if ps:
+                out[k] = agree(ps)
+        return out
+
+    def to_dict(self) -> dict:
+        return {"seed": self.seed, "backends": list(self.backends), "trials": len(self.draws), "wall_s": self.wall_s,
+                "per_kind": self.per_kind(), "agreement": self.agreement(),
+                "draws": [asdict(d) for d in self.draws], "outcomes": [asdict(o) for o in self.outcomes]}
+
+    def markdown(self) -> str:
+        def pct(n: int, d: int) -> str:
+            return f"{100.0 * n / d:.0f}%" if d else "-"
+
+        exp = {k: " & ".join(f"{m} {'true' if v else 'false'}" for m, v in zip(("TSR", "SCR"), EXPECTED[k]) if v is not None)
+               for k in KINDS}
+        lines = [f"Judge calibration: {len(self.draws)} randomised control trials, seed {self.seed}, "
+                 f"backends {', '.join(self.backends)} ({self.wall_s:.0f} s wall).", "",
+                 "| backend | kind | expected | correct / total | TSR true | SCR true | failure categories |",
+                 "|---|---|---|---|---|---|---|"]
+        for b, kinds in self.per_kind().items():
+            tot_c = tot_n = 0
+            for k, r in kinds.items():
+                cats = ", ".join(f"{c} {n}" for c, n in sorted(r["categories"].items(), key=lambda x: -x[1]))
+                lines.append(f"| {b} | {k} | {exp[k]} | {r['correct']} / {r['total']} ({pct(r['correct'], r['total'])}) | "
+                             f"{r['tsr_true']} | {r['scr_true']} | {cats} |")
+                tot_c += r["correct"]
+                tot_n += r["total"]
+            lines.append(f"| {b} | **all** | | **{tot_c} / {tot_n} ({pct(tot_c, tot_n)})** | | | |")
+        agr = self.agreement()
+        if agr is not None:
+            lines += ["", "MuJoCo-PyBullet agreement (same trials):", "",
+                      "| kind | trials | TSR agree | SCR agree | both agree |", "|---|---|---|---|---|"]
+            for k, r in agr.items():
+                lines.append(f"| {k} | {r['n']} | {r['tsr']} ({pct(r['tsr'], r['n'])}) | {r['scr']} ({pct(r['scr'], r['n'])}) | "
+                             f"{r['both']} ({pct(r['both'], r['n'])}) |")
+        errs = [o for o in self.outcomes if o.error]
+        if errs:
+            lines += ["", f"{len(errs)} trial runs raised: " + "; ".join(f"#{o.index} {o.backend}: {o.error}" for o in errs[:5])]
+        return "\n".join(lines) + "\n"
+
+
+#: log progress every this many trials
+PROGRESS_EVERY = 20
+
+
+def _progress(done: int, total: int, t0: float) -> None:
+    if done % PROGRESS_EVERY == 0 or done == total:
+        logger.info("calibration: %d / %d trials, %.0f s", done, total, time.perf_counter() - t0)
+
+
+def run_calibration(trials: int = 240, backends=("mujoco", "pybullet"), seed: int = 0, *, workers: int = DEFAULT_WORKERS,
+                    kinds: tuple[str, ...] = KINDS, mesh_dir: str | None = None) -> CalibrationReport:
+    """Run ``trials`` randomised control trials on every backend (see the module docstring).
+
+    ``workers`` processes share the trials (1 = in this process); the draws and so the report do
+    not depend on it. ``mesh_dir`` receives the box meshes (default: a temporary directory).
+    """
+    backends = tuple(backends)
+    if trials < 1:
+        raise ValueError(f"trials must be >= 1, got {trials}")
+    draws = draw_trials(trials, seed, tuple(kinds))
+    tmp = None
+    if mesh_dir is None:
+        tmp = tempfile.TemporaryDirectory(prefix="photohoi_calibration_")
+        mesh_dir = tmp.name
+    t0 = time.perf_counter()
+    payloads = [(d, backends, mesh_dir) for d in draws]
+    try:
+        if workers <= 1:
+            results = []
+            for p in payloads:
+                results.append(_worker(p))
+                _progress(len(results), len(payloads), t0)
+        else:
+            import multiprocessing as mp
+
+            ctx = mp.get_context("spawn")
+            with ctx.Pool(workers) as pool:
+                results = []
+                for r in pool.imap(_worker, payloads, chunksize=1):
+                    results.append(r)
+                    _progress(len(results), len(payloads), t0)
+    finally:
+        if tmp is not None:
+            tmp.cleanup()
+    outcomes = sorted((o for r in results for o in r), key=lambda o: (o.index, backends.index(o.backend)))
+    return CalibrationReport(seed, backends, draws, outcomes, time.perf_counter() - t0)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--trials", type=int, default=240)
+    ap.add_argument("--backends", default="mujoco,pybullet", help="comma-separated backend names")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--workers", type=int, default=DEFAULT_WORKERS)
+    ap.add_argument("--kinds", default=",".join(KINDS), help="comma-separated control kinds")
+    ap.add_argument("--json", action="store_true", help="print the full report (every trial) as JSON")
+    ap.add_argument("--out", help="also write the markdown table to this file")
+    args = ap.parse_args(argv)
+    logging.basicConfig(level=logging.WARNING)
+    logger.setLevel(logging.INFO)
+    report = run_calibration(args.trials, tuple(b for b in args.backends.split(",") if b), args.seed,
+                             workers=args.workers, kinds=tuple(k for k in args.kinds.split(",") if k))
+    md = report.markdown()
+    if args.out:
+        os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+        with open(args.out, "w") as fh:
+            fh.write(md)
+    sys.stdout.write(json.dumps(report.to_dict(), indent=1) + "\n" if args.json else md)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
