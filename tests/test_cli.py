@@ -68,19 +68,15 @@ def test_show_scene_writes_image_and_recording(capsys, tmp_path):
     assert Path(doc["rerun"]).stat().st_size > 10_000
 
 
-def test_demo_on_two_scenes(monkeypatch, tmp_path, capsys):
-    scenes = tmp_path / "scenes"
-    scenes.mkdir()
-    for path in list(scene_paths().values())[:2]:
-        shutil.copy(path, scenes / path.name)
-    monkeypatch.setenv("PHOTOHOI_SCENES_DIR", str(scenes))
+def test_demo_runs_a_short_protocol_and_writes_report_and_recordings(tmp_path, capsys):
     out = tmp_path / "demo"
-    assert main(["demo", "--out", str(out)]) == 0
-    summary = json.loads((out / "scenes.json").read_text())
-    assert summary["scenes"] == 2 and summary["valid"] == 2
-    assert len(list((out / "previews").glob("*.png"))) == 2
-    assert len(list((out / "recordings").glob("*.rrd"))) == 2
-    assert "2/2 scenes valid" in (out / "report.md").read_text()
+    assert main(["demo", "--out", str(out), "--objects", "can", "--trials-per-object", "1", "--workers", "0"]) == 0
+    summary = json.loads((out / "demo.json").read_text())
+    assert summary["scenes_valid"] == 30 and summary["trials"] == len(summary["methods"]) >= 1
+    assert len(list((out / "scenes").glob("*.png"))) == 30
+    assert len(summary["recordings"]) == summary["trials"] and all(Path(p).stat().st_size > 10_000 for p in summary["recordings"])
+    report = Path(summary["report"]).read_text()
+    assert all(m in report for m in summary["methods"]) and "TSR" in report
 
 
 def test_hand_info_json(capsys):

@@ -89,6 +89,12 @@ def cmd_ls(args) -> int:
         items = _ls_scenes()
         rows = [[i["id"], str(len(i["objects"])), str(i["instructions"]), ",".join(i["relations"])] for i in items]
         header = ["id", "objects", "instructions", "relations"]
+    elif args.what == "runs":
+        from photohoi_bench.protocol.commands import ls_runs_command
+
+        items = ls_runs_command(args.db)["items"]
+        rows = [[i["run_id"], i["protocol"], ",".join(i["methods"]) if isinstance(i["methods"], list) else str(i["methods"]), f"{i['stored']}/{i['expected']}", str(i["status"])] for i in items]
+        header = ["run", "protocol", "methods", "trials", "status"]
     elif args.what == "methods":
         from photohoi_bench.methods.registry import METHODS
 
@@ -103,7 +109,7 @@ def cmd_ls(args) -> int:
     if args.json:
         _emit_json({"kind": args.what, "count": len(items), "items": items})
     elif not items:
-        sys.stdout.write(f"no {args.what} registered yet\n")
+        sys.stdout.write(f"no {args.what} yet\n")
     else:
         sys.stdout.write(_table(rows, header) + "\n")
     return 0
@@ -240,39 +246,68 @@ def cmd_show_scene(args) -> int:
     return 0
 
 
-def cmd_demo(args) -> int:
-    """The main job (for now): validate every scene and write a preview and a recording of each."""
+def _validate_and_preview_scenes(out: Path) -> dict:
+    """Validate every scene file; write a preview PNG and a rerun recording of each valid one."""
     from tqdm import tqdm
 
     from photohoi_bench.recover.scene_files import load_scene_file, scene_paths, validate_scene_file
     from photohoi_bench.viz.preview import render_scene_preview, write_scene_preview
     from photohoi_bench.viz.rerun_log import write_scene_recording
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    start = time.perf_counter()
-    rows, failures = [], 0
+    rows = []
     for sid, path in tqdm(scene_paths().items(), desc="scenes", unit="scene", file=sys.stderr):
         report = validate_scene_file(path)
         row = {"scene_id": sid, "ok": report.ok, "errors": list(report.errors)}
         if report.ok:
             scene = load_scene_file(path)
             image = render_scene_preview(scene)
-            row["preview"] = str(write_scene_preview(scene, out / "previews" / f"{sid}.png").relative_to(out))
-            row["recording"] = str(write_scene_recording(scene, out / "recordings" / f"{sid}.rrd", image).relative_to(out))
+            row["preview"] = str(write_scene_preview(scene, out / "scenes" / f"{sid}.png").relative_to(out))
+            row["recording"] = str(write_scene_recording(scene, out / "scenes" / f"{sid}.rrd", image).relative_to(out))
             row["objects"] = len(scene.objects)
             row["instructions"] = len(scene.instructions)
-        else:
-            failures += 1
         rows.append(row)
-    summary = {"version": __version__, "scenes": len(rows), "valid": len(rows) - failures, "seconds": round(time.perf_counter() - start, 1), "items": rows}
-    (out / "scenes.json").write_text(json.dumps(summary, indent=2) + "\n")
-    lines = ["# photohoi-bench demo: scene validation", "", f"{summary['valid']}/{summary['scenes']} scenes valid.", "", "| scene | ok | objects | instructions | preview |", "|---|---|---|---|---|"]
-    for r in rows:
-        lines.append(f"| {r['scene_id']} | {'yes' if r['ok'] else 'NO'} | {r.get('objects', '')} | {r.get('instructions', '')} | {r.get('preview', '; '.join(r['errors']))} |")
-    (out / "report.md").write_text("\n".join(lines) + "\n")
-    sys.stdout.write(f"{summary['valid']}/{summary['scenes']} scenes valid; report {out / 'report.md'}; previews in {out / 'previews'}; recordings in {out / 'recordings'}\n")
-    return 0 if failures == 0 else 1
+    return {"scenes": len(rows), "valid": sum(r["ok"] for r in rows), "items": rows}
+
+
+def cmd_demo(args) -> int:
+    """The main job: validate the scenes (with previews), then a short run of the protocol for every
+    registered method (recorded to rerun), then its report."""
+    from photohoi_bench.methods.registry import METHODS
+    from photohoi_bench.protocol.commands import load_run
+    from photohoi_bench.protocol.runner import run
+    from photohoi_bench.report.commands import report_command
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    scenes = _validate_and_preview_scenes(out)
+    (out / "scenes.json").write_text(json.dumps(scenes, indent=2) + "\n")
+    if scenes["valid"] != scenes["scenes"]:
+        bad = [r for r in scenes["items"] if not r["ok"]]
+        sys.stderr.write(f"error: {len(bad)} scene file(s) invalid; see {out / 'scenes.json'}\n")
+        return 1
+    db = out / "results.sqlite"
+    run_id = run(
+        args.protocol, METHODS.names(), trials_per_object=args.trials_per_object, workers=args.workers,
+        objects=[o for o in args.objects.split(",") if o] if args.objects else None,
+        record="all", db=db, out_dir=out / "runs", recorder=_trial_recorder(), resume=None, run_id=None,
+    )
+    df, meta = load_run(run_id, db)
+    paths = report_command(df, meta, out / "report")
+    summary = {
+        "version": __version__, "run_id": run_id, "db": str(db), "methods": METHODS.names(), "trials": int(len(df)),
+        "report": str(paths["markdown"]), "html": str(paths["html"]), "scenes_valid": scenes["valid"],
+        "recordings": sorted(str(p) for p in (out / "runs").rglob("*.rrd")),
+        "seconds": round(time.perf_counter() - start, 1),
+    }
+    (out / "demo.json").write_text(json.dumps(summary, indent=2) + "\n")
+    sys.stdout.write(
+        f"{scenes['valid']}/{scenes['scenes']} scenes valid (previews in {out / 'scenes'}); "
+        f"{len(df)} protocol trials of {', '.join(summary['methods'])} in run {run_id}\n"
+        f"report: {paths['markdown']} (HTML {paths['html']}); {len(summary['recordings'])} rerun recordings under {out / 'runs'}\n"
+        f"inspect: photohoi-bench inspect {run_id} --db {db}\n"
+    )
+    return 0
 
 
 # --- plan --------------------------------------------------------------------------------------
@@ -583,6 +618,89 @@ def cmd_data_stats(args) -> int:
     return 0
 
 
+# --- protocol, results, reports, inspection -----------------------------------------------------
+def _trial_recorder():
+    from photohoi_bench.viz.trial_log import write_trial_recording
+
+    return write_trial_recording
+
+
+def cmd_run(args) -> int:
+    from photohoi_bench.protocol.commands import run_command
+
+    if args.methods is None and args.resume is None:
+        from photohoi_bench.methods.registry import METHODS
+
+        args.methods = ",".join(METHODS.names())
+    doc = run_command(args, recorder=None if args.record == "none" else _trial_recorder())
+    if args.json:
+        _emit_json(doc)
+    else:
+        sys.stdout.write(f"run {doc['run_id']}: {doc['stored']}/{doc['expected']} trials stored ({doc['status']})\n")
+        for method, m in doc["summary"].items():
+            sys.stdout.write(f"  {method}: TSR {m['tsr_percent']:.1f}%  SCR {m['scr_percent']:.1f}%  ({m['trials']} trials)\n")
+        sys.stdout.write(f"report: photohoi-bench report {doc['run_id']} --db {doc['db']}\n")
+    return 0 if doc["stored"] == doc["expected"] else 1
+
+
+def cmd_trial(args) -> int:
+    from photohoi_bench.protocol.commands import trial_command
+
+    doc = trial_command(args.run, args.trial_id, method=args.method, db=args.db, out_dir=args.out, recorder=_trial_recorder() if args.out else None)
+    if args.json:
+        _emit_json(doc)
+    else:
+        r = doc["result"]
+        sys.stdout.write(f"{doc['method']} {doc['trial_id']}: TSR {r['tsr']} SCR {r['scr']} {r.get('failure_category') or ''} {r.get('failure_message') or ''}\n")
+        if doc["identical"] is not None:
+            sys.stdout.write("identical to the stored result\n" if doc["identical"] else f"differs from the stored result in {doc['differences']}\n")
+    return 0
+
+
+def cmd_results(args) -> int:
+    from photohoi_bench.protocol.commands import load_run
+    from photohoi_bench.report.commands import results_json, results_markdown
+
+    df, meta = load_run(args.run, args.db)
+    if args.json:
+        _emit_json(results_json(df, meta))
+    else:
+        sys.stdout.write(results_markdown(df, meta) + "\n")
+    return 0
+
+
+def cmd_report(args) -> int:
+    from photohoi_bench.protocol.commands import load_run
+    from photohoi_bench.report.commands import report_command
+
+    df, meta = load_run(args.run, args.db)
+    out = Path(args.out) if args.out else Path(meta["config"].get("run_dir", "out/runs")) / "report"
+    paths = report_command(df, meta, out)
+    doc = {k: [str(p) for p in v] if isinstance(v, list) else str(v) for k, v in paths.items()}
+    if args.json:
+        _emit_json(doc)
+    else:
+        sys.stdout.write(f"report: {doc['markdown']} (HTML {doc['html']})\n")
+    return 0
+
+
+def cmd_inspect(args) -> int:
+    from photohoi_bench.protocol.commands import load_run
+    from photohoi_bench.viz.inspect import inspect_trials
+
+    df, meta = load_run(args.run, args.db)
+    session = inspect_trials(df, meta["config"].get("run_dir"), method=args.method, object_id=args.object_id,
+                             failures=args.failures, trial_id=args.trial_id, web=args.web)
+    if session.url:
+        sys.stdout.write(f"rerun web viewer: {session.url}  (Ctrl-C to stop)\n")
+        sys.stdout.flush()
+    try:
+        session.wait()
+    except KeyboardInterrupt:
+        session.stop()
+    return 0
+
+
 # --- parser --------------------------------------------------------------------------------------
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="photohoi-bench", description=__doc__.split("\n")[0])
@@ -590,12 +708,17 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-v", "--verbose", action="count", default=0, help="more logging on stderr (-v info, -vv debug)")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("demo", help="the main job: validate all scenes, write previews and rerun recordings")
+    p = sub.add_parser("demo", help="the main job: validate the scenes, a short protocol run of every method, its report and recordings")
     p.add_argument("--out", default="out/demo", help="output folder (default: out/demo)")
+    p.add_argument("--protocol", default="real-photo-v1")
+    p.add_argument("--trials-per-object", type=int, default=1, help="trials per object (default 1: 20 trials per method)")
+    p.add_argument("--objects", default=None, help="comma-separated subset of the protocol's objects (default: all 20)")
+    p.add_argument("--workers", type=int, default=2)
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("ls", help="list registered objects, scenes, methods or metrics")
-    p.add_argument("what", choices=["objects", "scenes", "methods", "metrics"])
+    p.add_argument("what", choices=["objects", "scenes", "methods", "metrics", "runs"])
+    p.add_argument("--db", default="out/runs/results.sqlite", help="results store (ls runs)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_ls)
 
@@ -641,6 +764,36 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("dir")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_data_stats)
+
+    from photohoi_bench.protocol import commands as protocol_commands
+    from photohoi_bench.protocol.store import DEFAULT_DB_PATH
+
+    p = sub.add_parser("run", help="run a protocol (or resume a run) and store every trial")
+    protocol_commands.add_run_arguments(p)
+    p.set_defaults(func=cmd_run)
+    p = sub.add_parser("trial", help="re-run one trial of a run alone")
+    protocol_commands.add_trial_arguments(p)
+    p.set_defaults(func=cmd_trial)
+    p = sub.add_parser("results", help="a run's aggregate figures (with 95% bootstrap CIs)")
+    protocol_commands.add_results_arguments(p)
+    p.set_defaults(func=cmd_results)
+    p = sub.add_parser("report", help="write a run's report (Markdown, HTML, LaTeX, plots, Parquet)")
+    p.add_argument("run", metavar="RUN")
+    p.add_argument("--db", default=DEFAULT_DB_PATH)
+    p.add_argument("--out", default=None, help="report folder (default: <run dir>/report)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_report)
+    p = sub.add_parser("inspect", help="open the rerun viewer on recorded trials (web viewer on 127.0.0.1 without a display)")
+    p.add_argument("run", metavar="RUN")
+    p.add_argument("--db", default=DEFAULT_DB_PATH)
+    p.add_argument("--method", action="append")
+    p.add_argument("--object", dest="object_id", action="append")
+    p.add_argument("--failures", action="store_true")
+    p.add_argument("--trial", dest="trial_id", action="append")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--web", dest="web", action="store_true", default=None)
+    g.add_argument("--native", dest="web", action="store_false")
+    p.set_defaults(func=cmd_inspect)
 
     show = sub.add_parser("show", help="render or record something").add_subparsers(dest="show_command", required=True)
     p = show.add_parser("scene", help="write a preview image and/or a rerun recording of a scene")

@@ -1,7 +1,12 @@
 """The registry of methods under test (PhotoHOI, its ablations, baseline re-implementations).
 
-Entries are lazy ``"module:attr"`` strings so that listing methods imports no model code.
-Later issues register ``photohoi-v1`` and the ablations here; ``baselines/`` registers its own.
+Entries are lazy ``"module:attr"`` strings (a :class:`~photohoi_bench.methods.contract.Method`
+subclass) so that listing methods imports no model code. Later issues register ``photohoi-v1``
+and the ablations here; ``baselines/`` registers its own.
+
+- ``heuristic-grasp-v1``: the harness's reference (planner trajectory + geometric power grasp).
+  It is not a published method; it exists so that the protocol runs end to end and its numbers
+  calibrate what "a simple, physically sensible grasp" scores.
 """
 
 from __future__ import annotations
@@ -9,3 +14,10 @@ from __future__ import annotations
 from photohoi_bench.core.registry import Registry
 
 METHODS: Registry = Registry("method")
+METHODS.register(
+    "heuristic-grasp-v1",
+    "photohoi_bench.methods.heuristic:HeuristicGraspMethod",
+    kind="reference",
+    published=False,
+    description="harness reference, not a published method: planner trajectory + geometric side power grasp",
+)

@@ -1,0 +1,188 @@
+"""The logic of the protocol commands (the CLI owns the terminal; these return data and log).
+
+- ``photohoi-bench run --protocol real-photo-v1 --methods A,B [--trials-per-object N]
+  [--objects O1,O2] [--workers K] [--executor local|ray] [--address HOST:PORT]
+  [--record failures|all|none] [--resume RUN] [--db PATH] [--out DIR] [--run-id ID]
+  [--timeout S] [--no-progress] [--json]`` -> :func:`run_command`
+- ``photohoi-bench trial RUN TRIAL_ID [--method M] [--db PATH] [--out DIR] [--json]``
+  -> :func:`trial_command` (re-run one trial alone and compare with the stored result)
+- ``photohoi-bench results RUN [--db PATH] [--json]`` -> :func:`results_command`
+- ``photohoi-bench ls runs [--db PATH] [--json]`` -> :func:`ls_runs_command`
+
+:func:`add_run_arguments` / :func:`add_trial_arguments` / :func:`add_results_arguments` add the
+flags to an argparse (sub)parser. The ``recorder`` (rerun ``.rrd`` per recorded trial) is the
+CLI's to pass (``viz.trial_log.write_trial_recording``; protocol/ never imports viz/).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import os
+from collections.abc import Callable
+from pathlib import Path
+
+from photohoi_bench.protocol.store import DEFAULT_DB_PATH, ResultsStore
+
+logger = logging.getLogger(__name__)
+
+__all__ = [
+    "add_results_arguments", "add_run_arguments", "add_trial_arguments", "load_run", "ls_runs_command",
+    "results_command", "results_summary", "run_command", "trial_command",
+]
+
+#: result fields compared when a trial is re-run alone (everything but the wall time)
+COMPARED_FIELDS = ("tsr", "scr", "failure_category", "failure_message", "metrics", "events")
+
+
+def _csv(text: str | None) -> list[str] | None:
+    if text is None:
+        return None
+    return [t.strip() for t in text.split(",") if t.strip()]
+
+
+def add_run_arguments(p: argparse.ArgumentParser) -> None:
+    from photohoi_bench.protocol.executors import EXECUTORS
+    from photohoi_bench.protocol.runner import DEFAULT_OUT_DIR, DEFAULT_WORKERS
+    from photohoi_bench.protocol.trial import DEFAULT_TRIAL_TIMEOUT_S
+    from photohoi_bench.protocol.worker import RECORD_MODES
+
+    p.add_argument("--protocol", default=None, help="protocol id (default real-photo-v1; on --resume: the run's)")
+    p.add_argument("--methods", default=None, help="comma-separated method ids (photohoi-bench ls methods)")
+    p.add_argument("--trials-per-object", type=int, default=None, help="trials per object (default: the protocol's 100)")
+    p.add_argument("--objects", default=None, help="comma-separated subset of the protocol's objects")
+    p.add_argument("--workers", type=int, default=DEFAULT_WORKERS, help="local worker processes (0: in-process)")
+    p.add_argument("--executor", choices=EXECUTORS, default="local")
+    p.add_argument("--address", default=None, help="Ray cluster address (--executor ray; default: a local cluster)")
+    p.add_argument("--record", choices=RECORD_MODES, default="failures", help="which trials save artefacts/recordings")
+    p.add_argument("--resume", default=None, metavar="RUN", help="resume run RUN: run only its missing trials")
+    p.add_argument("--db", default=DEFAULT_DB_PATH, help=f"results store (default {DEFAULT_DB_PATH})")
+    p.add_argument("--out", default=DEFAULT_OUT_DIR, help=f"runs folder for artefacts (default {DEFAULT_OUT_DIR})")
+    p.add_argument("--run-id", default=None, help="id of a new run (default: <protocol>-<UTC time>-<hex>)")
+    p.add_argument("--timeout", type=float, default=DEFAULT_TRIAL_TIMEOUT_S, help="per-trial timeout, s")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--json", action="store_true", help="print the run summary as JSON")
+
+
+def add_trial_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("run", metavar="RUN")
+    p.add_argument("trial_id", metavar="TRIAL_ID", help="e.g. real-photo-v1/mug/007")
+    p.add_argument("--method", default=None, help="method (default: the run's first)")
+    p.add_argument("--db", default=DEFAULT_DB_PATH)
+    p.add_argument("--out", default=None, help="save the re-run's artefacts (and recording) under this folder")
+    p.add_argument("--json", action="store_true")
+
+
+def add_results_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("run", metavar="RUN")
+    p.add_argument("--db", default=DEFAULT_DB_PATH)
+    p.add_argument("--json", action="store_true")
+
+
+def run_command(args: argparse.Namespace, recorder: Callable | None = None) -> dict:
+    """``run``: returns ``{"run_id", "db", "run_dir", "stored", "expected", "summary"}``."""
+    from photohoi_bench.protocol.runner import run
+
+    rid = run(args.protocol, _csv(args.methods), trials_per_object=args.trials_per_object, objects=_csv(args.objects),
+              workers=args.workers, executor=args.executor, address=args.address, record=args.record,
+              resume=args.resume, db=args.db, out_dir=args.out, recorder=recorder, timeout_s=args.timeout,
+              run_id=args.run_id, progress=not args.no_progress)
+    with ResultsStore(args.db) as store:
+        meta = store.run(rid)
+        df = store.to_dataframe(rid)
+    expected = len(meta["methods"]) * len(meta["objects"]) * int(meta["trials_per_object"])
+    return {"run_id": rid, "db": str(args.db), "run_dir": meta["config"].get("run_dir"), "stored": int(len(df)),
+            "expected": expected, "status": meta["status"], "summary": results_summary(df)}
+
+
+def load_run(run_id: str, db: str | os.PathLike = DEFAULT_DB_PATH):
+    """(DataFrame, run metadata dict) of a stored run (for ``report``/``inspect``)."""
+    with ResultsStore(db) as store:
+        return store.to_dataframe(run_id), store.run(run_id)
+
+
+def _mean(values) -> float | None:
+    vals = [float(v) for v in values if v is not None and not (isinstance(v, float) and math.isnan(v))]
+    return sum(vals) / len(vals) if vals else None
+
+
+def results_summary(df) -> dict:
+    """Per method: trials, TSR/SCR/success %, mean of each metric (NaN ignored), failure counts."""
+    from photohoi_bench.protocol.store import METRIC_COLUMNS
+
+    out: dict = {}
+    for method, g in df.groupby("method", sort=True):
+        n = len(g)
+        cats = g["failure_category"].dropna().value_counts()
+        out[method] = {
+            "trials": int(n),
+            "tsr_percent": 100.0 * float(g["tsr"].mean()) if n else None,
+            "scr_percent": 100.0 * float(g["scr"].mean()) if n else None,
+            "success_percent": 100.0 * float((g["tsr"] & g["scr"]).mean()) if n else None,
+            "metrics_mean": {c: _mean(g[c].tolist()) for c in METRIC_COLUMNS},
+            "failure_categories": {str(k): int(v) for k, v in sorted(cats.items())},
+            "duration_s_mean": _mean(g["duration_s"].tolist()),
+        }
+    return out
+
+
+def results_command(run_id: str, db: str | os.PathLike = DEFAULT_DB_PATH) -> dict:
+    """``results RUN --json``: ``{"run": {run metadata}, "methods": results_summary(...)}``.
+    (The report package's ``results_json(df, meta)`` gives the report's figures from :func:`load_run`.)"""
+    df, meta = load_run(run_id, db)
+    expected = len(meta["methods"]) * len(meta["objects"]) * int(meta["trials_per_object"])
+    return {"run": {**meta, "stored": int(len(df)), "expected": expected}, "methods": results_summary(df)}
+
+
+def ls_runs_command(db: str | os.PathLike = DEFAULT_DB_PATH) -> dict:
+    """``ls runs``: ``{"kind": "runs", "count", "items": [{run_id, protocol, methods, status, stored,
+    expected, created_at, finished_at, git_commit}]}``."""
+    if not Path(db).exists():
+        return {"kind": "runs", "count": 0, "items": []}
+    keys = ("run_id", "protocol", "methods", "trials_per_object", "status", "stored", "expected", "created_at",
+            "finished_at", "git_commit")
+    with ResultsStore(db) as store:
+        items = [{k: r[k] for k in keys} for r in store.runs()]
+    return {"kind": "runs", "count": len(items), "items": items}
+
+
+def _comparable(result_dict: dict) -> dict:
+    return {k: result_dict.get(k) for k in COMPARED_FIELDS}
+
+
+def trial_command(run_id: str, trial_id: str, *, method: str | None = None, db: str | os.PathLike = DEFAULT_DB_PATH,
+                  out_dir: str | os.PathLike | None = None, recorder: Callable | None = None) -> dict:
+    """``trial RUN TRIAL_ID``: re-run one trial of a run alone (in this process) and compare it
+    with the stored result. Returns ``{"run_id", "trial_id", "method", "spec", "result",
+    "stored" (or None), "identical" (None if not stored), "differences": [field, ...],
+    "recording_path"}``."""
+    import json
+
+    from photohoi_bench.protocol.spec import get_protocol
+    from photohoi_bench.protocol.trial import execute_trial
+    from photohoi_bench.protocol.worker import save_artifacts
+
+    with ResultsStore(db) as store:
+        meta = store.run(run_id)
+        method = method or meta["methods"][0]
+        if method not in meta["methods"]:
+            from photohoi_bench.core.errors import SchemaError
+
+            raise SchemaError(f"--method {method!r}: run {run_id} has methods {meta['methods']}")
+        row = store.result(run_id, method, trial_id)
+    spec = get_protocol(meta["protocol"]).spec_for(trial_id, method)
+    outcome = execute_trial(spec, method, timeout_s=meta["config"].get("timeout_s"))
+    rerun = outcome.result.to_dict()
+    stored = json.loads(row["result_json"]) if row else None
+    diffs = []
+    if stored is not None:
+        a, b = _comparable(json.loads(json.dumps(rerun, allow_nan=True))), _comparable(stored)
+        diffs = [k for k in COMPARED_FIELDS if json.dumps(a[k], sort_keys=True) != json.dumps(b[k], sort_keys=True)]
+    path = None
+    if out_dir is not None:
+        run_dir = Path(out_dir)
+        path = str(run_dir / save_artifacts(outcome, run_dir, run_id, recorder))
+    return {"run_id": run_id, "trial_id": trial_id, "method": method, "spec": spec.to_dict(), "result": rerun,
+            "stored": stored, "identical": None if stored is None else not diffs, "differences": diffs,
+            "recording_path": path}

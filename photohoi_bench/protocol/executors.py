@@ -1,0 +1,196 @@
+"""Executors: where trials run. Each maps a worker function over payloads and yields the
+results as they complete (any order; the store and the DataFrame sort them).
+
+- ``inline`` (``workers=0``): in the calling process, one after the other (debugging, tests).
+- ``local``: a process pool of K workers (``spawn`` start method: no state inherited from the
+  parent, so a trial's result cannot depend on what ran before it in the parent; each worker
+  pins torch and the BLAS libraries to one thread, which keeps results independent of the
+  machine's core count and gives K-fold throughput).
+- ``ray``: every trial a Ray task on an existing cluster (``address``, e.g. ``10.0.0.5:6379`` or
+  ``ray://head:10001``) or on a local one started on the fly (``address=None``); Ray is imported
+  only here, and a missing Ray raises an error naming the ``ray`` extra.
+
+This module imports nothing heavy at import time (spawned workers import it first).
+"""
+
+from __future__ import annotations
+
+import abc
+import logging
+import os
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any
+
+from photohoi_bench.core.errors import OptionalDependencyError, SchemaError
+
+logger = logging.getLogger(__name__)
+
+__all__ = ["EXECUTORS", "Executor", "InlineExecutor", "LocalExecutor", "RayExecutor", "make_executor"]
+
+EXECUTORS = ("local", "ray")
+#: environment of every worker: one thread per library, so K workers use K cores
+WORKER_THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+#: Ray: tasks kept in flight per CPU of the cluster (bounded, so that a 2,000-trial run does not
+#: hand the scheduler 2,000 tasks at once and a Ctrl-C loses little work)
+RAY_IN_FLIGHT_PER_CPU = 2
+RAY_CPUS_PER_TRIAL = 1
+
+
+def init_worker() -> None:
+    """Worker initialiser: one thread for torch and BLAS (see the module docstring)."""
+    for k, v in WORKER_THREAD_ENV.items():
+        os.environ.setdefault(k, v)
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    try:
+        import torch
+
+        torch.set_num_threads(1)
+    except ImportError:  # pragma: no cover - torch is a core dependency
+        pass
+
+
+class Executor(abc.ABC):
+    """Runs ``fn(payload)`` for every payload; yields the return values as they complete."""
+
+    name: str = ""
+
+    @abc.abstractmethod
+    def imap_unordered(self, fn: Callable[[Any], Any], payloads: Iterable[Any]) -> Iterator[Any]:
+        ...
+
+    def close(self) -> None:
+        """Release workers (idempotent)."""
+
+    def __enter__(self) -> Executor:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+class InlineExecutor(Executor):
+    """In the calling process, in order."""
+
+    name = "inline"
+
+    def imap_unordered(self, fn, payloads):
+        for p in payloads:
+            yield fn(p)
+
+
+class LocalExecutor(Executor):
+    """A pool of ``workers`` spawned processes."""
+
+    name = "local"
+
+    def __init__(self, workers: int) -> None:
+        if workers < 1:
+            raise SchemaError(f"workers: expected >= 1 for the local process pool, got {workers}")
+        self.workers = int(workers)
+        self._pool = None
+
+    def imap_unordered(self, fn, payloads):
+        import concurrent.futures as cf
+        import multiprocessing as mp
+
+        self._pool = cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"),
+                                            initializer=init_worker)
+        pending: set = set()
+        it = iter(payloads)
+        limit = 2 * self.workers  # a bounded queue: little is lost or duplicated on an interrupt
+
+        def submit_more() -> None:
+            while len(pending) < limit:
+                try:
+                    p = next(it)
+                except StopIteration:
+                    return
+                pending.add(self._pool.submit(fn, p))
+
+        submit_more()
+        while pending:
+            done, _ = cf.wait(pending, return_when=cf.FIRST_COMPLETED)
+            for fut in done:
+                pending.discard(fut)
+                yield fut.result()
+            submit_more()
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+
+def _import_ray():
+    try:
+        import ray
+    except ImportError as exc:
+        raise OptionalDependencyError(
+            "the ray executor needs Ray: pip install 'photohoi-bench[ray]' (the 'ray' extra, ray==2.60.0)") from exc
+    return ray
+
+
+class RayExecutor(Executor):
+    """Trials as Ray tasks (``num_cpus=1`` each) on the cluster at ``address`` (None: a local one)."""
+
+    name = "ray"
+
+    def __init__(self, address: str | None = None) -> None:
+        self.address = address
+        self._ray = _import_ray()
+        self._owns = False
+
+    def _connect(self):
+        ray = self._ray
+        if not ray.is_initialized():
+            env = {"env_vars": dict(WORKER_THREAD_ENV)}
+            kwargs = {"runtime_env": env, "log_to_driver": False}
+            if self.address:
+                ray.init(address=self.address, **kwargs)
+            else:
+                ray.init(include_dashboard=False, **kwargs)
+            self._owns = True
+        return ray
+
+    def imap_unordered(self, fn, payloads):
+        ray = self._connect()
+        remote = ray.remote(num_cpus=RAY_CPUS_PER_TRIAL, max_retries=0)(_ray_task).options(name="photohoi-trial")
+        cpus = max(int(ray.cluster_resources().get("CPU", 1)), 1)
+        limit = RAY_IN_FLIGHT_PER_CPU * cpus
+        it = iter(payloads)
+        pending: list = []
+
+        def submit_more() -> None:
+            while len(pending) < limit:
+                try:
+                    p = next(it)
+                except StopIteration:
+                    return
+                pending.append(remote.remote(fn, p))
+
+        submit_more()
+        while pending:
+            done, rest = ray.wait(pending, num_returns=1)
+            pending[:] = rest
+            for ref in done:
+                yield ray.get(ref)
+            submit_more()
+
+    def close(self) -> None:
+        if self._owns and self._ray.is_initialized():
+            self._ray.shutdown()
+        self._owns = False
+
+
+def _ray_task(fn, payload):
+    init_worker()
+    return fn(payload)
+
+
+def make_executor(executor: str, workers: int, address: str | None = None) -> Executor:
+    """``local`` with ``workers`` >= 1 (0: inline), or ``ray`` (``address``: an existing cluster)."""
+    if executor == "local":
+        return InlineExecutor() if workers == 0 else LocalExecutor(workers)
+    if executor == "ray":
+        return RayExecutor(address)
+    raise SchemaError(f"executor: {executor!r} is not one of {EXECUTORS}")
