@@ -3,7 +3,6 @@ object_initial_target_pose, Eq. object_trajectory)."""
 
 from __future__ import annotations
 
-import time
 
 import numpy as np
 import pytest
@@ -191,11 +190,10 @@ def test_enclosed_goal_fails_with_no_path_within_budget():
     ]
     for i, wall in enumerate(walls):
         ps.add_obstacle(f"cage-{i}", [wall])
-    t = time.perf_counter()
     with pytest.raises(PlanningError) as err:
-        plan_object_trajectory(ps, task, scene.camera, PlanConfig(time_budget_s=1.5))
+        plan_object_trajectory(ps, task, scene.camera, PlanConfig(rrt_iterations=200, rrt_restarts=1))
     assert err.value.reason == "no_path" and "cage" in str(err.value)
-    assert time.perf_counter() - t < 4.0
+    assert "1 x 200 RRT iterations" in str(err.value)
 
 
 def test_goal_too_small_and_target_occupied():

@@ -52,14 +52,19 @@ RRT_SHORTCUTS = 40
 
 @dataclass(frozen=True)
 class PlanConfig:
-    """Planning budget and settings (times in seconds)."""
+    """Planning budget and settings (times in seconds).
+
+    The budget is counted in work (lift candidates, RRT iterations x restarts, shortcuts), so a
+    plan is a pure function of its inputs and ``seed``. ``time_budget_s`` is an optional
+    wall-clock cap for interactive use: with it, results depend on machine load.
+    """
 
     fps: float = DEFAULT_FPS
     lift_schedule: tuple[float, ...] = LIFT_SCHEDULE_M
     use_rrt: bool = True
     rrt_iterations: int = 600
     rrt_restarts: int = 3
-    time_budget_s: float = 5.0
+    time_budget_s: float | None = None
     seed: int = 0
 
 
@@ -238,7 +243,7 @@ def plan_object_trajectory(
             unsupported_task) or ``no_path`` when the budget is spent.
     """
     t_start = time.perf_counter()
-    deadline = t_start + config.time_budget_s
+    deadline = t_start + (config.time_budget_s if config.time_budget_s is not None else float("inf"))
     moving = pscene.bodies[task.interaction_object]
     if target is None:
         target = target_pose(pscene, task, camera)
@@ -302,7 +307,8 @@ def plan_object_trajectory(
     summary = "; ".join(f"{a.strategy}: " + ("no path found" if a.collision is None else f"hits {a.collision.other} at frame {a.collision.frame:.2f}") for a in attempts)
     raise PlanningError(
         f"no collision-free trajectory for {moving.name} to {task.relation} {task.goal_object or ''} within "
-        f"{config.time_budget_s:.1f} s ({len(attempts)} attempts: {summary})",
+        + (f"{config.time_budget_s:.1f} s" if config.time_budget_s is not None else f"{config.rrt_restarts} x {config.rrt_iterations} RRT iterations")
+        + f" ({len(attempts)} attempts: {summary})",
         reason="no_path",
     )
 

@@ -71,9 +71,6 @@ __all__ = ["DEFAULT_TRIAL_TIMEOUT_S", "METRIC_COLUMNS", "TrialOutcome", "TrialTi
 
 #: wall-clock limit of one trial (s); beyond it the trial fails with category ``timeout``
 DEFAULT_TRIAL_TIMEOUT_S = 600.0
-#: the planner's own wall-clock budget (s): large, so that its result never depends on machine
-#: load (its RRT restarts bound the work); the per-trial timeout bounds the wall time
-PLAN_TIME_BUDGET_S = 1e6
 #: the physics backend of the protocol
 PROTOCOL_BACKEND = "mujoco"
 #: the metrics every result carries (NaN when not measured)
@@ -353,7 +350,7 @@ def _stages(spec: TrialSpec, name: str, method, state: dict, metrics: dict, scen
         from photohoi_bench.plan.planner import PlanConfig, plan_task
 
         try:
-            plan = plan_task(refined, task, PlanConfig(seed=int(spec.conditions.sampler_seed), time_budget_s=PLAN_TIME_BUDGET_S))
+            plan = plan_task(refined, task, PlanConfig(seed=int(spec.conditions.sampler_seed)))
         except PlanningError as exc:
             raise _StageFailure("plan", _message(exc)) from exc
         except Exception as exc:  # noqa: BLE001
