@@ -12,8 +12,8 @@
    through :data:`LIFT_SCHEDULE_M`; then via points (straight up, across above the tallest
    obstacle + :data:`VIA_CLEARANCE_M`, straight down); then RRT-Connect in position space (3-D for carried objects,
    in the support plane for pushes) with SLERP orientation, shortcut, timed by minimum jerk over
-   arc length; repeated with new seeds until :attr:`PlanConfig.time_budget_s` or
-   :attr:`PlanConfig.rrt_restarts` is spent;
+   arc length; repeated with new seeds for :attr:`PlanConfig.rrt_restarts` restarts (or until the
+   optional wall-clock cap :attr:`PlanConfig.time_budget_s`);
 5. no collision-free candidate within the budget: :class:`PlanningError` with reason ``no_path``
    and the collision that stopped each attempt.
 """
