@@ -73,8 +73,9 @@ def test_energy_decreases_over_optimisation():
     res = optimise_grasps(__import__("photohoi_bench.hand", fromlist=["default_rig"]).default_rig(), problem,
                           cls == AFFORDANCE_TARGET, cls == AFFORDANCE_AVOID, 6, np.random.default_rng(0), FAST)
     assert res.history.shape == (FAST.steps + 1, 6)
+    # history rows are the full-weight energy (force closure included from step 0), so they compare
     assert np.all(res.history[-1] < res.history[0])
-    assert np.median(res.history[-1]) < 0.2 * np.median(res.history[0])
+    assert np.median(res.history[-1]) < 0.5 * np.median(res.history[0])
 
 
 def _fake_validator(calls):
@@ -141,11 +142,11 @@ def test_generation_is_deterministic_valid_and_resumable(tmp_path):
 
 def test_kept_grasps_pass_the_hold_test_when_rechecked(tmp_path):
     from photohoi_bench.hand import default_rig, make_params
-    from photohoi_bench.sim.grasp_tests import hold_test
+    from photohoi_bench.sim.grasp_tests import hold_test, lift_and_shake_test
 
-    cfg = replace(_config(tmp_path), opt=OptConfig(steps=120), object_filter=("primitive:box",))
-    man = generate_dataset(tmp_path / "d", shapes=1, grasps_per_shape=40, seed=1, progress=False, config=cfg)
-    assert man.counts["attempted"] == 40
+    cfg = replace(_config(tmp_path), opt=OptConfig(steps=60), object_filter=("primitive:box", "primitive:cylinder"))
+    man = generate_dataset(tmp_path / "d", shapes=2, grasps_per_shape=12, seed=1, progress=False, config=cfg)
+    assert man.counts["attempted"] == 24
     rig = default_rig()
     n = 0
     for s in man.shards:
@@ -153,8 +154,15 @@ def test_kept_grasps_pass_the_hold_test_when_rechecked(tmp_path):
         geom = build_shape(ShapeSpec.from_dict(json.loads(str(z["shape"]))))
         for i in range(len(z["action"])):
             p = make_params(z["hand_pose"][i:i + 1], z["global_orient"][i:i + 1], z["transl"][i:i + 1])
-            assert hold_test(rig, p, geom, np.eye(4)).passed
+            hold = hold_test(rig, p, geom, np.eye(4))
+            assert hold.passed
+            # the stored validation figures are the re-check's (the tests are deterministic)
+            assert np.allclose(hold.per_direction_displacement_m, z["hold_displacement_m"][i])
             assert z["max_penetration_m"][i] <= cfg.opt.max_penetration
+            assert z["capsule_penetration_m"][i] <= cfg.opt.max_capsule_penetration
             n += 1
-    if n == 0:
-        pytest.skip("no grasp survived physics in this tiny run (yield is low; see the datagen report)")
+        if len(z["action"]):
+            p = make_params(z["hand_pose"][:1], z["global_orient"][:1], z["transl"][:1])
+            assert lift_and_shake_test(rig, p, geom, np.eye(4)).passed
+    assert n >= 3, f"only {n} of 24 candidates on a box and a cylinder were kept"
+    assert man.counts["kept"] == n

@@ -8,12 +8,14 @@ shape:
    area-uniform surface samples with normals and part labels;
 2. derives the coarse affordance class of every sample for every action (``tasks``) and the
    actions that apply to the shape;
-3. spreads ``grasps_per_shape`` candidates over those actions and optimises them in one batch per
-   action (``synthesis.optimise_grasps``);
-4. measures every candidate (``synthesis.grasp_figures``); those that pass the geometric
-   pre-filter (penetration of the skin <= 4 mm and of the collision capsules <= 3 mm, >= 2
-   anchors in contact with an opposing thumb or palm, self-penetration <= 2 mm, above the
-   table) are replayed in MuJoCo: the hold test, and for those that hold, the lift-and-shake test
+3. spreads ``grasps_per_shape`` candidates over those actions and optimises them all in one
+   batch (``synthesis.optimise_grasp_groups``, E_cpen against the object's CoACD hulls), then
+   closes them onto the hulls (``synthesis.close_grasps``);
+4. measures every candidate (``synthesis.candidate_figures``); those that pass the geometric
+   pre-filter (penetration of the skin <= 4 mm, of the collision capsules into the SDF <= 3 mm
+   and into the hulls <= 2 mm, self-penetration <= 2 mm, above the table, >= 2 capsules
+   touching the hulls with contact normals that can balance, ``opposition`` <= 0.5) are
+   replayed in MuJoCo: the hold test, and for those that hold, the lift-and-shake test
    (``sim.grasp_tests``, object at the identity pose); the rest are rejected unreplayed;
 5. keeps the grasps that pass both tests, with their validation figures, their geometric
    measures (IV cm^3 at 5 mm voxels, ID mm, CR %, the benchmark's own definitions) and their
@@ -61,8 +63,9 @@ from photohoi_bench.core.types import ACTIONS
 from photohoi_bench.datagen.corpus import ShapeSpec, build_corpus, build_shape
 from photohoi_bench.datagen.energy import TERM_NAMES
 from photohoi_bench.datagen.labels import contact_map, sample_surface
+from photohoi_bench.datagen.closing import hull_set
 from photohoi_bench.datagen.synthesis import (
-    GraspProblem, OptConfig, grasp_figures, optimise_grasps, passes_prefilter,
+    GraspProblem, OptConfig, candidate_figures, close_grasps, optimise_grasp_groups, passes_prefilter,
 )
 from photohoi_bench.datagen.tasks import AFFORDANCE_AVOID, AFFORDANCE_TARGET, affordance_classes, applicable_actions
 
@@ -199,21 +202,28 @@ def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, valid
     sphere = geom.mesh.bounding_sphere.primitive
     problem = GraspProblem(obj.sdf, pts, nrm, np.asarray(sphere.center, dtype=np.float64), float(sphere.radius),
                            float(math.sqrt(geom.mesh.area / config.n_points)))
+    hulls = _collision_hulls(spec, geom, config.opt)
     classes = {a: affordance_classes(a, pts, nrm, parts, geom.part_names, _grasp_parts(spec)) for a in ACTIONS}
     actions = applicable_actions(spec.object_id, classes)
     counts = {k: np.zeros(len(ACTIONS), dtype=np.int64) for k in ("attempted", "prefiltered", "held", "kept")}
     kept: dict[str, list] = {k: [] for k in ("params", "action", "template", "terms", "energy", "fig", "hold", "shake")}
+    groups, group_action = [], []
     for action, n in zip(actions, _split(config.grasps_per_shape, max(1, len(actions)))):
         if n == 0:
             continue
-        a = ACTIONS.index(action)
-        res = optimise_grasps(rig, problem, classes[action] == AFFORDANCE_TARGET, classes[action] == AFFORDANCE_AVOID,
-                              n, rng, config.opt, push=action == "push")
-        fig = grasp_figures(rig, problem, res.params, contact_threshold=config.opt.contact_threshold)
+        groups.append((classes[action] == AFFORDANCE_TARGET, classes[action] == AFFORDANCE_AVOID, n, action == "push"))
+        group_action.append(ACTIONS.index(action))
+    if groups:
+        res = optimise_grasp_groups(rig, problem, groups, rng, config.opt, hulls=hulls)
+        res = close_grasps(rig, problem, res, groups, hulls, config.opt)
+        fig = candidate_figures(rig, problem, res, hulls, config.opt)
         ok = passes_prefilter(fig, config.opt)
-        counts["attempted"][a] += n
-        counts["prefiltered"][a] += int(ok.sum())
+        cand_action = np.concatenate([np.full(g[2], a) for g, a in zip(groups, group_action)])
+        for a, g in zip(group_action, groups):
+            counts["attempted"][a] += g[2]
+        np.add.at(counts["prefiltered"], cand_action[ok], 1)
         for b in np.flatnonzero(ok):
+            a = int(cand_action[b])
             p = make_params(res.params.hand_pose[b:b + 1], res.params.global_orient[b:b + 1], res.params.transl[b:b + 1])
             hold, shake = validator(rig, p, geom)
             counts["held"][a] += int(hold.passed)
@@ -223,7 +233,7 @@ def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, valid
             kept["params"].append(p)
             kept["action"].append(a)
             kept["template"].append(res.templates[b])
-            kept["terms"].append([float(res.terms.get(t, np.zeros(n))[b]) for t in TERM_NAMES])
+            kept["terms"].append([float(res.terms[t][b]) if t in res.terms else 0.0 for t in TERM_NAMES])
             kept["energy"].append(float(res.history[-1, b]))
             kept["fig"].append({k: v[b] for k, v in fig.items()})
             kept["hold"].append(hold)
@@ -281,6 +291,15 @@ def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, valid
         "shake_final_displacement_m": np.array([s.final_displacement_m for s in kept["shake"]], dtype=np.float64),
     })
     return out
+
+
+def _collision_hulls(spec: ShapeSpec, geom, opt: OptConfig):
+    """The halfspaces of the hulls the grasp tests collide (the same CoACD pieces, memoised)."""
+    from photohoi_bench.sim.contract import SimConfig
+    from photohoi_bench.sim.scene_model import geometry_body_spec
+
+    body = geometry_body_spec(spec.shape_id, geom.mesh, geom.density_kg_m3, np.eye(3), np.zeros(3), SimConfig())
+    return hull_set(body.hull_vertices, body.hull_faces, opt.close.table_clearance)
 
 
 def _physics_validator(friction: float):

@@ -24,7 +24,9 @@ tabletop and task-conditioning terms of this project. Lengths are metres.
 - ``E_cpen`` (:func:`capsule_penetration_energy`): the simulator collides the rig's capsules,
   not its skinned surface, and the palm capsules stand out of the skin by several millimetres;
   so the capsules' depth inside the object, ``relu(r - sdf(axis point))`` at 5 points along each
-  capsule axis, is penalised too. Weight ``w_cpen = 100`` (as ``w_pen``).
+  capsule axis, is penalised too. Weight ``w_cpen = 100`` (as ``w_pen``). The data engine
+  measures it against the object's CoACD hulls (the simulator's own geometry, halfspace
+  distance) rather than the mesh's SDF, whose cavities (cups, bowls) the hulls fill.
 - ``E_spen`` (:func:`self_penetration_energy`): sum of capsule-pair penetration depths of the
   rig's self-collision capsules (``hand.self_penetration_torch``). Weight ``w_spen = 100``
   (10x DexGraspNet's: our capsules are thinner than their mesh spheres, so overlaps are smaller

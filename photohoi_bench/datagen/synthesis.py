@@ -3,11 +3,16 @@
 One call of :func:`optimise_grasps` optimises B candidates at once (torch, CPU) from random
 initialisations near the task's target surface:
 
-- **initialisation**: a target point p with outward normal n is drawn from the action's TARGET
-  samples (:mod:`~photohoi_bench.datagen.tasks`; not facing down); the palm faces the surface
-  (palm normal = -n), the fingers point along a random tangent, and the palm-centre anchor is put
-  ``init_distance`` (1-3 cm) off the surface; fingers start half-open (MCP/PIP/DIP bend uniform
-  in ``init_bend``, thumb with random opposition) inside the joint limits;
+- **initialisation** (DexGraspNet-style): a target point p with outward normal n is drawn from
+  the action's TARGET samples (:mod:`~photohoi_bench.datagen.tasks`; not facing down); the palm
+  normal (hand -y) is the mean of -n and the direction from p to the object's centre
+  (``init_centre_weight``), jittered (``init_jitter``); the fingers point along a random
+  tangent; the hand's grasp point (on the palm surface, ``init_grasp_x`` along the fingers and
+  ``init_grasp_z`` towards the thumb: between the thumb's closing path and the MCP line) is put
+  ``init_distance`` (1-3 cm) off p along the approach; fingers start half-open (bend uniform in
+  ``init_bend``) and the thumb *opposed*: CMC spread in ``init_thumb_spread`` (-45 to -20 deg,
+  which swings it in front of the palm), twist and bend in ``init_thumb_twist`` /
+  ``init_thumb_bend``;
 - **contact set** per candidate: one of ``CONTACT_TEMPLATES`` (pinch, tripod, quad, five-finger
   and power grasps; push always uses the palm templates), drawn per candidate;
 - **optimisation**: Adam on (wrist axis-angle, wrist translation, 15 x 3 joint Euler angles) for
@@ -17,8 +22,17 @@ initialisations near the task's target surface:
   contact-point switching; a fixed contact set per candidate with Adam is cheaper and the physics
   filter decides anyway.)
 
-:func:`grasp_figures` then measures every candidate (max penetration, anchors in contact,
-self-penetration, lowest point) for the geometric pre-filter (``passes_prefilter``).
+:func:`close_grasps` then finishes every candidate on the simulator's geometry
+(:mod:`~photohoi_bench.datagen.closing`: open until clear, palm to 1 mm for palm templates,
+fingers closed until contact against the CoACD hulls, as the judge's scripted power grasp does),
+and :func:`candidate_figures` measures it (skin and capsule penetration, anchors in contact,
+self-penetration, lowest point; capsule contacts with the hulls and the opposition of their
+normals) for the pre-filter (:func:`passes_prefilter`). With ``hulls`` given to the optimiser,
+E_cpen is measured against the collision hulls instead of the mesh's SDF (a cup's CoACD hull
+fills its cavity; the skin may be inside it, the capsules may not).
+
+The rig's own ``palm_centre`` anchor is on the back of the hand (see
+:func:`palm_anchor_vertex`); this module uses the palmar vertex instead.
 """
 
 from __future__ import annotations
@@ -28,6 +42,7 @@ from dataclasses import asdict, dataclass, field, replace
 import numpy as np
 import torch
 
+from photohoi_bench.datagen.closing import CloseConfig, HullSet, close_onto_hulls, contact_figures
 from photohoi_bench.datagen.energy import (
     EnergyWeights, avoid_energy, capsule_penetration_energy, contact_distance_energy, force_closure_energy, joint_limit_energy,
     nearest_distance, penetration_energy, self_penetration_energy, table_energy, total_energy,
@@ -39,8 +54,8 @@ from photohoi_bench.hand.collision import _capsule_tensors, self_penetration_tor
 from photohoi_bench.hand.params import HandParams
 
 __all__ = [
-    "ANCHOR_NAMES", "CONTACT_TEMPLATES", "GraspProblem", "OptConfig", "OptResult", "grasp_figures",
-    "optimise_grasps", "passes_prefilter",
+    "ANCHOR_NAMES", "CONTACT_TEMPLATES", "GraspProblem", "OptConfig", "OptResult", "candidate_figures", "close_grasps", "grasp_figures",
+    "optimise_grasp_groups", "optimise_grasps", "palm_anchor_vertex", "passes_prefilter",
 ]
 
 ANCHOR_NAMES = (
@@ -67,14 +82,22 @@ PUSH_TEMPLATES = ("palm", "palm_wrap")
 class OptConfig:
     """Settings of the optimiser and the geometric pre-filter (lengths m, angles rad)."""
 
-    steps: int = 200
+    steps: int = 100
     fc_ramp: float = 0.5
     lr_transl: float = 2e-3
     lr_orient: float = 2e-2
     lr_pose: float = 4e-2
     weights: EnergyWeights = field(default_factory=EnergyWeights)
+    close: CloseConfig = field(default_factory=CloseConfig)
     init_distance: tuple[float, float] = (0.01, 0.03)
     init_bend: tuple[float, float] = (0.15, 0.6)
+    init_thumb_twist: tuple[float, float] = (-0.6, 0.2)
+    init_thumb_spread: tuple[float, float] = (-0.78, -0.35)
+    init_thumb_bend: tuple[float, float] = (0.0, 0.5)
+    init_grasp_x: tuple[float, float] = (0.06, 0.09)
+    init_grasp_z: tuple[float, float] = (-0.03, 0.0)
+    init_centre_weight: float = 0.5
+    init_jitter: float = 0.15
     table_clearance: float = 0.002
     avoid_margin: float = 0.01
     vertex_stride_avoid: int = 6
@@ -87,11 +110,18 @@ class OptConfig:
     max_self_penetration: float = 0.002
     max_capsule_penetration: float = 0.003
     min_height: float = -0.002
+    hull_contact_distance: float = 0.0015
+    max_hull_penetration: float = 0.002
+    min_capsule_contacts: int = 2
+    max_opposition: float = 0.5
 
     def to_dict(self) -> dict:
         d = asdict(self)
         d["weights"] = self.weights.to_dict()
-        d["init_distance"], d["init_bend"] = list(self.init_distance), list(self.init_bend)
+        for k in ("init_distance", "init_bend", "init_thumb_twist", "init_thumb_spread", "init_thumb_bend", "init_grasp_x",
+                  "init_grasp_z"):
+            d[k] = list(getattr(self, k))
+        d["close"] = self.close.to_dict()
         return d
 
 
@@ -116,7 +146,8 @@ class OptResult:
     """B optimised candidates.
 
     params: numpy HandParams (B); euler (B, 15, 3); templates (B,) template names; history
-    (steps + 1, B) total energy per step (row 0 = initial); terms: name -> (B,) final unweighted terms.
+    (steps + 1, B) full-weight total energy per step (row 0 = initial; :func:`close_grasps` appends
+    the closed pose's row); terms: name -> (B,) final unweighted terms.
     """
 
     params: HandParams
@@ -134,13 +165,32 @@ def _frame_from(approach: np.ndarray, tangent: np.ndarray) -> np.ndarray:
     return np.stack([x, y, np.cross(x, y)], axis=1)
 
 
+def palm_anchor_vertex(rig) -> int:
+    """The most palmar (lowest hand-frame y) rest vertex near the palm centre.
+
+    ``rig.anchors["palm_centre"]`` of the procedural rig is a *dorsal* vertex (y = +13 mm, normal
+    +y): ``hand.mesh.contact_anchors`` searches 12 mm around a point on the palm's mid-plane, no
+    vertex lies that close (the palm is 26 mm thick), and its nearest-vertex fallback picks the
+    back of the hand. Pulling that anchor onto the object turned every palm / power template
+    into a back-of-the-hand contact, so the data engine uses this vertex instead."""
+    v = np.asarray(rig.vertices)
+    sign = rig.mirror_sign
+    centre = np.array([0.055 * sign, 0.0, 0.004]) * float(rig.scale)
+    d = np.linalg.norm((v - centre)[:, [0, 2]], axis=1)
+    near = np.flatnonzero(d < 0.012 * float(rig.scale))
+    if len(near) == 0:
+        near = np.argsort(d)[:20]
+    return int(near[np.argmin(v[near, 1])])
+
+
 def _anchor_ids(rig) -> np.ndarray:
-    return np.array([int(rig.anchors[n][0]) for n in ANCHOR_NAMES], dtype=np.int64)
+    return np.array([palm_anchor_vertex(rig) if n == "palm_centre" else int(rig.anchors[n][0]) for n in ANCHOR_NAMES],
+                    dtype=np.int64)
 
 
 def _initial(rig, problem: GraspProblem, target_mask: np.ndarray, n: int, rng: np.random.Generator,
              config: OptConfig):
-    """(euler (n, 15, 3), global_orient (n, 3), transl (n, 3)) initial candidates."""
+    """(euler (n, 15, 3), global_orient (n, 3), transl (n, 3)) initial candidates (module doc)."""
     ok = target_mask & (problem.normals[:, 2] > -0.5)
     if not ok.any():
         ok = target_mask
@@ -151,28 +201,40 @@ def _initial(rig, problem: GraspProblem, target_mask: np.ndarray, n: int, rng: n
     bend = rng.uniform(*config.init_bend, size=(n, 15))
     euler[:, :, 2] = bend
     euler[:, :, 1] = rng.uniform(-0.1, 0.1, size=(n, 15))
-    # thumb (MANO joints 13-15 -> rows 12-14): random opposition of the CMC joint
-    euler[:, 12, 0] = rng.uniform(-0.6, 0.2, size=n)
-    euler[:, 12, 1] = rng.uniform(-0.6, 0.0, size=n)
-    euler[:, 12, 2] = rng.uniform(0.0, 0.5, size=n)
+    # thumb (MANO joints 13-15 -> rows 12-14): the CMC opposed, in front of the palm (spread
+    # towards -45 deg swings the thumb under the palm, twist turns its pad towards the fingers)
+    euler[:, 12, 0] = rng.uniform(*config.init_thumb_twist, size=n)
+    euler[:, 12, 1] = rng.uniform(*config.init_thumb_spread, size=n)
+    euler[:, 12, 2] = rng.uniform(*config.init_thumb_bend, size=n)
     euler = np.clip(euler, lim[..., 0], lim[..., 1])
     rots = np.empty((n, 3, 3))
+    centre = np.asarray(problem.centre, dtype=np.float64)
     for i in range(n):
-        nrm = problem.normals[pick[i]]
+        p, nrm = problem.points[pick[i]], problem.normals[pick[i]]
+        # palm normal: between the inward surface normal and the direction to the centre, jittered
+        inward = centre - p
+        inward = inward / max(np.linalg.norm(inward), 1e-9)
+        a = (1.0 - config.init_centre_weight) * -nrm + config.init_centre_weight * inward
+        a = a / max(np.linalg.norm(a), 1e-9) + rng.normal(scale=config.init_jitter, size=3)
+        if np.dot(a, -nrm) < 0.2:  # never approach from inside the surface
+            a = -nrm
+        a /= np.linalg.norm(a)
         t = rng.normal(size=3)
-        t -= np.dot(t, nrm) * nrm
+        t -= np.dot(t, a) * a
         if np.linalg.norm(t) < 1e-6:
-            t = np.cross(nrm, [1.0, 0.0, 0.0]) if abs(nrm[0]) < 0.9 else np.cross(nrm, [0.0, 1.0, 0.0])
-        rots[i] = _frame_from(-nrm, t)
+            t = np.cross(a, [1.0, 0.0, 0.0]) if abs(a[0]) < 0.9 else np.cross(a, [0.0, 1.0, 0.0])
+        rots[i] = _frame_from(a, t)
     go = rot.matrix_to_axis_angle(rots)
-    hp = euler_to_hand_pose(rig, euler)
-    palm = int(rig.anchors["palm_centre"][0])
-    with torch.no_grad():
-        out = forward_torch(rig, make_params(torch.as_tensor(hp), torch.as_tensor(go)))
-    palm0 = out.vertices[:, palm].numpy()
     dist = rng.uniform(*config.init_distance, size=n)
-    target = problem.points[pick] + problem.normals[pick] * dist[:, None]
-    return euler, go, target - palm0
+    # the hand's grasp point (on the palm surface, between the thumb's closing path and the
+    # fingers' MCP line, so that the object ends up between thumb and fingers) on the line
+    # through the target point along the approach, init_distance off the surface
+    scale = float(rig.scale)
+    grasp = np.stack([rng.uniform(*config.init_grasp_x, size=n) * rig.mirror_sign * scale,
+                      np.full(n, -0.013 * scale), rng.uniform(*config.init_grasp_z, size=n) * scale], 1)
+    approach = rots[:, :, 1] * -1.0
+    target = problem.points[pick] - approach * dist[:, None]
+    return euler, go, target - np.einsum("nij,nj->ni", rots, grasp)
 
 
 CAPSULE_SAMPLES = 5
@@ -214,32 +276,71 @@ def _normals_fd(sdf: SDFGrid, points: torch.Tensor) -> torch.Tensor:
     return g / (g.norm(dim=-1, keepdim=True) + 1e-9)
 
 
-def optimise_grasps(rig, problem: GraspProblem, target_mask: np.ndarray, avoid_mask: np.ndarray, n: int,
-                    rng: np.random.Generator, config: OptConfig = OptConfig(), *, push: bool = False,
-                    dtype: torch.dtype = torch.float32) -> OptResult:
-    """Optimise ``n`` candidates for one action (masks are over ``problem.points``)."""
-    euler0, go0, tr0 = _initial(rig, problem, target_mask, n, rng, config)
-    names = PUSH_TEMPLATES if push else GRASP_TEMPLATES
+def _templates_and_active(names, n, rng):
     templates = tuple(names[i] for i in rng.integers(0, len(names), size=n))
     active = np.zeros((n, len(ANCHOR_NAMES)), dtype=bool)
     for i, t in enumerate(templates):
         active[i, [ANCHOR_NAMES.index(a) for a in CONTACT_TEMPLATES[t]]] = True
+    return templates, active
+
+
+def _masked_nearest(points: torch.Tensor, targets: torch.Tensor, mask: torch.Tensor | None) -> torch.Tensor:
+    """Distance (B, N) of points (B, N, 3) to the nearest of targets (T, 3) that ``mask`` (B, T)
+    allows for the candidate (all when None; +inf where none)."""
+    if mask is None or targets.shape[0] == 0:
+        return nearest_distance(points, targets)
+    d = torch.cdist(points, targets.expand(points.shape[0], -1, -1))
+    return d.masked_fill(~mask[:, None, :], float("inf")).min(dim=-1).values
+
+
+def _group_points(points: np.ndarray, masks: list[np.ndarray], k: int) -> tuple[np.ndarray, np.ndarray]:
+    """The union of each group's (subsampled) masked points and the group index of each."""
+    parts = [_subsample(points[m], k) for m in masks]
+    gid = np.concatenate([np.full(len(p), g, dtype=np.int64) for g, p in enumerate(parts)]) if parts else np.zeros(0, np.int64)
+    return (np.concatenate(parts) if parts else np.zeros((0, 3))), gid
+
+
+def hull_sdf_torch(points: torch.Tensor, planes: torch.Tensor) -> torch.Tensor:
+    """Halfspace distance (..., ) of points (..., 3) to a union of convex hulls given as padded
+    planes (H, K, 4) = (normal, offset); the torch twin of ``hand.grasping.hull_sdf``."""
+    p = points.reshape(-1, 3)
+    d = torch.einsum("nj,hkj->nhk", p, planes[..., :3]) - planes[None, ..., 3]
+    return d.max(dim=-1).values.min(dim=-1).values.reshape(points.shape[:-1])
+
+
+def _padded_planes(hulls: HullSet, dtype: torch.dtype) -> torch.Tensor:
+    planes = hulls.object_planes
+    k = max(len(o) for _, o in planes)
+    out = np.zeros((len(planes), k, 4))
+    out[..., 3] = 1e3  # padding: 0 . x - 1e3, never the max
+    for h, (n, o) in enumerate(planes):
+        out[h, :len(o), :3], out[h, :len(o), 3] = n, o
+    return torch.as_tensor(out, dtype=dtype)
+
+
+def _energy_model(rig, problem: GraspProblem, groups: list[tuple[np.ndarray, np.ndarray]], group_of: np.ndarray,
+                  active: np.ndarray, config: OptConfig, dtype: torch.dtype, hulls: HullSet | None = None):
+    """energy(euler, go, tr, fc_scale) -> (total (B,), terms) for candidates with contact sets
+    ``active`` (B, A); candidate b belongs to ``groups[group_of[b]]`` = (target mask, avoid mask).
+    With ``hulls``, E_cpen measures the capsules against the collision hulls (what the simulator
+    collides) instead of the mesh's SDF grid."""
+    planes = _padded_planes(hulls, dtype) if hulls is not None else None
     conv = lambda a: torch.as_tensor(np.array(a), dtype=dtype)
-    euler = conv(euler0).requires_grad_(True)
-    go = conv(go0).requires_grad_(True)
-    tr = conv(tr0).requires_grad_(True)
     act = torch.as_tensor(active)
     ids = torch.as_tensor(_anchor_ids(rig))
     lim = conv(rig.limits[1:])
-    tgt = conv(_subsample(problem.points[target_mask], config.max_target_points))
-    avd = conv(_subsample(problem.points[avoid_mask], config.max_avoid_points))
+    tgt_np, tgt_gid = _group_points(problem.points, [g[0] for g in groups], config.max_target_points)
+    avd_np, avd_gid = _group_points(problem.points, [g[1] for g in groups], config.max_avoid_points)
+    tgt, avd = conv(tgt_np), conv(avd_np)
+    single = len(groups) == 1
+    tmask = None if single else torch.as_tensor(tgt_gid[None, :] == group_of[:, None])
+    amask = None if single else torch.as_tensor(avd_gid[None, :] == group_of[:, None])
     centre = conv(problem.centre)
     w = config.weights
     stride = max(1, int(config.vertex_stride_avoid))
-    opt = torch.optim.Adam([{"params": [tr], "lr": config.lr_transl}, {"params": [go], "lr": config.lr_orient},
-                            {"params": [euler], "lr": config.lr_pose}])
 
-    def energy(fc_scale: float = 1.0):
+    def energy(euler, go, tr, fc_scale: float = 1.0):
+        n = euler.shape[0]
         hp = euler_to_hand_pose_torch(rig, euler)
         params = HandParams(go, hp, tr, torch.ones(n, dtype=dtype))
         out = forward_torch(rig, params)
@@ -248,36 +349,101 @@ def optimise_grasps(rig, problem: GraspProblem, target_mask: np.ndarray, avoid_m
         x = v[:, ids]
         cap_pts, cap_rad = capsule_points_torch(rig, out, params.scale)
         terms = {
-            "dis": contact_distance_energy(sdf_v[:, ids], nearest_distance(x, tgt), act, problem.spacing),
+            "dis": contact_distance_energy(sdf_v[:, ids], _masked_nearest(x, tgt, tmask), act, problem.spacing),
             "pen": penetration_energy(sdf_v),
-            "cpen": capsule_penetration_energy(problem.sdf.query_torch(cap_pts), cap_rad),
+            "cpen": capsule_penetration_energy(problem.sdf.query_torch(cap_pts) if planes is None
+                                               else hull_sdf_torch(cap_pts, planes), cap_rad),
             "spen": self_penetration_energy(self_penetration_torch(rig, params)),
             "joint": joint_limit_energy(euler, lim),
             "fc": force_closure_energy(x, _normals_fd(problem.sdf, x), act, centre, problem.radius),
             "table": table_energy(v[..., 2], config.table_clearance),
         }
         if avd.shape[0]:
-            terms["avoid"] = avoid_energy(nearest_distance(v[:, ::stride], avd), config.avoid_margin)
+            terms["avoid"] = avoid_energy(_masked_nearest(v[:, ::stride], avd, amask), config.avoid_margin)
         weights = replace(w, fc=w.fc * fc_scale)
         return total_energy(terms, weights), terms
 
+    return energy, lim
+
+
+#: one group of candidates: (target mask (M,), avoid mask (M,), count, push)
+Group = tuple
+
+
+def optimise_grasp_groups(rig, problem: GraspProblem, groups: list[Group], rng: np.random.Generator,
+                          config: OptConfig = OptConfig(), dtype: torch.dtype = torch.float32,
+                          hulls: HullSet | None = None) -> OptResult:
+    """Optimise several groups of candidates (one per action: target and avoid masks over
+    ``problem.points``, a count, push or not) in one batch; the result lists them group by group.
+    Each group draws its initialisations and then its templates from ``rng``, in group order."""
+    inits, templates, actives, gof = [], [], [], []
+    for g, (target, avoid, n, push) in enumerate(groups):
+        inits.append(_initial(rig, problem, target, n, rng, config))
+        t, a = _templates_and_active(PUSH_TEMPLATES if push else GRASP_TEMPLATES, n, rng)
+        templates.extend(t)
+        actives.append(a)
+        gof.append(np.full(n, g, dtype=np.int64))
+    euler0, go0, tr0 = (np.concatenate([x[k] for x in inits]) for k in range(3))
+    active, group_of = np.concatenate(actives), np.concatenate(gof)
+    conv = lambda a: torch.as_tensor(np.array(a), dtype=dtype)
+    euler = conv(euler0).requires_grad_(True)
+    go = conv(go0).requires_grad_(True)
+    tr = conv(tr0).requires_grad_(True)
+    energy, lim = _energy_model(rig, problem, [(g[0], g[1]) for g in groups], group_of, active, config, dtype, hulls)
+    opt = torch.optim.Adam([{"params": [tr], "lr": config.lr_transl}, {"params": [go], "lr": config.lr_orient},
+                            {"params": [euler], "lr": config.lr_pose}])
     history = []
     for step in range(config.steps):
         opt.zero_grad(set_to_none=True)
-        e, _ = energy(min(1.0, step / max(1.0, config.fc_ramp * config.steps)))
-        history.append(e.detach().numpy().astype(np.float64))
+        e, terms = energy(euler, go, tr, min(1.0, step / max(1.0, config.fc_ramp * config.steps)))
+        # the history is the full-weight energy (the ramped one is not comparable across steps)
+        history.append(total_energy({k: v.detach() for k, v in terms.items()}, config.weights).numpy().astype(np.float64))
         e.sum().backward()
         opt.step()
         with torch.no_grad():
             euler.copy_(torch.maximum(torch.minimum(euler, lim[..., 1]), lim[..., 0]))
     with torch.no_grad():
-        e, terms = energy()
+        e, terms = energy(euler, go, tr)
     history.append(e.numpy().astype(np.float64))
     eu = euler.detach().numpy().astype(np.float64)
     params = make_params(euler_to_hand_pose(rig, eu), go.detach().numpy().astype(np.float64),
                          tr.detach().numpy().astype(np.float64))
-    return OptResult(params, eu, templates, np.stack(history),
+    return OptResult(params, eu, tuple(templates), np.stack(history),
                      {k: v.numpy().astype(np.float64) for k, v in terms.items()})
+
+
+def optimise_grasps(rig, problem: GraspProblem, target_mask: np.ndarray, avoid_mask: np.ndarray, n: int,
+                    rng: np.random.Generator, config: OptConfig = OptConfig(), *, push: bool = False,
+                    dtype: torch.dtype = torch.float32) -> OptResult:
+    """Optimise ``n`` candidates for one action (masks are over ``problem.points``)."""
+    return optimise_grasp_groups(rig, problem, [(target_mask, avoid_mask, n, push)], rng, config, dtype)
+
+
+def close_grasps(rig, problem: GraspProblem, result: OptResult, groups: list[Group], hulls: HullSet,
+                 config: OptConfig = OptConfig(), dtype: torch.dtype = torch.float32) -> OptResult:
+    """The optimised candidates (of ``groups``, as :func:`optimise_grasp_groups`) closed onto the
+    collision hulls (:mod:`~photohoi_bench.datagen.closing`), with their energy terms re-evaluated
+    at the closed pose (``history`` keeps the optimisation's rows and gets the closed pose's
+    energy appended)."""
+    if not config.close.enabled:
+        return result
+    n = len(result.templates)
+    go = np.asarray(result.params.global_orient, dtype=np.float64)
+    rots = rot.axis_angle_to_matrix(go)
+    palm = np.array(["palm_centre" in CONTACT_TEMPLATES[t] for t in result.templates])
+    eu, tr = close_onto_hulls(rig, result.euler, rots, np.asarray(result.params.transl, dtype=np.float64), palm, hulls,
+                              config.close)
+    active = np.zeros((n, len(ANCHOR_NAMES)), dtype=bool)
+    for i, t in enumerate(result.templates):
+        active[i, [ANCHOR_NAMES.index(a) for a in CONTACT_TEMPLATES[t]]] = True
+    group_of = np.concatenate([np.full(g[2], k, dtype=np.int64) for k, g in enumerate(groups)])
+    energy, _ = _energy_model(rig, problem, [(g[0], g[1]) for g in groups], group_of, active, config, dtype, hulls)
+    conv = lambda a: torch.as_tensor(np.array(a), dtype=dtype)
+    with torch.no_grad():
+        e, terms = energy(conv(eu), conv(go), conv(tr))
+    params = make_params(euler_to_hand_pose(rig, eu), go, tr)
+    history = np.concatenate([result.history, e.numpy().astype(np.float64)[None]])
+    return OptResult(params, eu, result.templates, history, {k: v.numpy().astype(np.float64) for k, v in terms.items()})
 
 
 def grasp_figures(rig, problem: GraspProblem, params: HandParams, sdf: SDFGrid | None = None,
@@ -315,14 +481,38 @@ def grasp_figures(rig, problem: GraspProblem, params: HandParams, sdf: SDFGrid |
     }
 
 
-def passes_prefilter(figures: dict[str, np.ndarray], config: OptConfig = OptConfig()) -> np.ndarray:
-    """(B,) bool: penetration, contacts, self-penetration and table clearance within the config.
+def candidate_figures(rig, problem: GraspProblem, result: OptResult, hulls: HullSet | None,
+                      config: OptConfig = OptConfig()) -> dict[str, np.ndarray]:
+    """:func:`grasp_figures` plus, with ``hulls``, the simulator-side figures of
+    :func:`~photohoi_bench.datagen.closing.contact_figures` (capsules against the collision hulls)."""
+    fig = grasp_figures(rig, problem, result.params, contact_threshold=config.contact_threshold)
+    if hulls is not None:
+        rots = rot.axis_angle_to_matrix(np.asarray(result.params.global_orient, dtype=np.float64))
+        cf = contact_figures(rig, result.euler, rots, np.asarray(result.params.transl, dtype=np.float64), hulls,
+                             config.hull_contact_distance)
+        cf.pop("capsule_clearance_m")
+        fig.update(cf)
+    return fig
 
-    A grasp needs ``min_contacts`` anchors on the surface including the thumb tip or the palm
-    (an opposing contact)."""
+
+def passes_prefilter(figures: dict[str, np.ndarray], config: OptConfig = OptConfig()) -> np.ndarray:
+    """(B,) bool: the geometric pre-filter that decides which candidates are replayed in physics.
+
+    Always: skin penetration <= ``max_penetration``, collision-capsule penetration of the SDF
+    <= ``max_capsule_penetration``, self-penetration <= ``max_self_penetration``, lowest hand
+    point >= ``min_height``. With the simulator-side figures (:func:`candidate_figures` with
+    hulls): capsule penetration of the collision hulls <= ``max_hull_penetration``, at least
+    ``min_capsule_contacts`` capsules touching the hulls, and contact normals that can balance each other (``opposition`` <= ``max_opposition``; measured
+    on a labelled batch, this predicts the hold test best, see the datagen report). Without them
+    (figures of :func:`grasp_figures` only): ``min_contacts`` anchors on the surface including the
+    thumb tip or the palm."""
+    ok = ((figures["max_penetration_m"] <= config.max_penetration)
+          & (figures["self_penetration_m"] <= config.max_self_penetration)
+          & (figures["capsule_penetration_m"] <= config.max_capsule_penetration)
+          & (figures["min_height_m"] >= config.min_height))
+    if "opposition" in figures:
+        return (ok & (figures["hull_penetration_m"] <= config.max_hull_penetration)
+                & (figures["capsule_contacts"] >= config.min_capsule_contacts)
+                & (figures["opposition"] <= config.max_opposition))
     opposing = figures["tips_in_contact"][:, 0] | figures["palm_in_contact"]
-    return ((figures["max_penetration_m"] <= config.max_penetration)
-            & (figures["anchors_in_contact"] >= config.min_contacts) & opposing
-            & (figures["self_penetration_m"] <= config.max_self_penetration)
-            & (figures["capsule_penetration_m"] <= config.max_capsule_penetration)
-            & (figures["min_height_m"] >= config.min_height))
+    return ok & (figures["anchors_in_contact"] >= config.min_contacts) & opposing
