@@ -184,3 +184,13 @@ def test_scale_and_info(rig):
         default_rig("middle")
     with pytest.raises(SchemaError):
         make_params(np.zeros((2, 44)))
+
+
+def test_palm_anchor_is_on_the_palmar_side():
+    """The palm anchor must face the object (-y), not be a vertex on the back of the hand."""
+    from photohoi_bench.hand import default_rig
+
+    for side in ("right", "left"):
+        rig = default_rig(side=side)
+        v = np.asarray(rig.vertices)[int(rig.anchors["palm_centre"][0])]
+        assert v[1] < -0.008, v

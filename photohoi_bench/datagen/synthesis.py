@@ -30,9 +30,6 @@ self-penetration, lowest point; capsule contacts with the hulls and the oppositi
 normals) for the pre-filter (:func:`passes_prefilter`). With ``hulls`` given to the optimiser,
 E_cpen is measured against the collision hulls instead of the mesh's SDF (a cup's CoACD hull
 fills its cavity; the skin may be inside it, the capsules may not).
-
-The rig's own ``palm_centre`` anchor is on the back of the hand (see
-:func:`palm_anchor_vertex`); this module uses the palmar vertex instead.
 """
 
 from __future__ import annotations
@@ -55,7 +52,7 @@ from photohoi_bench.hand.params import HandParams
 
 __all__ = [
     "ANCHOR_NAMES", "CONTACT_TEMPLATES", "GraspProblem", "OptConfig", "OptResult", "candidate_figures", "close_grasps", "grasp_figures",
-    "optimise_grasp_groups", "optimise_grasps", "palm_anchor_vertex", "passes_prefilter",
+    "optimise_grasp_groups", "optimise_grasps", "passes_prefilter",
 ]
 
 ANCHOR_NAMES = (
@@ -165,27 +162,8 @@ def _frame_from(approach: np.ndarray, tangent: np.ndarray) -> np.ndarray:
     return np.stack([x, y, np.cross(x, y)], axis=1)
 
 
-def palm_anchor_vertex(rig) -> int:
-    """The most palmar (lowest hand-frame y) rest vertex near the palm centre.
-
-    ``rig.anchors["palm_centre"]`` of the procedural rig is a *dorsal* vertex (y = +13 mm, normal
-    +y): ``hand.mesh.contact_anchors`` searches 12 mm around a point on the palm's mid-plane, no
-    vertex lies that close (the palm is 26 mm thick), and its nearest-vertex fallback picks the
-    back of the hand. Pulling that anchor onto the object turned every palm / power template
-    into a back-of-the-hand contact, so the data engine uses this vertex instead."""
-    v = np.asarray(rig.vertices)
-    sign = rig.mirror_sign
-    centre = np.array([0.055 * sign, 0.0, 0.004]) * float(rig.scale)
-    d = np.linalg.norm((v - centre)[:, [0, 2]], axis=1)
-    near = np.flatnonzero(d < 0.012 * float(rig.scale))
-    if len(near) == 0:
-        near = np.argsort(d)[:20]
-    return int(near[np.argmin(v[near, 1])])
-
-
 def _anchor_ids(rig) -> np.ndarray:
-    return np.array([palm_anchor_vertex(rig) if n == "palm_centre" else int(rig.anchors[n][0]) for n in ANCHOR_NAMES],
-                    dtype=np.int64)
+    return np.array([int(rig.anchors[n][0]) for n in ANCHOR_NAMES], dtype=np.int64)
 
 
 def _initial(rig, problem: GraspProblem, target_mask: np.ndarray, n: int, rng: np.random.Generator,

@@ -166,6 +166,9 @@ def contact_anchors(vertices: np.ndarray, joints: np.ndarray, tips: np.ndarray) 
         for k, jid in enumerate(jids, start=1):
             mid = 0.5 * (joints[jid] + ends[BONE_END[jid]])
             anchors[f"{name}{k}_pad"] = np.array([palmar_near(mid, 0.012)])
-    palm_centre = np.array([0.055, 0.0, 0.004])
-    anchors["palm_centre"] = np.array([palmar_near(palm_centre, 0.012)])
+    # The palm is ~26 mm thick, so no vertex lies within 12 mm of a point on its mid-plane: search
+    # a 12 mm cylinder through the palm (distance in x-z only) and take its most palmar vertex.
+    palm_centre_xz = np.array([0.055, 0.004])
+    in_cylinder = np.flatnonzero(np.linalg.norm(vertices[:, [0, 2]] - palm_centre_xz, axis=1) < 0.012)
+    anchors["palm_centre"] = np.array([int(in_cylinder[np.argmin(vertices[in_cylinder, 1])])])
     return anchors
