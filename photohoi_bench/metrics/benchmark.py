@@ -86,9 +86,10 @@ def main(argv: list[str] | None = None) -> int:
         f"simulation displacement ({len(hulls)} hulls, 35 steps): {t_sim * 1e3:.1f} ms, {disp:.2f} cm",
     ]
     for line in lines:
-        print(line)  # noqa: T201 - a script's report goes to the terminal
+        logger.info(line)
     return 0
 
 
 if __name__ == "__main__":
+    logging.basicConfig(level=logging.INFO, format="%(message)s")  # the figures are the script's output
     raise SystemExit(main())

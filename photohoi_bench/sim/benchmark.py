@@ -7,6 +7,7 @@ ratio of replay stepping to raw ``mj_step`` on the same compiled model.
 from __future__ import annotations
 
 import argparse
+import logging
 import tempfile
 import time
 
@@ -18,6 +19,8 @@ from photohoi_bench.sim import SimConfig, replay
 from photohoi_bench.sim.controls import control_scene as tabletop_scene
 from photohoi_bench.sim.controls import scripted_grasp_and_carry, write_box_mesh
 from photohoi_bench.sim.mujoco_backend import MujocoBackend
+
+logger = logging.getLogger(__name__)
 
 
 def raw_mj_step_rate(scene, seq, cond, config: SimConfig) -> tuple[float, int]:
@@ -63,8 +66,9 @@ def main() -> None:
                 raw = np.median([raw_mj_step_rate(scene, seq, cond, config)[0] for _ in range(args.repeats)])
                 line += (f", raw mj_step {raw:,.0f} steps/s; replay stepping / raw: {raw / np.median(rates):.2f}x, "
                          f"whole replay incl. build / raw: {np.median(walls) * raw / t['steps']:.2f}x")
-            print(line)
+            logger.info(line)
 
 
 if __name__ == "__main__":
+    logging.basicConfig(level=logging.INFO, format="%(message)s")  # the figures are the script's output
     main()
