@@ -43,6 +43,7 @@ class TaskParser(ABC):
 #: parser id -> TaskParser subclass (lazy "module:attr" entries)
 PARSERS: Registry[type[TaskParser]] = Registry("parser")
 PARSERS.register("rules-v1", "photohoi_bench.parse.rules:RuleBasedParser", description="offline rule-based parser grounded in the scene objects")
+PARSERS.register("vlm-v1", "photohoi_bench.parse.vlm:VLMTaskParser", description="VLM over an OpenAI-compatible chat-completions API (parse/vlm.py)")
 
 DEFAULT_PARSER = "rules-v1"
 
