@@ -95,6 +95,11 @@ def cmd_ls(args) -> int:
         items = ls_runs_command(args.db)["items"]
         rows = [[i["run_id"], i["protocol"], ",".join(i["methods"]) if isinstance(i["methods"], list) else str(i["methods"]), f"{i['stored']}/{i['expected']}", str(i["status"])] for i in items]
         header = ["run", "protocol", "methods", "trials", "status"]
+    elif args.what == "importers":
+        from photohoi_bench.cli.importing import importer_items
+
+        items = importer_items()
+        rows, header = [[i["id"], i.get("peer", ""), i.get("needs_mano", "")] for i in items], ["id", "peer", "MANO"]
     elif args.what == "methods":
         from photohoi_bench.methods.registry import METHODS
 
@@ -592,11 +597,16 @@ def cmd_controls_write(args) -> int:
 
 # --- data engine -------------------------------------------------------------------------------
 def cmd_data_generate(args) -> int:
-    from photohoi_bench.datagen import generate_dataset
+    from dataclasses import replace
 
+    from photohoi_bench.datagen import GeneratorConfig, generate_dataset
+
+    config = GeneratorConfig()
+    if args.wraps_per_shape is not None:
+        config = replace(config, wraps_per_shape=args.wraps_per_shape)
     manifest = generate_dataset(
         Path(args.out), shapes=args.shapes, grasps_per_shape=args.grasps_per_shape, seed=args.seed,
-        resume=not args.no_resume, progress=not args.no_progress, workers=args.workers,
+        resume=not args.no_resume, progress=not args.no_progress, workers=args.workers, config=config,
     )
     doc = manifest.to_dict()
     if args.json:
@@ -717,7 +727,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("ls", help="list registered objects, scenes, methods or metrics")
-    p.add_argument("what", choices=["objects", "scenes", "methods", "metrics", "runs"])
+    p.add_argument("what", choices=["objects", "scenes", "methods", "metrics", "runs", "importers"])
     p.add_argument("--db", default="out/runs/results.sqlite", help="results store (ls runs)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_ls)
@@ -754,6 +764,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="dataset folder (NPZ shards + manifest.json)")
     p.add_argument("--shapes", type=int, default=500, help="shapes of the corpus to use")
     p.add_argument("--grasps-per-shape", type=int, default=32, help="candidates optimised per shape")
+    p.add_argument("--wraps-per-shape", type=int, default=None,
+                   help="scripted wrap candidates per shape (default: the generator's, 32)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--no-resume", action="store_true", help="refuse to continue an existing dataset folder")
@@ -774,7 +786,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("trial", help="re-run one trial of a run alone")
     protocol_commands.add_trial_arguments(p)
     p.set_defaults(func=cmd_trial)
-    p = sub.add_parser("results", help="a run's aggregate figures (with 95% bootstrap CIs)")
+    p = sub.add_parser("results", help="a run's aggregate figures (with 95%% bootstrap CIs)")
     protocol_commands.add_results_arguments(p)
     p.set_defaults(func=cmd_results)
     p = sub.add_parser("report", help="write a run's report (Markdown, HTML, LaTeX, plots, Parquet)")
@@ -820,6 +832,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--record", metavar="OUT.rrd", help="write a rerun recording of the replay")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_replay)
+
+    from photohoi_bench.cli.importing import add_import_parser
+
+    add_import_parser(sub)
+
+    from photohoi_bench.cli.photo import add_photo_commands  # recover, photo render (issue #9)
+
+    add_photo_commands(sub)
 
     controls = sub.add_parser("controls", help="scripted control sequences (known-good and known-bad)").add_subparsers(dest="controls_command", required=True)
     p = controls.add_parser("write", help="write a scripted pick-up control sequence of one scene object")
