@@ -90,7 +90,7 @@ def _fake_validator(calls):
 
 
 def _config(tmp_path):
-    return GeneratorConfig(opt=FAST, n_points=512, object_filter=PRIMS, cache_dir=str(tmp_path / "cache"))
+    return GeneratorConfig(opt=FAST, n_points=512, object_filter=PRIMS, cache_dir=str(tmp_path / "cache"), wraps_per_shape=0)
 
 
 def test_generation_is_deterministic_valid_and_resumable(tmp_path):
@@ -144,9 +144,10 @@ def test_kept_grasps_pass_the_hold_test_when_rechecked(tmp_path):
     from photohoi_bench.hand import default_rig, make_params
     from photohoi_bench.sim.grasp_tests import hold_test, lift_and_shake_test
 
-    cfg = replace(_config(tmp_path), opt=OptConfig(steps=60), object_filter=("primitive:box", "primitive:cylinder"))
+    cfg = replace(_config(tmp_path), opt=OptConfig(steps=60), object_filter=("primitive:box", "primitive:cylinder"),
+                  wraps_per_shape=12)
     man = generate_dataset(tmp_path / "d", shapes=2, grasps_per_shape=12, seed=1, progress=False, config=cfg)
-    assert man.counts["attempted"] == 24
+    assert man.counts["attempted"] == 48  # 12 optimised + 12 scripted wraps per shape
     rig = default_rig()
     n = 0
     for s in man.shards:
@@ -164,5 +165,8 @@ def test_kept_grasps_pass_the_hold_test_when_rechecked(tmp_path):
         if len(z["action"]):
             p = make_params(z["hand_pose"][:1], z["global_orient"][:1], z["transl"][:1])
             assert lift_and_shake_test(rig, p, geom, np.eye(4)).passed
-    assert n >= 3, f"only {n} of 24 candidates on a box and a cylinder were kept"
+    assert n >= 3, f"only {n} of 48 candidates on a box and a cylinder were kept"
     assert man.counts["kept"] == n
+    templates = {str(t) for s in man.shards for t in load_shard(tmp_path / "d" / s["file"])["template"]}
+    assert templates & {"wrap_side", "wrap_top"}, f"no scripted wrap kept ({templates})"
+    assert templates - {"wrap_side", "wrap_top"}, f"no optimised grasp kept ({templates})"

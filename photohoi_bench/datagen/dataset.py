@@ -53,7 +53,7 @@ import math
 import os
 import time
 import zipfile
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -63,11 +63,13 @@ from photohoi_bench.core.types import ACTIONS
 from photohoi_bench.datagen.corpus import ShapeSpec, build_corpus, build_shape
 from photohoi_bench.datagen.energy import TERM_NAMES
 from photohoi_bench.datagen.labels import contact_map, sample_surface
-from photohoi_bench.datagen.closing import hull_set
+from photohoi_bench.datagen.closing import _resolve_self, hull_set
+from photohoi_bench.geometry import rotations as rot
 from photohoi_bench.datagen.synthesis import (
-    GraspProblem, OptConfig, candidate_figures, close_grasps, optimise_grasp_groups, passes_prefilter,
+    GraspProblem, OptConfig, OptResult, candidate_figures, close_grasps, optimise_grasp_groups, passes_prefilter,
 )
 from photohoi_bench.datagen.tasks import AFFORDANCE_AVOID, AFFORDANCE_TARGET, affordance_classes, applicable_actions
+from photohoi_bench.datagen.wraps import WrapConfig, support_plane, wrap_candidates
 
 logger = logging.getLogger(__name__)
 
@@ -91,15 +93,20 @@ class GeneratorConfig:
     """Everything that decides a shard's content (``shapes`` only decides how many).
 
     grasps_per_shape: candidates optimised per shape (spread evenly over its applicable actions;
-    the kept ones are those that pass physics). n_points: M surface samples. corpus_*: corpus sizes
+    the kept ones are those that pass physics). wraps_per_shape: scripted wrap candidates per
+    shape (:mod:`~photohoi_bench.datagen.wraps`, spread the same way; 0 = none). sdf_pitch: of the
+    shape's SDF grid (the energy's E_pen and the kept grasps' ID). n_points: M surface samples. corpus_*: corpus sizes
     (``build_corpus``). object_filter: restrict to these object ids (``"mug"``,
     ``"primitive:box"``); empty = all. friction: of the grasp tests. cache_dir: SDF/CoACD cache.
     """
 
     seed: int = 0
     grasps_per_shape: int = 32
+    wraps_per_shape: int = 32
     n_points: int = 2048
+    sdf_pitch: float = 0.003  # 3 mm: 3.4x fewer cells than the measures' 2 mm; its exact band still covers 9 mm
     opt: OptConfig = field(default_factory=OptConfig)
+    wrap: WrapConfig = field(default_factory=WrapConfig)
     corpus_variants_per_object: int = 40
     corpus_primitives_per_kind: int = 60
     object_filter: tuple[str, ...] = ()
@@ -109,6 +116,7 @@ class GeneratorConfig:
     def to_dict(self) -> dict:
         d = asdict(self)
         d["opt"] = self.opt.to_dict()
+        d["wrap"] = self.wrap.to_dict()
         d["object_filter"] = list(self.object_filter)
         d.pop("cache_dir")  # where the cache lives does not change the data
         return d
@@ -196,7 +204,7 @@ def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, valid
     validator = validator or _physics_validator(config.friction)
     rig = default_rig()
     geom = build_shape(spec)
-    obj = prepare_object(geom.mesh, cache_dir=config.cache_dir, name=spec.shape_id)
+    obj = prepare_object(geom.mesh, sdf_pitch=config.sdf_pitch, cache_dir=config.cache_dir, name=spec.shape_id)
     rng = np.random.default_rng(np.random.SeedSequence([int(config.seed), int(index)]))
     pts, nrm, parts = sample_surface(geom.mesh, geom.face_labels, config.n_points, rng)
     sphere = geom.mesh.bounding_sphere.primitive
@@ -213,14 +221,21 @@ def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, valid
             continue
         groups.append((classes[action] == AFFORDANCE_TARGET, classes[action] == AFFORDANCE_AVOID, n, action == "push"))
         group_action.append(ACTIONS.index(action))
+    batches = []  # (OptResult, per-candidate action index, pre-filter settings)
     if groups:
         res = optimise_grasp_groups(rig, problem, groups, rng, config.opt, hulls=hulls)
         res = close_grasps(rig, problem, res, groups, hulls, config.opt)
+        batches.append((res, np.concatenate([np.full(g[2], a) for g, a in zip(groups, group_action)]), config.opt))
+    if config.wraps_per_shape > 0 and actions:
+        res = _wrap_batch(rig, spec, geom, problem, classes, actions, config, rng, counts, hulls)
+        if res is not None:
+            # the opposition test predicts the hold test of optimised candidates, not of wraps
+            # (6 of 7 cup wraps held with opposition up to 0.75): physics decides for them
+            batches.append((*res, replace(config.opt, max_opposition=float("inf"))))
+    for res, cand_action, prefilter in batches:
         fig = candidate_figures(rig, problem, res, hulls, config.opt)
-        ok = passes_prefilter(fig, config.opt)
-        cand_action = np.concatenate([np.full(g[2], a) for g, a in zip(groups, group_action)])
-        for a, g in zip(group_action, groups):
-            counts["attempted"][a] += g[2]
+        ok = passes_prefilter(fig, prefilter)
+        np.add.at(counts["attempted"], cand_action, 1)
         np.add.at(counts["prefiltered"], cand_action[ok], 1)
         for b in np.flatnonzero(ok):
             a = int(cand_action[b])
@@ -233,7 +248,7 @@ def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, valid
             kept["params"].append(p)
             kept["action"].append(a)
             kept["template"].append(res.templates[b])
-            kept["terms"].append([float(res.terms[t][b]) if t in res.terms else 0.0 for t in TERM_NAMES])
+            kept["terms"].append([float(res.terms[t][b]) if t in res.terms else float("nan") for t in TERM_NAMES])
             kept["energy"].append(float(res.history[-1, b]))
             kept["fig"].append({k: v[b] for k, v in fig.items()})
             kept["hold"].append(hold)
@@ -291,6 +306,42 @@ def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, valid
         "shake_final_displacement_m": np.array([s.final_displacement_m for s in kept["shake"]], dtype=np.float64),
     })
     return out
+
+
+def _wrap_batch(rig, spec: ShapeSpec, geom, problem: GraspProblem, classes: dict, actions, config: GeneratorConfig,
+                rng: np.random.Generator, counts: dict, hulls):
+    """The scripted wrap candidates of every applicable action as one OptResult (energy terms
+    are not optimised: history/terms hold NaN) and their action indices; draws dropped before
+    physics count as attempted."""
+    from photohoi_bench.hand import euler_to_hand_pose, make_params
+    from photohoi_bench.hand.grasping import hull_planes
+    from photohoi_bench.sim.contract import SimConfig
+    from photohoi_bench.sim.scene_model import geometry_body_spec
+
+    body = geometry_body_spec(spec.shape_id, geom.mesh, geom.density_kg_m3, np.eye(3), np.zeros(3), SimConfig())
+    verts = np.vstack(body.hull_vertices)
+    planes = hull_planes(body.hull_vertices, body.hull_faces) + [support_plane(config.wrap.table_clearance)]
+    parts = []
+    for action, n in zip(actions, _split(config.wraps_per_shape, len(actions))):
+        if n == 0:
+            continue
+        c = wrap_candidates(rig, verts, planes, problem.points, problem.normals, classes[action] == AFFORDANCE_TARGET,
+                            n, rng, config.wrap)
+        a = ACTIONS.index(action)
+        counts["attempted"][a] += sum(c.dropped.values())
+        parts.append((c, a))
+    parts = [(c, a) for c, a in parts if len(c.templates)]
+    if not parts:
+        return None
+    euler = np.concatenate([c.euler for c, _ in parts])
+    go = np.concatenate([c.global_orient for c, _ in parts])
+    tr = np.concatenate([c.transl for c, _ in parts])
+    # close_fingers closes each finger alone: open the ones that closed into a neighbour
+    euler = _resolve_self(rig, euler, rot.axis_angle_to_matrix(go), tr, hulls, config.opt.close)
+    params = make_params(euler_to_hand_pose(rig, euler), go, tr)
+    n = len(euler)
+    res = OptResult(params, euler, tuple(t for c, _ in parts for t in c.templates), np.full((1, n), np.nan), {})
+    return res, np.concatenate([np.full(len(c.templates), a) for c, a in parts])
 
 
 def _collision_hulls(spec: ShapeSpec, geom, opt: OptConfig):
