@@ -841,6 +841,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_photo_commands(sub)
 
+    from photohoi_bench.cli.synthesis import add_synthesis_commands  # train, synthesize (issue #6)
+
+    add_synthesis_commands(sub)
+
     controls = sub.add_parser("controls", help="scripted control sequences (known-good and known-bad)").add_subparsers(dest="controls_command", required=True)
     p = controls.add_parser("write", help="write a scripted pick-up control sequence of one scene object")
     p.add_argument("--scene", required=True, help="protocol scene id, or control:<object id> (the control table)")

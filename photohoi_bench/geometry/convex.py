@@ -51,6 +51,7 @@ from photohoi_bench.geometry.mesh_io import is_watertight, mesh_digest
 logger = logging.getLogger(__name__)
 
 __all__ = [
+    "merged_halfspaces",
     "CoACDParams",
     "DecompositionStats",
     "convex_decomposition",
@@ -185,6 +186,22 @@ def hull_halfspaces(hull: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray]:
     normals = np.asarray(hull.face_normals, dtype=np.float64)
     offsets = np.einsum("ij,ij->i", normals, hull.vertices[hull.faces[:, 0]])
     return normals, offsets
+
+
+def merged_halfspaces(vertices: np.ndarray, faces: np.ndarray, quantum: float = 0.2) -> tuple[np.ndarray, np.ndarray]:
+    """A few halfspaces (K, 3), (K,) of a convex hull (vertices (n, 3), faces (m, 3)): facet
+    normals clustered on a ``quantum`` grid of their components, each cluster's mean normal at
+    the hull's exact support along it. The polytope contains the hull; outside, its distance
+    errs low by about r * angle^2 / 2 (~0.5 mm on a 5 cm hull at quantum 0.2), which is what a
+    penetration energy needs at a fraction of the planes of a curved CoACD piece."""
+    v = np.asarray(vertices, dtype=np.float64)
+    n, _ = hull_halfspaces(trimesh.Trimesh(v, np.asarray(faces), process=False))
+    _, inv = np.unique(np.round(n / quantum), axis=0, return_inverse=True)
+    inv = inv.reshape(-1)
+    rep = np.zeros((inv.max() + 1, 3))
+    np.add.at(rep, inv, n)
+    rep /= np.linalg.norm(rep, axis=1, keepdims=True)
+    return rep, (v @ rep.T).max(axis=0)
 
 
 def _is_convex(hull: trimesh.Trimesh, rel_tol: float = 1e-9) -> bool:

@@ -21,3 +21,11 @@ METHODS.register(
     published=False,
     description="harness reference, not a published method: planner trajectory + geometric side power grasp",
 )
+for _name, _cls, _desc in (
+    ("photohoi-v1", "PhotoHOIMethod", "PhotoHOI: contact prior -> grasp prior -> latent optimisation -> approach and manipulation"),
+    ("photohoi-no-contact-prior", "PhotoHOINoContactPrior", "ablation: a uniform contact map in place of the contact prior"),
+    ("photohoi-no-hand-prior", "PhotoHOINoHandPrior", "ablation: no grasp prior (mean articulation, geometric wrist, direct optimisation)"),
+    ("photohoi-no-latent-opt", "PhotoHOINoLatentOpt", "ablation: direct articulation optimisation in place of latent optimisation"),
+):
+    METHODS.register(_name, f"photohoi_bench.methods.photohoi.method:{_cls}", kind="photohoi" if _name == "photohoi-v1" else "ablation",
+                     published=False, description=_desc)

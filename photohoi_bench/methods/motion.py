@@ -1,0 +1,268 @@
+"""Approach and manipulation (paper Sec. "Hand Motion Synthesis", last two paragraphs).
+
+Shared by PhotoHOI, its ablations and the baseline re-implementations, so that they differ only
+in the grasp they synthesise. Given the terminal grasp (wrist rotation and position, articulation;
+world frame, at the object's pose at the start of the planned trajectory):
+
+1. **Initial hand pose in free space**: the start wrist position backs off ``start_distance``
+   from the pre-grasp along the palm normal and rises ``start_lift``; start candidates are
+   turned about the vertical through the grasp (``start_yaws``), and the first whose open hand
+   is clear of the scene (non-interaction objects, the interaction object, the support) is taken.
+2. **Candidate approach**: a cubic Bezier from the start to the grasp through the pre-grasp
+   (``pregrasp_distance`` off the grasp along the palm normal, so the hand arrives along the
+   palm normal), timed by min-jerk; the wrist rotation is SLERPed from the start rotation (the
+   grasp's) and the articulation interpolated from the open pre-shape (``preshape_fraction`` of
+   the grasp's) to the grasp during the grasp phase.
+3. **Collision check and replanning**: the rig's collision capsules along the approach are
+   tested against the recovered non-interaction geometry (convex hulls) and the support, and,
+   up to the pre-grasp, the interaction object; on a collision the wrist path is replanned with
+   the terminal grasp fixed: higher via points (``via_heights``) over each start candidate.
+   The best path found (fewest colliding frames) is used and its figures are recorded.
+4. **Manipulation**: the hand keeps its relative transform to the object along the planned
+   object trajectory (rotation included), then holds.
+5. **Release and retreat** (unless the task ends holding the object: pick-up or "lifted"):
+   the fingers open, the wrist backs off along the palm normal and rises.
+
+Everything is pure numpy; the scene's hulls are the cached CoACD pieces that the methods see of
+the recovered geometry (never the simulator).
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from photohoi_bench.core.types import HandSequence, HOISequence, ObjectTrajectory, Phase, Scene, TaskSpec
+from photohoi_bench.geometry import rotations as rot
+from photohoi_bench.hand import euler_to_hand_pose
+from photohoi_bench.hand.grasping import _radii, bezier, hull_planes, hull_sdf, min_jerk, posed_capsules
+
+__all__ = ["Grasp", "MotionConfig", "compose_sequence", "hand_clearance", "object_hulls", "scene_obstacles"]
+
+# CoACD settings: those of the physics' hulls (SimConfig defaults), so that the disk cache is shared.
+COACD_THRESHOLD = 0.05
+COACD_MAX_HULLS = 32
+COACD_RESOLUTION = 2000
+MIN_HULL_VOLUME_M3 = 1e-9
+
+
+@dataclass(frozen=True)
+class Grasp:
+    """A terminal grasp in the world frame at the trajectory's first object pose.
+
+    wrist_rotation (3, 3), wrist_position (3,) metres, euler (15, 3) rig joint angles (rad).
+    """
+
+    wrist_rotation: np.ndarray
+    wrist_position: np.ndarray
+    euler: np.ndarray
+
+    @property
+    def palm_normal(self) -> np.ndarray:
+        """(3,) the direction the palm faces (hand -y): the approach direction."""
+        return -np.asarray(self.wrist_rotation)[:, 1]
+
+
+@dataclass(frozen=True)
+class MotionConfig:
+    """Timeline (s), distances (m) and the approach search of :func:`compose_sequence`."""
+
+    approach_time_s: float = 0.8
+    close_time_s: float = 0.5
+    grasp_hold_time_s: float = 0.3
+    place_hold_time_s: float = 0.2
+    release_time_s: float = 0.4
+    retreat_time_s: float = 0.6
+    pregrasp_distance: float = 0.06
+    start_distance: float = 0.08
+    start_lift: float = 0.06
+    start_yaws_deg: tuple[float, ...] = (0.0, 30.0, -30.0, 60.0, -60.0)
+    via_heights: tuple[float, ...] = (0.0, 0.05, 0.10, 0.16)
+    preshape_fraction: float = 0.3
+    retreat_distance: float = 0.10
+    retreat_lift: float = 0.05
+    clearance: float = 0.002
+    object_check_fraction: float = 0.8  # the interaction object is an obstacle over this share of the approach
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["start_yaws_deg"] = list(self.start_yaws_deg)
+        d["via_heights"] = list(self.via_heights)
+        return d
+
+
+@functools.lru_cache(maxsize=128)
+def _canonical_hulls(object_id: str, params_key: tuple) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
+    from photohoi_bench.geometry.convex import convex_decomposition
+    from photohoi_bench.objects import object_geometry
+
+    geom = object_geometry(object_id, dict(params_key))
+    hulls = convex_decomposition(geom.mesh, threshold=COACD_THRESHOLD, max_convex_hull=COACD_MAX_HULLS,
+                                 resolution=COACD_RESOLUTION, name=object_id)
+    kept = [h for h in hulls if h.volume > MIN_HULL_VOLUME_M3] or hulls
+    return (tuple(np.array(h.vertices, dtype=np.float64) for h in kept),
+            tuple(np.array(h.faces, dtype=np.int64) for h in kept))
+
+
+def object_hulls(obj, rotation: np.ndarray | None = None, position: np.ndarray | None = None
+                 ) -> tuple[list[np.ndarray], tuple[np.ndarray, ...]]:
+    """World-frame hull vertices [(n_i, 3)] and faces of a scene object (its own pose, or the
+    given rigid pose; the object's scale always applies)."""
+    verts, faces = _canonical_hulls(obj.object_id, tuple(sorted((obj.params or {}).items())))
+    r = obj.pose.rotation_matrix if rotation is None else np.asarray(rotation)
+    t = obj.pose.translation if position is None else np.asarray(position)
+    s = float(obj.pose.scale)
+    return [(v * s) @ r.T + t for v in verts], faces
+
+
+def scene_obstacles(scene: Scene, exclude: str) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Halfspaces of every object but ``exclude`` and of the support (a slab below its top)."""
+    planes = []
+    for o in scene.objects:
+        if o.instance_id == exclude:
+            continue
+        v, f = object_hulls(o)
+        planes.extend(hull_planes(v, f))
+    planes.append((np.array([[0.0, 0.0, 1.0]]), np.array([float(scene.support.top_height)])))
+    return planes
+
+
+def hand_clearance(rig, euler: np.ndarray, wrist_r: np.ndarray, wrist_t: np.ndarray, planes) -> np.ndarray:
+    """(T,) smallest signed distance of the rig's capsule surfaces to the halfspace union
+    ``planes``: euler (T, 15, 3), wrist_r (T, 3, 3), wrist_t (T, 3)."""
+    if not planes:
+        return np.full(len(euler), np.inf)
+    pts = posed_capsules(rig, euler)  # (T, C, S, 3) hand frame
+    world = np.einsum("tij,tcsj->tcsi", wrist_r, pts) + wrist_t[:, None, None, :]
+    t, c, s, _ = world.shape
+    d = hull_sdf(world.reshape(-1, 3), planes).reshape(t, c, s).min(2) - _radii(rig)[None]
+    return d.min(1)
+
+
+def _frames(seconds: float, fps: float) -> int:
+    return max(int(round(seconds * fps)), 1)
+
+
+def _yaw(angle_deg: float) -> np.ndarray:
+    return rot.axis_angle_to_matrix(np.array([0.0, 0.0, np.deg2rad(angle_deg)]))
+
+
+def _approach_path(grasp: Grasp, n: int, yaw_deg: float, via_height: float, config: MotionConfig
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Wrist positions (n, 3) and rotations (n, 3, 3) of one candidate approach."""
+    g = np.asarray(grasp.wrist_position, dtype=np.float64)
+    normal = grasp.palm_normal
+    pre = g - config.pregrasp_distance * normal
+    back = -normal * config.start_distance
+    start = pre + _yaw(yaw_deg) @ back + np.array([0.0, 0.0, config.start_lift])
+    via = start + np.array([0.0, 0.0, via_height])
+    s = min_jerk(np.linspace(0.0, 1.0, n))
+    pos = bezier(start, via, pre, g, s)
+    r_end = np.asarray(grasp.wrist_rotation, dtype=np.float64)
+    r_start = _yaw(yaw_deg) @ r_end
+    return pos, rot.slerp_matrix(r_start, r_end, s)
+
+
+def plan_approach(rig, grasp: Grasp, obstacles, object_planes, n: int, config: MotionConfig
+                  ) -> tuple[np.ndarray, np.ndarray, dict]:
+    """The approach wrist path (positions (n, 3), rotations (n, 3, 3)) with the fewest colliding
+    frames (module docstring, steps 1-3) and its figures."""
+    pre = np.asarray(grasp.euler) * config.preshape_fraction
+    euler = np.repeat(pre[None], n, 0)
+    n_obj = int(round(config.object_check_fraction * n))
+    best = None
+    tried = 0
+    for via in config.via_heights:
+        for yaw in config.start_yaws_deg:
+            tried += 1
+            pos, rots = _approach_path(grasp, n, yaw, via, config)
+            d = hand_clearance(rig, euler, rots, pos, obstacles)
+            if n_obj > 0 and object_planes:
+                d[:n_obj] = np.minimum(d[:n_obj], hand_clearance(rig, euler[:n_obj], rots[:n_obj], pos[:n_obj], object_planes))
+            bad = int((d < -config.clearance).sum())
+            if best is None or bad < best[0]:
+                best = (bad, pos, rots, yaw, via, float(d.min()))
+            if bad == 0:
+                break
+        if best[0] == 0:
+            break
+    bad, pos, rots, yaw, via, dmin = best
+    return pos, rots, {"approach_candidates_tried": tried, "approach_colliding_frames": bad, "approach_yaw_deg": yaw,
+                       "approach_via_height_m": via, "approach_min_clearance_m": dmin}
+
+
+def compose_sequence(scene: Scene, task: TaskSpec, trajectory: ObjectTrajectory, grasp: Grasp, *, rig, method: str,
+                     side: str = "right", config: MotionConfig = MotionConfig(), metadata: dict | None = None,
+                     check_collisions: bool = True) -> HOISequence:
+    """The HOISequence of ``grasp`` carried along ``trajectory`` (module docstring).
+
+    ``check_collisions=False`` keeps the first candidate approach (no replanning), for ablations
+    and baselines that plan no approach of their own.
+    """
+    fps = float(trajectory.fps)
+    p0, r0 = trajectory.positions[0], trajectory.rotation_matrices[0]
+    obj = scene.object(task.interaction_object)
+    hold = task.action == "pick_up" or task.relation == "lifted"
+    c = config
+    n_app = _frames(c.approach_time_s, fps)
+    n_close = _frames(c.close_time_s, fps)
+    n_grasp = n_close + _frames(c.grasp_hold_time_s, fps)
+    n_traj = trajectory.num_frames
+    n_man = n_traj + _frames(c.place_hold_time_s, fps)
+    n_rel = 0 if hold else _frames(c.release_time_s, fps)
+    n_ret = 0 if hold else _frames(c.retreat_time_s, fps)
+    total = n_app + n_grasp + n_man + n_rel + n_ret
+
+    if check_collisions:
+        obstacles = scene_obstacles(scene, task.interaction_object)
+        ov, of = object_hulls(obj, r0, p0)
+        app_pos, app_rot, info = plan_approach(rig, grasp, obstacles, hull_planes(ov, of), n_app, c)
+    else:
+        app_pos, app_rot = _approach_path(grasp, n_app, c.start_yaws_deg[0], c.via_heights[0], c)
+        info = {"approach_candidates_tried": 0}
+
+    idx = np.clip(np.arange(total) - (n_app + n_grasp), 0, n_traj - 1)
+    obj_pos = trajectory.positions[idx]
+    obj_rot = trajectory.rotation_matrices[idx]
+    wrist_r0 = np.asarray(grasp.wrist_rotation, dtype=np.float64)
+    wrist_t0 = np.asarray(grasp.wrist_position, dtype=np.float64)
+    rel = obj_rot @ r0.T  # T_wrist(t) = T_obj(t) T_obj(0)^-1 T_wrist(0)
+    wrist_rot = rel @ wrist_r0
+    wrist = np.einsum("tij,j->ti", rel, wrist_t0 - p0) + obj_pos
+    wrist[:n_app] = app_pos
+    wrist_rot[:n_app] = app_rot
+    rel_end = n_app + n_grasp + n_man + n_rel
+    if n_ret:
+        normal_end = -wrist_rot[rel_end - 1][:, 1]
+        back = -c.retreat_distance * normal_end + np.array([0.0, 0.0, c.retreat_lift])
+        s = min_jerk(np.linspace(0.0, 1.0, n_ret))
+        wrist[rel_end:] = wrist[rel_end - 1] + np.outer(s, back)
+
+    closed = np.asarray(grasp.euler, dtype=np.float64)
+    pre = closed * c.preshape_fraction
+    euler = np.zeros((total, *closed.shape))
+    euler[:n_app] = pre
+    s = min_jerk(np.linspace(0.0, 1.0, n_close))[:, None, None]
+    euler[n_app:n_app + n_close] = pre[None] + s * (closed - pre)[None]
+    euler[n_app + n_close:rel_end - n_rel] = closed
+    if n_rel:
+        s = min_jerk(np.linspace(0.0, 1.0, n_rel))[:, None, None]
+        euler[rel_end - n_rel:rel_end] = closed[None] + s * (pre - closed)[None]
+        euler[rel_end:] = pre
+
+    hand = HandSequence(global_orient=rot.matrix_to_axis_angle(wrist_rot), hand_pose=euler_to_hand_pose(rig, euler),
+                        transl=wrist, scale=1.0, side=side, fps=fps)
+    names = ("approach", "grasp", "manipulation", "release", "retreat")
+    counts = (n_app, n_grasp, n_man, n_rel, n_ret)
+    bounds = np.cumsum((0, *counts))
+    phases = tuple(Phase(nm, int(bounds[i]), int(bounds[i + 1])) for i, nm in enumerate(names) if counts[i] > 0)
+    meta = {**(metadata or {}), **info, "grasp_wrist_position": wrist_t0.tolist(),
+            "grasp_palm_normal": grasp.palm_normal.tolist()}
+    return HOISequence(scene_id=scene.scene_id, method=method, task=task, hand=hand,
+                       object_trajectory=ObjectTrajectory(task.interaction_object, obj_pos, obj_rot, fps),
+                       phases=phases, metadata=meta)
+
+
+

@@ -1,0 +1,203 @@
+"""Contact-guided grasp optimisation (paper Eq. latent_optimization_energy) and its ablation twin.
+
+Frame: the interaction object's canonical frame at its recovered scale (the support's plane
+given as ``support`` = (normal (3,), offset): n . x >= offset is free space). K candidates are
+optimised at once (torch, CPU) and the lowest-energy one is kept.
+
+E = l_prior E_prior + l_contact E_contact + l_pen E_pen (+ l_table E_table + l_limit E_limit), with
+
+- ``E_prior`` = mean_k |(z - mu_p(y)) / sigma_p(y)|^2 / L: the latent stays where the conditional
+  prior p(z | y) puts mass (latent mode only);
+- ``E_contact`` = sum_j c_j d_j / sum_j c_j (cm): d_j the distance from object point j to the
+  nearest hand vertex, c_j the predicted contact probability: the hand surface is pulled onto
+  the high-probability contact regions;
+- ``E_pen`` = mean over hand vertices of max(0, -sdf)^2 (cm^2) against the object's convex hulls
+  (the cached CoACD pieces the method sees of the recovered object), x ``PEN_VERTEX_SCALE``;
+- ``E_table`` = the same for the support plane; ``E_limit`` = the rig's joint-limit violation
+  (rad^2), for the direct mode (the decoder's output is not clamped in latent mode either).
+
+Modes: ``latent`` optimises (z, wrist rot6d, wrist translation) with theta = D(z, y); ``direct``
+optimises (theta, wrist) from an initial theta (the decoder's for ``photohoi-no-latent-opt``, the
+training set's mean for ``photohoi-no-hand-prior``) without E_prior.
+
+Afterwards :func:`complete_contact` presses every finger of the chosen grasp onto the hulls (all
+bend joints of a finger flex together by the smallest extra angle that brings its capsules into
+contact, at most ``MAX_PRESS`` rad): an optimised grasp ends millimetres off the surface, and a
+position-servoed finger only squeezes if its target touches.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import torch
+
+from photohoi_bench.geometry.rotations import matrix_to_axis_angle_torch
+from photohoi_bench.hand import HandParams, euler_to_hand_pose_torch, forward_torch
+from photohoi_bench.hand.constants import FINGER_JOINTS
+from photohoi_bench.hand.grasping import _radii, hull_sdf, posed_capsules
+from photohoi_bench.methods.photohoi.networks import GraspCVAE, rot6d_to_matrix
+
+__all__ = ["OptimConfig", "OptimResult", "complete_contact", "optimise_grasp", "padded_planes"]
+
+PEN_VERTEX_SCALE = 10.0
+MAX_PRESS = 0.6  # rad of extra flexion per bend joint
+PRESS_STEPS = 25
+
+
+@dataclass(frozen=True)
+class OptimConfig:
+    """Weights and schedule of the optimisation (module docstring)."""
+
+    steps: int = 40
+    lr_latent: float = 0.05
+    lr_theta: float = 0.02
+    lr_rot: float = 0.02
+    lr_transl: float = 0.002
+    w_prior: float = 0.5
+    w_contact: float = 1.0
+    w_pen: float = 20.0
+    w_table: float = 2.0
+    w_limit: float = 1.0
+    vertex_stride: int = 4
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class OptimResult:
+    """The chosen candidate: euler (15, 3), wrist_r (3, 3), wrist_t (3,) (object frame), its
+    index, the final energies of all K (K,), their terms at the chosen one, and the initial
+    (step 0) terms of the chosen candidate."""
+
+    euler: np.ndarray
+    wrist_r: np.ndarray
+    wrist_t: np.ndarray
+    index: int
+    energies: np.ndarray
+    terms: dict
+    initial_terms: dict
+
+
+def padded_planes(planes: list[tuple[np.ndarray, np.ndarray]]) -> torch.Tensor:
+    """(H, K, 4) padded (normal, offset) halfspaces of hulls for :func:`hull_distance`."""
+    k = max(len(o) for _, o in planes)
+    out = np.zeros((len(planes), k, 4))
+    out[..., 3] = 1e3  # padding: 0 . x - 1e3, never the max
+    for h, (n, o) in enumerate(planes):
+        out[h, :len(o), :3], out[h, :len(o), 3] = n, o
+    return torch.as_tensor(out, dtype=torch.float32)
+
+
+def hull_distance(points: torch.Tensor, planes: torch.Tensor) -> torch.Tensor:
+    """(...,) halfspace distance of points (..., 3) to the union of padded hulls (H, K, 4)."""
+    p = points.reshape(-1, 3)
+    d = torch.einsum("nj,hkj->nhk", p, planes[..., :3]) - planes[None, ..., 3]
+    return d.max(dim=-1).values.min(dim=-1).values.reshape(points.shape[:-1])
+
+
+def _energy(rig, theta, r, t, points, contact, planes, support, config: OptimConfig):
+    k = theta.shape[0]
+    hp = euler_to_hand_pose_torch(rig, theta.reshape(k, 15, 3))
+    out = forward_torch(rig, HandParams(matrix_to_axis_angle_torch(r), hp, t, theta.new_ones(k)))
+    v = out.vertices[:, ::config.vertex_stride]
+    d = torch.cdist(points[None].expand(k, -1, -1), v).min(dim=-1).values  # (K, M)
+    w = contact / contact.sum(-1, keepdim=True).clamp(min=1e-6)
+    e_contact = 100.0 * (w * d).sum(-1)
+    pen = torch.relu(-hull_distance(v, planes)) * 100.0
+    e_pen = PEN_VERTEX_SCALE * (pen ** 2).mean(-1)
+    n, off = support
+    below = torch.relu(off - v @ n) * 100.0
+    e_table = PEN_VERTEX_SCALE * (below ** 2).mean(-1)
+    lim = torch.as_tensor(np.array(rig.limits[1:]), dtype=theta.dtype)  # (15, 3, 2)
+    eu = theta.reshape(k, 15, 3)
+    e_limit = (torch.relu(lim[..., 0] - eu) ** 2 + torch.relu(eu - lim[..., 1]) ** 2).sum((-1, -2))
+    return {"contact": e_contact, "pen": e_pen, "table": e_table, "limit": e_limit}
+
+
+def optimise_grasp(rig, points: np.ndarray, contact: np.ndarray, planes: list, support: tuple[np.ndarray, float],
+                   init_theta: np.ndarray, init_r: np.ndarray, init_t: np.ndarray, *, mode: str,
+                   prior: GraspCVAE | None = None, y: torch.Tensor | None = None,
+                   config: OptimConfig = OptimConfig()) -> OptimResult:
+    """Optimise K candidates (module docstring).
+
+    points (M, 3), contact (K, M) in [0, 1]; planes: the object's hull halfspaces; support:
+    (normal (3,), offset); init_theta (K, 45), init_r (K, 3, 3), init_t (K, 3); mode ``"latent"``
+    (needs ``prior`` and its features ``y`` (K, hidden)) or ``"direct"``.
+    """
+    if mode not in ("latent", "direct"):
+        raise ValueError(f"mode: 'latent' or 'direct', got {mode!r}")
+    f32 = lambda a: torch.as_tensor(np.asarray(a), dtype=torch.float32)
+    pts, con, pl = f32(points), f32(contact), padded_planes(planes)
+    sup = (f32(support[0]), float(support[1]))
+    r6 = f32(np.asarray(init_r)[:, :, :2].transpose(0, 2, 1).reshape(-1, 6)).requires_grad_(True)
+    tr = f32(init_t).clone().requires_grad_(True)
+    if mode == "latent":
+        if prior is None or y is None:
+            raise ValueError("latent mode needs the grasp prior and its condition features y")
+        with torch.no_grad():
+            mu, logvar = prior.prior_stats(y)
+        sigma = (0.5 * logvar).exp()
+        z = mu.clone().requires_grad_(True)
+        groups = [{"params": [z], "lr": config.lr_latent}]
+        theta_of = lambda: prior.decode(z, y)
+    else:
+        th = f32(init_theta).clone().requires_grad_(True)
+        groups = [{"params": [th], "lr": config.lr_theta}]
+        theta_of = lambda: th
+    opt = torch.optim.Adam(groups + [{"params": [r6], "lr": config.lr_rot}, {"params": [tr], "lr": config.lr_transl}])
+
+    def total(terms, z_term):
+        c = config
+        e = c.w_contact * terms["contact"] + c.w_pen * terms["pen"] + c.w_table * terms["table"] + c.w_limit * terms["limit"]
+        return e + c.w_prior * z_term if z_term is not None else e
+
+    initial = None
+    for step in range(config.steps + 1):
+        theta = theta_of()
+        r = rot6d_to_matrix(r6.reshape(-1, 2, 3).transpose(1, 2).reshape(-1, 6))
+        terms = _energy(rig, theta, r, tr, pts, con, pl, sup, config)
+        z_term = ((z - mu) / sigma).pow(2).mean(-1) if mode == "latent" else None
+        if z_term is not None:
+            terms["prior"] = z_term
+        e = total(terms, z_term)
+        if initial is None:
+            initial = {k: v.detach().numpy().copy() for k, v in terms.items()}
+        if step == config.steps:
+            break
+        opt.zero_grad(set_to_none=True)
+        e.sum().backward()
+        opt.step()
+    with torch.no_grad():
+        energies = e.detach().numpy().astype(np.float64)
+        best = int(np.argmin(energies))
+        theta = theta.detach().numpy().astype(np.float64)
+        r = r.detach().numpy().astype(np.float64)
+    return OptimResult(theta[best].reshape(15, 3), r[best], tr.detach().numpy().astype(np.float64)[best], best, energies,
+                       {k: float(v.detach()[best]) for k, v in terms.items()}, {k: float(v[best]) for k, v in initial.items()})
+
+
+def complete_contact(rig, euler: np.ndarray, wrist_r: np.ndarray, wrist_t: np.ndarray, planes: list,
+                     margin: float = 0.0) -> np.ndarray:
+    """euler (15, 3) with every finger pressed onto the hulls ``planes`` (module docstring)."""
+    euler = np.array(euler, dtype=np.float64)
+    cap_joint = np.array([c.joint for c in rig.capsules])
+    radii = _radii(rig)
+    lim = rig.limits[1:, 2]  # (15, 2) bend limits
+    steps = np.linspace(0.0, MAX_PRESS, PRESS_STEPS)
+    for finger, joints in FINGER_JOINTS.items():
+        rows = np.array(joints) - 1
+        mask = np.isin(cap_joint, joints)
+        batch = np.repeat(euler[None], PRESS_STEPS, 0)
+        batch[:, rows, 2] = np.clip(batch[:, rows, 2] + steps[:, None], lim[rows, 0], lim[rows, 1])
+        pts = posed_capsules(rig, batch)[:, mask] @ wrist_r.T + wrist_t  # (S, C, P, 3)
+        s, c, p, _ = pts.shape
+        d = (hull_sdf(pts.reshape(-1, 3), planes).reshape(s, c, p).min(2) - radii[mask][None]).min(1)
+        if d[0] <= margin:
+            continue  # already touching (or inside): leave it
+        hit = np.flatnonzero(d <= margin)
+        if len(hit):
+            euler[rows] = batch[hit[0], rows]
+    return euler

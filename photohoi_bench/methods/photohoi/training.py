@@ -1,0 +1,326 @@
+"""Training of PhotoHOI's priors from a grasp dataset (``photohoi-bench train``).
+
+Schedule (paper Sec. "Task-conditioned Contact Prior": coarse-to-fine):
+
+1. **contact pre-training** on the coarse affordance labels of every training shape and every
+   applicable action (a TARGET point is 1, others 0): BCE (``contact_pos_weight`` on the positives)
+   + ``kl_contact`` x KL(q || N(0, I));
+2. **contact fine-tuning** on the physics-validated contact maps of the kept grasps (the same
+   loss, the grasp's action);
+3. **grasp prior** on the kept grasps (conditioned on their true contact maps, Eq. grasp_cvae):
+   ``w_theta`` x |theta_hat - theta|^2 (rad^2, mean over the 45) + ``w_joints`` x |J(theta_hat) -
+   J(theta)|^2 (the rig's 16 joints and 5 tips in the hand frame, in cm^2) + ``kl_grasp`` x
+   KL(q(z | theta, y) || p(z | y)) (ramped in over ``kl_ramp`` of the steps) + the wrist head:
+   ``w_rot`` x |R_hat - R|_F^2 + ``w_transl`` x |t_hat - t|^2 (cm^2) + ``w_hand_object`` x the
+   keypoints placed by the predicted wrist against the true ones (cm^2, object frame).
+
+Adam, batch ``batch`` of ``points`` of the M surface samples, a random yaw per item. Everything
+is seeded (``seed``) and runs on ``threads`` CPU threads, so a run is repeatable on a machine.
+Validation figures on the held-out shapes (``data.load_training_set``'s split) go into the model
+card.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from photohoi_bench.methods.photohoi.data import TrainingSet, batch, load_training_set
+from photohoi_bench.methods.photohoi.networks import ContactCVAE, GraspCVAE, NetConfig
+
+logger = logging.getLogger(__name__)
+
+__all__ = ["TrainConfig", "load_weights", "save_weights", "train_priors"]
+
+WEIGHTS_FORMAT = "photohoi-weights/v1"
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Hyperparameters of :func:`train_priors` (module docstring)."""
+
+    seed: int = 0
+    threads: int = 1  # one thread: repeatable, and faster than two on a loaded 2-core machine
+    points: int = 256
+    batch: int = 32
+    lr: float = 1e-3
+    contact_pretrain_steps: int = 800
+    contact_finetune_steps: int = 1200
+    grasp_steps: int = 3000
+    contact_pos_weight: float = 3.0
+    kl_contact: float = 0.01
+    kl_grasp: float = 0.02
+    kl_ramp: float = 0.3
+    w_theta: float = 1.0
+    w_joints: float = 0.05
+    w_rot: float = 1.0
+    w_transl: float = 0.05
+    w_hand_object: float = 0.02
+    val_fraction: float = 0.1
+    net: NetConfig = field(default_factory=NetConfig)
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["net"] = self.net.to_dict()
+        return d
+
+
+def _rig_keypoints(rig, theta: torch.Tensor) -> torch.Tensor:
+    """(B, 21, 3) hand-frame keypoints of articulations theta (B, 45) (identity wrist)."""
+    from photohoi_bench.hand import HandParams, euler_to_hand_pose_torch, forward_torch
+
+    b = theta.shape[0]
+    hp = euler_to_hand_pose_torch(rig, theta.reshape(b, 15, 3))
+    z = theta.new_zeros(b, 3)
+    out = forward_torch(rig, HandParams(z, hp, z, theta.new_ones(b)), with_vertices=False)
+    return out.keypoints
+
+
+def _contact_loss(net: ContactCVAE, b: dict, target: torch.Tensor, action: torch.Tensor, config: TrainConfig):
+    logits, kl = net(b["points"], b["normals"], action, target)
+    pw = torch.tensor(config.contact_pos_weight)
+    bce = torch.nn.functional.binary_cross_entropy_with_logits(logits, target, pos_weight=pw)
+    return bce + config.kl_contact * kl.mean() / target.shape[1], bce
+
+
+def _train_contact(net, data: TrainingSet, rng, config: TrainConfig, opt, steps: int, *, coarse: bool, log: list):
+    train_shapes = np.flatnonzero(~data.val)
+    grasps = data.grasp_split(False)
+    pairs = np.argwhere(data.applicable[train_shapes])  # (n, 2): (row in train_shapes, action)
+    for step in range(steps):
+        if coarse:
+            pick = pairs[rng.integers(0, len(pairs), size=config.batch)]
+            shapes, action = train_shapes[pick[:, 0]], pick[:, 1]
+            b = batch(data, shapes, rng, config.points)
+            aff = np.take_along_axis(data.affordance[shapes, action], b["idx"].numpy(), 1)
+            target = torch.from_numpy((aff == 2).astype(np.float32))
+            act = torch.from_numpy(action.astype(np.int64))
+        else:
+            g = grasps[rng.integers(0, len(grasps), size=config.batch)]
+            b = batch(data, data.shape[g], rng, config.points, grasps=g)
+            target, act = b["contact"], b["action"]
+        loss, bce = _contact_loss(net, b, target, act, config)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        if step % 200 == 0 or step == steps - 1:
+            log.append({"stage": "contact_pretrain" if coarse else "contact_finetune", "step": step,
+                        "loss": float(loss.detach()), "bce": float(bce.detach())})
+            logger.info("%s step %d loss %.4f", log[-1]["stage"], step, log[-1]["loss"])
+
+
+def _grasp_losses(rig, net: GraspCVAE, b: dict, config: TrainConfig, kl_weight: float) -> tuple[torch.Tensor, dict]:
+    out = net(b["points"], b["normals"], b["contact"], b["theta"])
+    kp_hat, kp = _rig_keypoints(rig, out["theta"]), _rig_keypoints(rig, b["theta"])
+    cm2 = 1e4
+    place = lambda r, t, k: torch.einsum("bij,bkj->bki", r, k) + t[:, None]
+    terms = {
+        "theta": ((out["theta"] - b["theta"]) ** 2).mean(),
+        "joints": cm2 * ((kp_hat - kp) ** 2).sum(-1).mean(),
+        "kl": out["kl"].mean(),
+        "rot": ((out["wrist_r"] - b["wrist_r"]) ** 2).sum((-1, -2)).mean(),
+        "transl": cm2 * ((out["wrist_t"] - b["wrist_t"]) ** 2).sum(-1).mean(),
+        "hand_object": cm2 * ((place(out["wrist_r"], out["wrist_t"], kp.detach())
+                               - place(b["wrist_r"], b["wrist_t"], kp.detach())) ** 2).sum(-1).mean(),
+    }
+    c = config
+    total = (c.w_theta * terms["theta"] + c.w_joints * terms["joints"] + kl_weight * terms["kl"] + c.w_rot * terms["rot"]
+             + c.w_transl * terms["transl"] + c.w_hand_object * terms["hand_object"])
+    return total, terms
+
+
+def _train_grasp(rig, net: GraspCVAE, data: TrainingSet, rng, config: TrainConfig, opt, log: list) -> None:
+    grasps = data.grasp_split(False)
+    ramp = max(1, int(config.kl_ramp * config.grasp_steps))
+    for step in range(config.grasp_steps):
+        g = grasps[rng.integers(0, len(grasps), size=config.batch)]
+        b = batch(data, data.shape[g], rng, config.points, grasps=g)
+        loss, terms = _grasp_losses(rig, net, b, config, config.kl_grasp * min(1.0, step / ramp))
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        if step % 250 == 0 or step == config.grasp_steps - 1:
+            log.append({"stage": "grasp", "step": step, "loss": float(loss.detach()),
+                        **{k: float(v.detach()) for k, v in terms.items()}})
+            logger.info("grasp step %d loss %.4f", step, float(loss.detach()))
+
+
+@torch.no_grad()
+def validation_figures(rig, contact: ContactCVAE, grasp: GraspCVAE, data: TrainingSet, config: TrainConfig,
+                       split_val: bool = True) -> dict:
+    """Figures on the held-out shapes' grasps (or the training ones): contact BCE and IoU at 0.5
+    of the prior's mode (z = 0) against the validated map; from the true contact map, the grasp
+    prior's mode (z = mu_p): articulation error (deg), keypoint error (mm, hand frame), wrist
+    translation (mm) and rotation (deg) errors."""
+    g = data.grasp_split(split_val)
+    if len(g) == 0:
+        return {"grasps": 0}
+    rng = np.random.default_rng(12345)
+    g = g[:512]
+    b = batch(data, data.shape[g], rng, config.points, grasps=g, augment=False)
+    c_hat = contact.sample(b["points"], b["normals"], b["action"], torch.zeros(len(g), contact.latent))
+    tgt = b["contact"]
+    bce = torch.nn.functional.binary_cross_entropy(c_hat.clamp(1e-6, 1 - 1e-6), tgt)
+    inter = ((c_hat > 0.5) & (tgt > 0.5)).sum(1).float()
+    union = ((c_hat > 0.5) | (tgt > 0.5)).sum(1).float().clamp(min=1)
+    y = grasp.encode(b["points"], b["normals"], tgt)
+    mu, _ = grasp.prior_stats(y)
+    theta = grasp.decode(mu, y)
+    r, t = grasp.wrist_pose(y, b["points"], tgt)
+    kp_hat, kp = _rig_keypoints(rig, theta), _rig_keypoints(rig, b["theta"])
+    cos = ((torch.einsum("bii->b", r.transpose(1, 2) @ b["wrist_r"]) - 1) / 2).clamp(-1, 1)
+    return {
+        "grasps": int(len(g)),
+        "contact_bce": float(bce), "contact_iou": float((inter / union).mean()),
+        "theta_error_deg": float(np.rad2deg((theta - b["theta"]).abs().mean())),
+        "keypoint_error_mm": float(1e3 * (kp_hat - kp).norm(dim=-1).mean()),
+        "wrist_translation_error_mm": float(1e3 * (t - b["wrist_t"]).norm(dim=-1).mean()),
+        "wrist_rotation_error_deg": float(np.rad2deg(torch.arccos(cos)).mean()),
+    }
+
+
+def train_priors(dataset_dir: str | Path, config: TrainConfig = TrainConfig(), *, data: TrainingSet | None = None
+                 ) -> tuple[ContactCVAE, GraspCVAE, dict]:
+    """Train both priors (module docstring); returns the networks and a report (losses, figures, data)."""
+    from photohoi_bench.datagen.dataset import DatasetError
+    from photohoi_bench.hand import default_rig
+
+    t0 = time.perf_counter()
+    torch.manual_seed(config.seed)
+    torch.set_num_threads(config.threads)
+    rng = np.random.default_rng(config.seed)
+    data = data or load_training_set(dataset_dir, val_fraction=config.val_fraction)
+    if len(data.grasp_split(False)) == 0:
+        raise DatasetError(f"{dataset_dir}: no kept grasps on the training shapes")
+    rig = default_rig()
+    contact, grasp = ContactCVAE(config.net), GraspCVAE(config.net)
+    log: list[dict] = []
+    opt = torch.optim.Adam(contact.parameters(), lr=config.lr)
+    _train_contact(contact, data, rng, config, opt, config.contact_pretrain_steps, coarse=True, log=log)
+    opt = torch.optim.Adam(contact.parameters(), lr=0.5 * config.lr)
+    _train_contact(contact, data, rng, config, opt, config.contact_finetune_steps, coarse=False, log=log)
+    opt = torch.optim.Adam(grasp.parameters(), lr=config.lr)
+    _train_grasp(rig, grasp, data, rng, config, opt, log)
+    contact.eval()
+    grasp.eval()
+    report = {
+        "train_seconds": time.perf_counter() - t0,
+        "data": {"dataset": str(dataset_dir), "shapes": len(data.shape_ids), "val_shapes": int(data.val.sum()),
+                 "grasps": data.num_grasps, "train_grasps": int(len(data.grasp_split(False))),
+                 "val_grasps": int(len(data.grasp_split(True))),
+                 "generator_config": data.manifest.get("config", {}), "dataset_counts": data.manifest.get("counts", {})},
+        "config": config.to_dict(),
+        "log": log,
+        "validation": validation_figures(rig, contact, grasp, data, config, True),
+        "training_fit": validation_figures(rig, contact, grasp, data, config, False),
+    }
+    return contact, grasp, report
+
+
+def save_weights(path: str | Path, contact: ContactCVAE, grasp: GraspCVAE, net_config: NetConfig, meta: dict) -> None:
+    """One NPZ (float32 arrays, no pickles): ``contact/<param>``, ``grasp/<param>``, ``meta`` JSON."""
+    arrays = {f"contact/{k}": v.detach().cpu().numpy().astype(np.float32) for k, v in contact.state_dict().items()}
+    arrays.update({f"grasp/{k}": v.detach().cpu().numpy().astype(np.float32) for k, v in grasp.state_dict().items()})
+    arrays["meta"] = np.array(json.dumps({"format": WEIGHTS_FORMAT, "net": net_config.to_dict(), **meta}, sort_keys=True))
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp.npz")
+    np.savez_compressed(tmp, **arrays)
+    tmp.replace(path)
+
+
+def load_weights(path: str | Path) -> tuple[ContactCVAE, GraspCVAE, dict]:
+    """The networks (eval mode) and the meta of a weights file written by :func:`save_weights`."""
+    from photohoi_bench.core.errors import SchemaError
+
+    with np.load(path, allow_pickle=False) as z:
+        meta = json.loads(str(z["meta"]))
+        if meta.get("format") != WEIGHTS_FORMAT:
+            raise SchemaError(f"{path}: not a {WEIGHTS_FORMAT} file (format {meta.get('format')!r})")
+        net = NetConfig(**meta["net"])
+        contact, grasp = ContactCVAE(net), GraspCVAE(net)
+        for prefix, model in (("contact/", contact), ("grasp/", grasp)):
+            state = {k[len(prefix):]: torch.from_numpy(np.array(z[k])) for k in z.files if k.startswith(prefix)}
+            model.load_state_dict(state)
+            model.eval()
+    return contact, grasp, meta
+
+
+def train_and_save(dataset_dir: str | Path, out_path: str | Path, config: TrainConfig = TrainConfig(), *,
+                   command: str = "") -> dict:
+    """Train both priors, write the weights NPZ and the model card beside it; returns the report."""
+    contact, grasp, report = train_priors(dataset_dir, config)
+    data_theta = load_training_set(dataset_dir, val_fraction=config.val_fraction)
+    train = data_theta.grasp_split(False)
+    meta = {"mean_theta": data_theta.theta[train].mean(0).astype(float).tolist(), "command": command,
+            **{k: report[k] for k in ("train_seconds", "data", "config", "validation", "training_fit")}}
+    save_weights(out_path, contact, grasp, config.net, meta)
+    Path(out_path).with_name("MODEL_CARD.md").write_text(model_card(report, out_path, command))
+    return report
+
+
+def model_card(report: dict, weights_path: str | Path, command: str) -> str:
+    """The Markdown model card of a training run."""
+    d, c, v, f = report["data"], report["config"], report["validation"], report["training_fit"]
+    size = Path(weights_path).stat().st_size / 1e6 if Path(weights_path).exists() else float("nan")
+    counts = d.get("dataset_counts", {})
+    by_cat = counts.get("by_category", {})
+    lines = [
+        "# PhotoHOI priors: model card",
+        "",
+        f"Weights: `{Path(weights_path).name}` ({size:.1f} MB, float32 NPZ, no pickles). Regenerate with:",
+        "",
+        "```",
+        command or "photohoi-bench train",
+        "```",
+        "",
+        "## Data",
+        "",
+        f"The grasp data engine's dataset `{d['dataset']}`: {d['shapes']} shapes ({d['val_shapes']} held out for "
+        f"validation by a hash of the shape id), {d['grasps']} physics-validated grasps ({d['train_grasps']} train, "
+        f"{d['val_grasps']} validation). The protocol's object instances are not in the corpus.",
+        "",
+        "| category | attempted | kept |",
+        "| :--- | ---: | ---: |",
+        *[f"| {k} | {r.get('attempted', 0)} | {r.get('kept', 0)} |" for k, r in sorted(by_cat.items())],
+        "",
+        "## Networks and losses",
+        "",
+        f"Contact prior (Eq. contact_prior): a CVAE over per-point contact on {c['points']} surface samples, "
+        f"latent {c['net']['contact_latent']}; pre-trained {c['contact_pretrain_steps']} steps on the coarse "
+        f"affordance labels, fine-tuned {c['contact_finetune_steps']} steps on validated contact maps "
+        f"(BCE, positive weight {c['contact_pos_weight']}, KL weight {c['kl_contact']}).",
+        "",
+        f"Grasp prior (Eq. grasp_cvae): PointNet encoder of (x, n, c), conditional prior / posterior / decoder "
+        f"(latent {c['net']['grasp_latent']}, hidden {c['net']['hidden']}) and a wrist head; {c['grasp_steps']} steps; "
+        f"losses: articulation L2 (x{c['w_theta']}), rig keypoints (cm^2, x{c['w_joints']}), KL (x{c['kl_grasp']}, ramped), "
+        f"wrist rotation (x{c['w_rot']}), translation (cm^2, x{c['w_transl']}), placed keypoints (cm^2, x{c['w_hand_object']}).",
+        "",
+        f"Adam, learning rate {c['lr']}, batch {c['batch']}, a random yaw per item, seed {c['seed']}, {c['threads']} thread(s). "
+        f"Training took {report['train_seconds']:.0f} s on this machine.",
+        "",
+        "## Validation (held-out shapes; training fit in brackets)",
+        "",
+        "| figure | validation | training |",
+        "| :--- | ---: | ---: |",
+        *[f"| {k} | {v.get(k, float('nan')):.3f} | {f.get(k, float('nan')):.3f} |"
+          for k in ("contact_bce", "contact_iou", "theta_error_deg", "keypoint_error_mm", "wrist_translation_error_mm",
+                    "wrist_rotation_error_deg")],
+        "",
+        "Contact figures are of the prior's mode (z = 0) against the validated map; grasp figures of the grasp "
+        "prior's mode (z = mu_p) from the true contact map.",
+        "",
+        "## Limits",
+        "",
+        "The dataset is small and biased towards what a hand wraps in the hold test (cups, cans, bottles, "
+        "primitives); the priors have seen no valid grasp of several categories (see the table), and PhotoHOI's "
+        "grasps of those rely on the optimisation alone.",
+        "",
+    ]
+    return "\n".join(lines)
