@@ -39,13 +39,15 @@ def cmd_train(args) -> int:
     doc = {"photohoi": {"weights": str(out), "seconds": report["train_seconds"], "data": {k: report["data"][k] for k in
            ("shapes", "grasps", "train_grasps", "val_grasps")}, "validation": report["validation"]}}
     if not args.no_baselines:
-        try:
-            from baselines.reference.training import train_baselines
-        except ImportError as exc:
-            doc["baselines"] = {"skipped": f"baselines.reference.training unavailable ({exc})"}
-        else:
-            doc["baselines"] = train_baselines(args.data, args.baselines_out, seed=args.seed, quick=args.quick) \
-                if args.baselines_out else train_baselines(args.data, seed=args.seed, quick=args.quick)
+        from baselines.reference.train import WEIGHTS_DIR, TrainConfig as BaselineTrainConfig, train_baselines
+
+        bcfg = BaselineTrainConfig()
+        if args.quick:
+            bcfg = replace(bcfg, **{k: 20 for k in ("diffusion_steps", "contact_steps", "regressor_steps")
+                                    if k in BaselineTrainConfig.__dataclass_fields__})
+        # no time budget: the step counts alone decide the weights, so they are the same on any machine
+        doc["baselines"] = train_baselines(args.data, args.baselines_out or WEIGHTS_DIR, seed=args.seed,
+                                           budget_s=float("inf"), config=bcfg)
     doc["total_seconds"] = time.perf_counter() - t0
     if args.json:
         _emit(doc)

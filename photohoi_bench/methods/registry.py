@@ -21,6 +21,21 @@ METHODS.register(
     published=False,
     description="harness reference, not a published method: planner trajectory + geometric side power grasp",
 )
+
+# Reference re-implementations of the paper's baselines (issue #8; baselines/reference/): the core
+# idea of each, trained on this project's data, never the published models.
+METHODS.register("graspd-ref", "baselines.reference.graspd:GraspDRef", kind="baseline-reference", published=False,
+                 description="reference re-implementation of Grasp'D's core idea (not the published model): "
+                             "differentiable contact-rich grasp optimisation, no learned prior; naive object path")
+METHODS.register("diffh2o-ref", "baselines.reference.diffh2o:DiffH2ORef", kind="baseline-reference", published=False,
+                 description="reference re-implementation of DiffH2O's core idea (not the published model): "
+                             "grasp diffusion conditioned on object geometry and action; naive object path")
+METHODS.register("text2hoi-ref", "baselines.reference.text2hoi:Text2HOIRef", kind="baseline-reference", published=False,
+                 description="reference re-implementation of Text2HOI's core idea (not the published model): "
+                             "action-conditioned contact map, then direct hand regression; naive object path")
+METHODS.register("openhoi-ref", "baselines.reference.openhoi:OpenHOIRef", kind="baseline-reference", published=False,
+                 description="reference re-implementation of OpenHOI's core idea (not the published model): "
+                             "affordance-grounded grasp diffusion + physical refinement; planner trajectory")
 for _name, _cls, _desc in (
     ("photohoi-v1", "PhotoHOIMethod", "PhotoHOI: contact prior -> grasp prior -> latent optimisation -> approach and manipulation"),
     ("photohoi-no-contact-prior", "PhotoHOINoContactPrior", "ablation: a uniform contact map in place of the contact prior"),

@@ -167,11 +167,13 @@ class GraspCVAE(nn.Module):
         return self.decoder(torch.cat([y, z], dim=-1))
 
     def wrist_pose(self, y, points, contact) -> tuple[torch.Tensor, torch.Tensor]:
-        """(rotation (B, 3, 3), translation (B, 3) metres, object frame); the translation is
-        predicted relative to the contact-weighted centroid of the points, in POINT_SCALE units."""
+        """(rotation (B, 3, 3), translation (B, 3) metres, object frame). The translation is the
+        contact-weighted centroid of the points plus an offset predicted in the hand's own frame
+        (POINT_SCALE units): the wrist sits ~10 cm from the contact region, along the hand."""
         out = self.wrist(y)
+        r = rot6d_to_matrix(out[:, :6])
         centre = torch.einsum("bm,bmj->bj", contact_weights(contact), points)
-        return rot6d_to_matrix(out[:, :6]), centre + out[:, 6:] * POINT_SCALE
+        return r, centre + torch.einsum("bij,bj->bi", r, out[:, 6:]) * POINT_SCALE
 
     def forward(self, points, normals, contact, theta) -> dict[str, torch.Tensor]:
         """Training pass: decoded theta from the posterior, KL(q || p), the wrist prediction."""

@@ -52,7 +52,7 @@ class TrainConfig:
     lr: float = 1e-3
     contact_pretrain_steps: int = 800
     contact_finetune_steps: int = 1200
-    grasp_steps: int = 3000
+    grasp_steps: int = 5000
     contact_pos_weight: float = 3.0
     kl_contact: float = 0.01
     kl_grasp: float = 0.02
