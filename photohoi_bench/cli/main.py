@@ -292,15 +292,17 @@ def cmd_demo(args) -> int:
         sys.stderr.write(f"error: {len(bad)} scene file(s) invalid; see {out / 'scenes.json'}\n")
         return 1
     db = out / "results.sqlite"
+    methods = [m for m in args.methods.split(",") if m] if args.methods else METHODS.names()
+    objects = None if args.objects in (None, "", "all") else [o for o in args.objects.split(",") if o]
     run_id = run(
-        args.protocol, METHODS.names(), trials_per_object=args.trials_per_object, workers=args.workers,
-        objects=[o for o in args.objects.split(",") if o] if args.objects else None,
+        args.protocol, methods, trials_per_object=args.trials_per_object, workers=args.workers,
+        objects=objects,
         record="all", db=db, out_dir=out / "runs", recorder=_trial_recorder(), resume=None, run_id=None,
     )
     df, meta = load_run(run_id, db)
     paths = report_command(df, meta, out / "report")
     summary = {
-        "version": __version__, "run_id": run_id, "db": str(db), "methods": METHODS.names(), "trials": int(len(df)),
+        "version": __version__, "run_id": run_id, "db": str(db), "methods": methods, "trials": int(len(df)),
         "report": str(paths["markdown"]), "html": str(paths["html"]), "scenes_valid": scenes["valid"],
         "recordings": sorted(str(p) for p in (out / "runs").rglob("*.rrd")),
         "seconds": round(time.perf_counter() - start, 1),
@@ -712,6 +714,11 @@ def cmd_inspect(args) -> int:
 
 
 # --- parser --------------------------------------------------------------------------------------
+#: the demo's objects: one of each kind of grasp the protocol asks for (wrap, thin, flat, small), so
+#: that a run of every registered method stays short (~50 trials)
+DEMO_OBJECTS = "mug,bottle,banana,apple,plate,spoon"
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="photohoi-bench", description=__doc__.split("\n")[0])
     parser.add_argument("--version", action="version", version=f"photohoi-bench {__version__}")
@@ -721,8 +728,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("demo", help="the main job: validate the scenes, a short protocol run of every method, its report and recordings")
     p.add_argument("--out", default="out/demo", help="output folder (default: out/demo)")
     p.add_argument("--protocol", default="real-photo-v1")
-    p.add_argument("--trials-per-object", type=int, default=1, help="trials per object (default 1: 20 trials per method)")
-    p.add_argument("--objects", default=None, help="comma-separated subset of the protocol's objects (default: all 20)")
+    p.add_argument("--trials-per-object", type=int, default=1, help="trials per object (default 1)")
+    p.add_argument("--objects", default=DEMO_OBJECTS,
+                   help=f"comma-separated subset of the protocol's objects (default {DEMO_OBJECTS}; 'all' for the 20)")
+    p.add_argument("--methods", default=None, help="comma-separated method ids (default: every registered method)")
     p.add_argument("--workers", type=int, default=2)
     p.set_defaults(func=cmd_demo)
 

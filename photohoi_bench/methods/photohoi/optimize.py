@@ -11,8 +11,9 @@ E = l_prior E_prior + l_contact E_contact + l_pen E_pen (+ l_table E_table + l_l
 - ``E_contact`` = sum_j c_j d_j / sum_j c_j (cm): d_j the distance from object point j to the
   nearest hand vertex, c_j the predicted contact probability: the hand surface is pulled onto
   the high-probability contact regions;
-- ``E_pen`` = mean over hand vertices of max(0, -sdf)^2 (cm^2) against the object's convex hulls
-  (the cached CoACD pieces the method sees of the recovered object), x ``PEN_VERTEX_SCALE``;
+- ``E_pen`` = ``PEN_VERTEX_SCALE`` x the mean over hand vertices of max(0, -sdf)^2 plus the
+  DEEPEST_WEIGHT x the deepest vertex's max(0, -sdf)^2 (cm^2) against the object's convex hulls (the cached CoACD
+  pieces the method sees of the recovered object): the mean alone lets one finger sink 2 cm;
 - ``E_table`` = the same for the support plane; ``E_limit`` = the rig's joint-limit violation
   (rad^2), for the direct mode (the decoder's output is not clamped in latent mode either).
 
@@ -42,6 +43,7 @@ from photohoi_bench.methods.photohoi.networks import GraspCVAE, rot6d_to_matrix
 __all__ = ["OptimConfig", "OptimResult", "complete_contact", "optimise_grasp", "padded_planes"]
 
 PEN_VERTEX_SCALE = 10.0
+DEEPEST_WEIGHT = 1.0
 MAX_PRESS = 0.6  # rad of extra flexion per bend joint
 PRESS_STEPS = 25
 
@@ -107,7 +109,7 @@ def _energy(rig, theta, r, t, points, contact, planes, support, config: OptimCon
     w = contact / contact.sum(-1, keepdim=True).clamp(min=1e-6)
     e_contact = 100.0 * (w * d).sum(-1)
     pen = torch.relu(-hull_distance(v, planes)) * 100.0
-    e_pen = PEN_VERTEX_SCALE * (pen ** 2).mean(-1)
+    e_pen = PEN_VERTEX_SCALE * (pen ** 2).mean(-1) + DEEPEST_WEIGHT * pen.max(-1).values ** 2  # a mean hides one deep finger
     n, off = support
     below = torch.relu(off - v @ n) * 100.0
     e_table = PEN_VERTEX_SCALE * (below ** 2).mean(-1)
