@@ -5,8 +5,8 @@ For one trial (the recovered scene after support refinement, the parsed task, th
 object trajectory, the sampler seed):
 
 1. the interaction object's geometry as the method sees it: ``NUM_POINTS`` area-uniform surface
-   samples of its recovered mesh (canonical frame at the recovered scale) and its convex hulls;
-   the support plane in that frame;
+   samples of its recovered mesh (canonical frame at the recovered scale), its signed distance
+   grid and its convex hulls; the support plane in that frame;
 2. **contact prior** (Eq. contact_prior): ``candidates`` contact maps C_k = Phi_contact(G, a)
    from latents z_k ~ N(0, I) (z_0 = 0, the prior's mode) drawn from the seed;
 3. **grasp prior** (Eq. grasp_cvae): y_k = Phi_enc({(x_j, n_j, c_kj)}); the latent initialised at
@@ -94,6 +94,23 @@ def _sample_surface(mesh, n: int, rng: np.random.Generator) -> tuple[np.ndarray,
     return pts, np.asarray(mesh.face_normals)[face]
 
 
+#: the canonical mesh's SDF grid: the pitch and padding of the measures' grids, so the disk cache is shared
+SDF_PITCH_M = 0.002
+SDF_PADDING_M = 0.01
+
+
+@functools.lru_cache(maxsize=64)
+def _canonical_sdf(object_id: str, params_key: tuple):
+    import trimesh
+
+    from photohoi_bench.geometry.sdf import build_sdf
+    from photohoi_bench.objects import object_geometry
+
+    m = object_geometry(object_id, dict(params_key)).mesh
+    mesh = trimesh.Trimesh(np.asarray(m.vertices, dtype=np.float64), np.asarray(m.faces), process=False)
+    return build_sdf(mesh, pitch=SDF_PITCH_M, padding=SDF_PADDING_M, name=object_id)
+
+
 @functools.lru_cache(maxsize=64)
 def object_inputs(object_id: str, params_key: tuple, scale: float) -> tuple[np.ndarray, np.ndarray, list]:
     """(points (NUM_POINTS, 3), normals, hull halfspaces) of an object in its canonical frame at
@@ -171,7 +188,8 @@ class PhotoHOIMethod(Method):
                     r0[i] = _frame_facing(normal, rng)
                     t0[i] = centroid + 0.01 * normal / max(np.linalg.norm(normal), 1e-9) - r0[i] @ PALM_POINT
         mode = "latent" if (v.hand_prior and v.latent_optimisation) else "direct"
-        res = optimise_grasp(default_rig(self.side), pts, contact.numpy(), planes, support, theta0, r0, t0, mode=mode,
+        sdf = (_canonical_sdf(object_id, tuple(sorted(params.items()))), float(scale))
+        res = optimise_grasp(default_rig(self.side), pts, contact.numpy(), sdf, support, theta0, r0, t0, mode=mode,
                              prior=grasp_net if mode == "latent" else None, y=y if mode == "latent" else None,
                              config=self.optim)
         support_halfspace = (np.asarray(support[0], dtype=np.float64)[None], np.array([float(support[1])]))

@@ -14,7 +14,7 @@ E = l_prior E_prior + l_contact E_contact + l_pen E_pen (+ l_table E_table + l_l
 - ``E_pen`` = ``PEN_VERTEX_SCALE`` x the mean over hand vertices of max(0, -sdf)^2 plus the
   DEEPEST_WEIGHT x the deepest vertex's max(0, -sdf)^2 (cm^2) against the object's convex hulls (the cached CoACD
   pieces the method sees of the recovered object): the mean alone lets one finger sink 2 cm;
-- ``E_table`` = the same for the support plane; ``E_limit`` = the rig's joint-limit violation
+- ``E_table`` = the same (mean and deepest) for the support plane; ``E_limit`` = the rig's joint-limit violation
   (rad^2), for the direct mode (the decoder's output is not clamped in latent mode either).
 
 Modes: ``latent`` optimises (z, wrist rot6d, wrist translation) with theta = D(z, y); ``direct``
@@ -35,12 +35,13 @@ import numpy as np
 import torch
 
 from photohoi_bench.geometry.rotations import matrix_to_axis_angle_torch
+from photohoi_bench.geometry.sdf import sdf_query_torch
 from photohoi_bench.hand import HandParams, euler_to_hand_pose_torch, forward_torch
 from photohoi_bench.hand.constants import FINGER_JOINTS
 from photohoi_bench.hand.grasping import _radii, hull_sdf, posed_capsules
 from photohoi_bench.methods.photohoi.networks import GraspCVAE, rot6d_to_matrix
 
-__all__ = ["OptimConfig", "OptimResult", "complete_contact", "optimise_grasp", "padded_planes"]
+__all__ = ["OptimConfig", "OptimResult", "complete_contact", "optimise_grasp"]
 
 PEN_VERTEX_SCALE = 10.0
 DEEPEST_WEIGHT = 1.0
@@ -52,15 +53,15 @@ PRESS_STEPS = 25
 class OptimConfig:
     """Weights and schedule of the optimisation (module docstring)."""
 
-    steps: int = 40
+    steps: int = 60
     lr_latent: float = 0.05
     lr_theta: float = 0.02
     lr_rot: float = 0.02
-    lr_transl: float = 0.002
+    lr_transl: float = 0.004
     w_prior: float = 0.5
-    w_contact: float = 1.0
+    w_contact: float = 3.0
     w_pen: float = 20.0
-    w_table: float = 2.0
+    w_table: float = 20.0
     w_limit: float = 1.0
     vertex_stride: int = 4
 
@@ -83,24 +84,7 @@ class OptimResult:
     initial_terms: dict
 
 
-def padded_planes(planes: list[tuple[np.ndarray, np.ndarray]]) -> torch.Tensor:
-    """(H, K, 4) padded (normal, offset) halfspaces of hulls for :func:`hull_distance`."""
-    k = max(len(o) for _, o in planes)
-    out = np.zeros((len(planes), k, 4))
-    out[..., 3] = 1e3  # padding: 0 . x - 1e3, never the max
-    for h, (n, o) in enumerate(planes):
-        out[h, :len(o), :3], out[h, :len(o), 3] = n, o
-    return torch.as_tensor(out, dtype=torch.float32)
-
-
-def hull_distance(points: torch.Tensor, planes: torch.Tensor) -> torch.Tensor:
-    """(...,) halfspace distance of points (..., 3) to the union of padded hulls (H, K, 4)."""
-    p = points.reshape(-1, 3)
-    d = torch.einsum("nj,hkj->nhk", p, planes[..., :3]) - planes[None, ..., 3]
-    return d.max(dim=-1).values.min(dim=-1).values.reshape(points.shape[:-1])
-
-
-def _energy(rig, theta, r, t, points, contact, planes, support, config: OptimConfig):
+def _energy(rig, theta, r, t, points, contact, depth_fn, support, config: OptimConfig):
     k = theta.shape[0]
     hp = euler_to_hand_pose_torch(rig, theta.reshape(k, 15, 3))
     out = forward_torch(rig, HandParams(matrix_to_axis_angle_torch(r), hp, t, theta.new_ones(k)))
@@ -108,31 +92,37 @@ def _energy(rig, theta, r, t, points, contact, planes, support, config: OptimCon
     d = torch.cdist(points[None].expand(k, -1, -1), v).min(dim=-1).values  # (K, M)
     w = contact / contact.sum(-1, keepdim=True).clamp(min=1e-6)
     e_contact = 100.0 * (w * d).sum(-1)
-    pen = torch.relu(-hull_distance(v, planes)) * 100.0
+    pen = torch.relu(-depth_fn(v)) * 100.0
     e_pen = PEN_VERTEX_SCALE * (pen ** 2).mean(-1) + DEEPEST_WEIGHT * pen.max(-1).values ** 2  # a mean hides one deep finger
     n, off = support
     below = torch.relu(off - v @ n) * 100.0
-    e_table = PEN_VERTEX_SCALE * (below ** 2).mean(-1)
+    e_table = PEN_VERTEX_SCALE * (below ** 2).mean(-1) + DEEPEST_WEIGHT * below.max(-1).values ** 2
     lim = torch.as_tensor(np.array(rig.limits[1:]), dtype=theta.dtype)  # (15, 3, 2)
     eu = theta.reshape(k, 15, 3)
     e_limit = (torch.relu(lim[..., 0] - eu) ** 2 + torch.relu(eu - lim[..., 1]) ** 2).sum((-1, -2))
     return {"contact": e_contact, "pen": e_pen, "table": e_table, "limit": e_limit}
 
 
-def optimise_grasp(rig, points: np.ndarray, contact: np.ndarray, planes: list, support: tuple[np.ndarray, float],
+def optimise_grasp(rig, points: np.ndarray, contact: np.ndarray, sdf, support: tuple[np.ndarray, float],
                    init_theta: np.ndarray, init_r: np.ndarray, init_t: np.ndarray, *, mode: str,
                    prior: GraspCVAE | None = None, y: torch.Tensor | None = None,
                    config: OptimConfig = OptimConfig()) -> OptimResult:
     """Optimise K candidates (module docstring).
 
-    points (M, 3), contact (K, M) in [0, 1]; planes: the object's hull halfspaces; support:
+    points (M, 3), contact (K, M) in [0, 1]; sdf: (SDFGrid of the canonical mesh, scale): the
+    object's signed distance at scale s is s * sdf(x / s) (a union of convex hulls only bounds
+    the depth inside by the distance to the nearest piece's face, which let a wrist sit 3 cm
+    inside a can while the hulls said 8 mm); support:
     (normal (3,), offset); init_theta (K, 45), init_r (K, 3, 3), init_t (K, 3); mode ``"latent"``
     (needs ``prior`` and its features ``y`` (K, hidden)) or ``"direct"``.
     """
     if mode not in ("latent", "direct"):
         raise ValueError(f"mode: 'latent' or 'direct', got {mode!r}")
     f32 = lambda a: torch.as_tensor(np.asarray(a), dtype=torch.float32)
-    pts, con, pl = f32(points), f32(contact), padded_planes(planes)
+    pts, con = f32(points), f32(contact)
+    grid, scale = sdf
+    values, origin = grid.torch_buffers(dtype=torch.float32)
+    depth_fn = lambda v: scale * sdf_query_torch(values, origin, grid.pitch, v / scale)
     sup = (f32(support[0]), float(support[1]))
     r6 = f32(np.asarray(init_r)[:, :, :2].transpose(0, 2, 1).reshape(-1, 6)).requires_grad_(True)
     tr = f32(init_t).clone().requires_grad_(True)
@@ -160,7 +150,7 @@ def optimise_grasp(rig, points: np.ndarray, contact: np.ndarray, planes: list, s
     for step in range(config.steps + 1):
         theta = theta_of()
         r = rot6d_to_matrix(r6.reshape(-1, 2, 3).transpose(1, 2).reshape(-1, 6))
-        terms = _energy(rig, theta, r, tr, pts, con, pl, sup, config)
+        terms = _energy(rig, theta, r, tr, pts, con, depth_fn, sup, config)
         z_term = ((z - mu) / sigma).pow(2).mean(-1) if mode == "latent" else None
         if z_term is not None:
             terms["prior"] = z_term
