@@ -161,3 +161,23 @@ def test_object_inputs_are_fixed_per_object():
     assert np.array_equal(a[0], b[0]) and a[0].shape == (256, 3)
     c = object_inputs("can", (), 1.1)
     assert np.allclose(c[0], a[0] * 1.1)
+
+
+@needs_weights
+def test_synthesize_command_end_to_end_is_judged_a_success(tmp_path, capsys):
+    """parse -> support -> plan -> photohoi-v1 -> replay -> measures on a fixed scene and seed
+    (a case the shipped weights solve; most do not yet, see the README's figures)."""
+    import json
+
+    from photohoi_bench.cli.main import main
+
+    out = tmp_path / "syn"
+    assert main(["synthesize", "--scene", "kitchen-01", "--instruction", "Pick up the mug", "--seed", "1", "--out", str(out),
+                 "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["task"]["action"] == "pick_up" and doc["task"]["interaction_object"].startswith("mug")
+    assert doc["tsr"] is True and doc["scr"] is True, doc["failure_message"]
+    assert [p["name"] for p in doc["phases"]] == ["approach", "grasp", "manipulation"]
+    for f in ("sequence.npz", "scene.yaml", "result.json", "recording.rrd"):
+        assert (out / f).stat().st_size > 0
+    assert doc["measures"]["id_mm"] < 5.0
