@@ -69,7 +69,8 @@ def test_show_scene_writes_image_and_recording(capsys, tmp_path):
 
 def test_demo_runs_a_short_protocol_and_writes_report_and_recordings(tmp_path, capsys):
     out = tmp_path / "demo"
-    assert main(["demo", "--out", str(out), "--objects", "can", "--trials-per-object", "1", "--workers", "0"]) == 0
+    assert main(["demo", "--out", str(out), "--objects", "can", "--methods", "heuristic-grasp-v1,photohoi-v1", "--trials-per-object", "1",
+                 "--workers", "0"]) == 0
     summary = json.loads((out / "demo.json").read_text())
     assert summary["scenes_valid"] == 30 and summary["trials"] == len(summary["methods"]) >= 1
     assert len(list((out / "scenes").glob("*.png"))) == 30
