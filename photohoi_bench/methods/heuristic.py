@@ -25,7 +25,6 @@ The ``seed`` is unused: the method has no randomness.
 
 from __future__ import annotations
 
-import functools
 import logging
 
 import numpy as np
@@ -37,6 +36,7 @@ from photohoi_bench.hand.grasping import (
     APPROACH_DISTANCE, approach_axis, close_fingers, hull_planes, min_jerk, place_power_grasp,
 )
 from photohoi_bench.methods.contract import Method, SynthesisError
+from photohoi_bench.methods.motion import canonical_hulls as _canonical_hulls  # the physics' CoACD settings, cached
 
 logger = logging.getLogger(__name__)
 
@@ -45,12 +45,6 @@ __all__ = ["HeuristicGraspMethod"]
 METHOD_NAME = "heuristic-grasp-v1"
 METHOD_VERSION = "1.0"
 HAND_SIDE = "right"
-
-# CoACD settings: those of the physics' hulls (SimConfig defaults), so that the disk cache is shared.
-COACD_THRESHOLD = 0.05
-COACD_MAX_HULLS = 32
-COACD_RESOLUTION = 2000
-MIN_HULL_VOLUME_M3 = 1e-9  # hulls below 1 mm^3 carry no contact
 
 # Timeline (s) and retreat (m).
 APPROACH_TIME_S = 0.8
@@ -64,20 +58,6 @@ RETREAT_LIFT_M = 0.05
 #: the thickest object (along the approach axis) the reference wraps: a human power grasp closes
 #: round a 9 cm cylinder (the judge's scripted controls stay at hand.grasping.MAX_GRASP_DEPTH)
 MAX_WRAP_DEPTH_M = 0.09
-
-
-@functools.lru_cache(maxsize=64)
-def _canonical_hulls(object_id: str, params_key: tuple) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
-    """Canonical-frame hull vertices and faces of a library object (cached in memory and on disk)."""
-    from photohoi_bench.geometry.convex import convex_decomposition
-    from photohoi_bench.objects import object_geometry
-
-    geom = object_geometry(object_id, dict(params_key))
-    hulls = convex_decomposition(geom.mesh, threshold=COACD_THRESHOLD, max_convex_hull=COACD_MAX_HULLS,
-                                 resolution=COACD_RESOLUTION, name=object_id)
-    kept = [h for h in hulls if h.volume > MIN_HULL_VOLUME_M3] or hulls
-    return (tuple(np.array(h.vertices, dtype=np.float64) for h in kept),
-            tuple(np.array(h.faces, dtype=np.int64) for h in kept))
 
 
 def _frames(seconds: float, fps: float) -> int:

@@ -39,7 +39,7 @@ from photohoi_bench.geometry import rotations as rot
 from photohoi_bench.hand import euler_to_hand_pose
 from photohoi_bench.hand.grasping import _radii, bezier, hull_planes, hull_sdf, min_jerk, posed_capsules
 
-__all__ = ["Grasp", "MotionConfig", "compose_sequence", "hand_clearance", "object_hulls", "scene_obstacles"]
+__all__ = ["Grasp", "MotionConfig", "canonical_hulls", "compose_sequence", "hand_clearance", "object_hulls", "scene_obstacles"]
 
 # CoACD settings: those of the physics' hulls (SimConfig defaults), so that the disk cache is shared.
 COACD_THRESHOLD = 0.05
@@ -94,7 +94,7 @@ class MotionConfig:
 
 
 @functools.lru_cache(maxsize=128)
-def _canonical_hulls(object_id: str, params_key: tuple) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
+def canonical_hulls(object_id: str, params_key: tuple) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
     from photohoi_bench.geometry.convex import convex_decomposition
     from photohoi_bench.objects import object_geometry
 
@@ -110,7 +110,7 @@ def object_hulls(obj, rotation: np.ndarray | None = None, position: np.ndarray |
                  ) -> tuple[list[np.ndarray], tuple[np.ndarray, ...]]:
     """World-frame hull vertices [(n_i, 3)] and faces of a scene object (its own pose, or the
     given rigid pose; the object's scale always applies)."""
-    verts, faces = _canonical_hulls(obj.object_id, tuple(sorted((obj.params or {}).items())))
+    verts, faces = canonical_hulls(obj.object_id, tuple(sorted((obj.params or {}).items())))
     r = obj.pose.rotation_matrix if rotation is None else np.asarray(rotation)
     t = obj.pose.translation if position is None else np.asarray(position)
     s = float(obj.pose.scale)
