@@ -184,9 +184,9 @@ def refine_grasps(rig, euler: np.ndarray, wrist_rotation: np.ndarray, wrist_posi
 
 @functools.lru_cache(maxsize=64)
 def _object_field(object_id: str, params_key: tuple, scale: float) -> HullField:
-    from photohoi_bench.methods.motion import _canonical_hulls
+    from photohoi_bench.methods.motion import canonical_hulls
 
-    verts, faces = _canonical_hulls(object_id, params_key)
+    verts, faces = canonical_hulls(object_id, params_key)
     return hull_field([v * scale for v in verts], faces)
 
 
