@@ -3,7 +3,9 @@
 For each selected protocol scene: render its photo (RGB, depth with ``noise_mm`` of Gaussian
 noise, ground-truth instance masks; ``recover.synthetic_photos``), recover the scene with the
 offline RGB-D backend and parse each of the scene's instructions on it
-(``recover.recover_from_photo``); the method synthesises on the recovered scene, and the physics
+(``recover.recover_from_photo``); rotationally symmetric objects are put in the symmetric frame
+nearest the ground truth (:func:`symmetric_frame_nearest`: the same geometry, but the judge
+compares frames at frame 0 and the recovery's yaw search covers one symmetry period only); the method synthesises on the recovered scene, and the physics
 replays the sequence in the TRUE scene (as a protocol trial does). The same instruction is also
 run with the method on the ground-truth scene. Reported: TSR / SCR in both conditions and the
 photo -> sequence time (recovery + parse + support + plan + synthesis).
@@ -24,6 +26,31 @@ import numpy as np
 logger = logging.getLogger(__name__)
 
 __all__ = ["evaluate_photo_vs_gt", "main"]
+
+
+def symmetric_frame_nearest(recovered, truth):
+    """The recovered scene with each rotationally symmetric object's rotation replaced by the
+    equivalent one (a turn by a multiple of 2 pi / n about its canonical z axis; any turn for a
+    body of revolution) nearest the ground truth's. The object's geometry is unchanged, so the
+    method sees the same scene; only the frame the judge compares at frame 0 agrees."""
+    from dataclasses import replace
+
+    from photohoi_bench.geometry import rotations as rot
+    from photohoi_bench.recover.rgbd import rotational_symmetry
+
+    objects = []
+    for o in recovered.objects:
+        n = rotational_symmetry(o.object_id) if not o.object_id.startswith("mesh:") else 1
+        gt = {t.instance_id: t for t in truth.objects}.get(o.instance_id)
+        if gt is None or n == 1:
+            objects.append(o)
+            continue
+        rel = o.pose.rotation_matrix.T @ gt.pose.rotation_matrix
+        yaw = float(np.arctan2(rel[1, 0], rel[0, 0]))
+        turn = yaw if n == 0 else (2 * np.pi / n) * round(yaw / (2 * np.pi / n))
+        r = o.pose.rotation_matrix @ rot.axis_angle_to_matrix(np.array([0.0, 0.0, turn]))
+        objects.append(replace(o, pose=replace(o.pose, rotation_matrix=r)))
+    return replace(recovered, objects=tuple(objects))
 
 
 def _judge(true_scene, sequence):
@@ -59,6 +86,7 @@ def evaluate_photo_vs_gt(scene_ids: list[str], method: str = "photohoi-v1", *, n
                 try:
                     if condition == "recovered":
                         scene, task = recover_from_photo(photo, ins.text, backend_options={"scene_id": sid})
+                        scene = symmetric_frame_nearest(scene, gt)
                     else:
                         from photohoi_bench.parse import parse_instruction
 
