@@ -255,10 +255,10 @@ def load_weights(path: str | Path) -> tuple[ContactCVAE, GraspCVAE, dict]:
 def train_and_save(dataset_dir: str | Path, out_path: str | Path, config: TrainConfig = TrainConfig(), *,
                    command: str = "") -> dict:
     """Train both priors, write the weights NPZ and the model card beside it; returns the report."""
-    contact, grasp, report = train_priors(dataset_dir, config)
-    data_theta = load_training_set(dataset_dir, val_fraction=config.val_fraction)
-    train = data_theta.grasp_split(False)
-    meta = {"mean_theta": data_theta.theta[train].mean(0).astype(float).tolist(), "command": command,
+    data = load_training_set(dataset_dir, val_fraction=config.val_fraction)
+    contact, grasp, report = train_priors(dataset_dir, config, data=data)
+    train = data.grasp_split(False)
+    meta = {"mean_theta": data.theta[train].mean(0).astype(float).tolist(), "command": command,
             **{k: report[k] for k in ("train_seconds", "data", "config", "validation", "training_fit")}}
     save_weights(out_path, contact, grasp, config.net, meta)
     Path(out_path).with_name("MODEL_CARD.md").write_text(model_card(report, out_path, command))
