@@ -54,15 +54,10 @@ def symmetric_frame_nearest(recovered, truth):
 
 
 def _judge(true_scene, sequence):
-    from photohoi_bench.metrics.geometric import prepare_scene_object
-    from photohoi_bench.metrics.task import SceneGeometry, evaluate_task
-    from photohoi_bench.protocol.trial import physics_hulls
+    from photohoi_bench.protocol.trial import judge_sequence
     from photohoi_bench.sim import replay
 
-    result = replay(true_scene, sequence)
-    obj = prepare_scene_object(true_scene.object(sequence.task.interaction_object))
-    return evaluate_task(true_scene, sequence, result, geometry=SceneGeometry(true_scene, hull_fn=physics_hulls(true_scene)),
-                         measure_object=obj)
+    return judge_sequence(true_scene, sequence, replay(true_scene, sequence))[0]
 
 
 def evaluate_photo_vs_gt(scene_ids: list[str], method: str = "photohoi-v1", *, noise_mm: float = 2.0, seed: int = 0) -> list[dict]:

@@ -72,11 +72,9 @@ def synthesize_task(scene: Scene, instruction: str | TaskSpec, method_name: str 
                     backend: str = "mujoco") -> SynthesisOutcome:
     """Run one instruction in ``scene`` with a registered method (module docstring)."""
     from photohoi_bench.methods.contract import get_method
-    from photohoi_bench.metrics.geometric import measure_sequence, prepare_scene_object
-    from photohoi_bench.metrics.task import SceneGeometry, evaluate_task
     from photohoi_bench.parse import parse_instruction
     from photohoi_bench.plan.planner import PlanConfig, plan_task
-    from photohoi_bench.protocol.trial import physics_hulls
+    from photohoi_bench.protocol.trial import judge_sequence
     from photohoi_bench.recover.support import optimize_support_contact
     from photohoi_bench.sim import replay as sim_replay
 
@@ -100,9 +98,6 @@ def synthesize_task(scene: Scene, instruction: str | TaskSpec, method_name: str 
     replay = sim_replay(refined, sequence, backend=backend)
     timings["replay_s"] = time.perf_counter() - t
     t = time.perf_counter()
-    measure_object = prepare_scene_object(refined.object(task.interaction_object))
-    evaluation = evaluate_task(refined, sequence, replay, geometry=SceneGeometry(refined, hull_fn=physics_hulls(refined)),
-                               measure_object=measure_object)
-    measures = measure_sequence(sequence, measure_object).reported()
+    evaluation, measures = judge_sequence(refined, sequence, replay)
     timings["measures_s"] = time.perf_counter() - t
     return SynthesisOutcome(refined, task, trajectory, sequence, replay, evaluation, measures, timings)

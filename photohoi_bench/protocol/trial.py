@@ -67,7 +67,7 @@ from photohoi_bench.core.types import (
 logger = logging.getLogger(__name__)
 
 __all__ = ["DEFAULT_TRIAL_TIMEOUT_S", "METRIC_COLUMNS", "TrialOutcome", "TrialTimeout", "execute_trial",
-           "method_scene", "run_trial", "true_scene"]
+           "judge_sequence", "method_scene", "run_trial", "true_scene"]
 
 #: wall-clock limit of one trial (s); beyond it the trial fails with category ``timeout``
 DEFAULT_TRIAL_TIMEOUT_S = 600.0
@@ -374,20 +374,27 @@ def _stages(spec: TrialSpec, name: str, method, state: dict, metrics: dict, scen
         raise _StageFailure("sim_error", _message(exc)) from exc
     state["replay"] = replay
     with _stage("internal"):
-        from photohoi_bench.metrics.geometric import measure_sequence, prepare_scene_object
-        from photohoi_bench.metrics.task import SceneGeometry, evaluate_task
-
-        measure_object = prepare_scene_object(true.object(task.interaction_object))
-        evaluation = evaluate_task(true, sequence, replay, geometry=SceneGeometry(true, hull_fn=physics_hulls(true)),
-                                   measure_object=measure_object)
+        evaluation, measures = judge_sequence(true, sequence, replay)
         state["evaluation"] = evaluation
-        metrics.update(measure_sequence(sequence, measure_object).reported())
+        metrics.update(measures)
     if sim_displacement:
         try:
             metrics["sim_displacement_cm"] = _sim_displacement_cm(sequence, true)
         except Exception as exc:  # noqa: BLE001 - an optional measure: NaN, logged
             logger.info("trial %s: no simulation displacement (%s)", spec.trial_id, _message(exc))
     return bool(evaluation.tsr), bool(evaluation.scr), evaluation.failure_category, evaluation.failure_message
+
+
+def judge_sequence(true: Scene, sequence: HOISequence, replay: ReplayResult) -> tuple:
+    """(TaskEvaluation, reported geometric measures) of a replayed sequence in the true scene:
+    the success conditions against the physics' hulls and IV/ID/CR/SP of the kinematic sequence."""
+    from photohoi_bench.metrics.geometric import measure_sequence, prepare_scene_object
+    from photohoi_bench.metrics.task import SceneGeometry, evaluate_task
+
+    measure_object = prepare_scene_object(true.object(sequence.task.interaction_object))
+    evaluation = evaluate_task(true, sequence, replay, geometry=SceneGeometry(true, hull_fn=physics_hulls(true)),
+                               measure_object=measure_object)
+    return evaluation, measure_sequence(sequence, measure_object).reported()
 
 
 def run_trial(spec: TrialSpec, method_name: str | None = None, **kwargs) -> TrialResult:
