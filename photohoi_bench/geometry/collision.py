@@ -48,6 +48,8 @@ __all__ = [
 ]
 
 _SOLVER = fcl.GJKSolverType.GST_LIBCCD
+_EYE3 = np.eye(3)
+_ORTHO_TOL = 1e-6 + 1e-5 * _EYE3  # np.allclose(R^T R, I, atol=1e-6) with its default rtol
 
 
 def _check_pose(pose: np.ndarray, what: str) -> np.ndarray:
@@ -55,7 +57,9 @@ def _check_pose(pose: np.ndarray, what: str) -> np.ndarray:
     if pose.shape != (4, 4) or not np.all(np.isfinite(pose)):
         raise ValueError(f"{what}: expected a finite (4, 4) rigid transform, got shape {pose.shape}")
     r = pose[:3, :3]
-    if not np.allclose(r.T @ r, np.eye(3), atol=1e-6) or np.linalg.det(r) < 0:
+    # max |R^T R - I| and the determinant's sign, without allclose's per-call overhead (this
+    # runs for every pose of every frame of the judge's sweeps)
+    if not (np.abs(r.T @ r - _EYE3) <= _ORTHO_TOL).all() or np.linalg.det(r) < 0:
         raise ValueError(f"{what}: rotation block is not a proper rotation (no scale/shear allowed)")
     return pose
 

@@ -23,6 +23,7 @@ Timing helpers: :func:`min_jerk` time scaling, :func:`bezier` cubic curves and
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -34,7 +35,7 @@ from photohoi_bench.hand.params import euler_to_hand_pose, local_rotations, make
 __all__ = [
     "APPROACH_DISTANCE", "CAPSULE_SAMPLES", "GRASP_BEHIND_MCP", "MAX_GRASP_DEPTH", "MIN_GRASP_X", "PALM_GAP",
     "SCAN_STEPS", "TABLE_CLEARANCE", "approach_axis", "bezier", "carry_duration", "close_fingers", "grasp_frame",
-    "hull_planes", "hull_sdf", "min_jerk", "place_power_grasp", "place_wrist", "posed_capsules",
+    "HullBounds", "hull_bounds", "hull_planes", "hull_sdf", "min_jerk", "place_power_grasp", "place_wrist", "posed_capsules",
 ]
 
 # Geometry of the grasp (m, rad).
@@ -90,13 +91,71 @@ def hull_planes(hull_vertices: Sequence[np.ndarray], hull_faces: Sequence[np.nda
     return [hull_halfspaces(trimesh.Trimesh(v, f, process=False)) for v, f in zip(hull_vertices, hull_faces)]
 
 
-def hull_sdf(points: np.ndarray, planes: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+@dataclass(frozen=True)
+class HullBounds:
+    """Per hull of a halfspace list, a lower bound of its halfspace distance far from it:
+    ``h(p) = max_k n_k . p - o_k >= kappa |p - c| - r`` with any centre ``c``,
+    ``r = max_k o_k - n_k . c`` and ``kappa = min over unit u of max_k n_k . u`` (the distance
+    from the origin to the boundary of the normals' convex hull; 0 where that is degenerate,
+    which disables the bound). centres (H, 3), radii (H,), kappa (H,)."""
+
+    centres: np.ndarray
+    radii: np.ndarray
+    kappa: np.ndarray
+
+
+def hull_bounds(planes: Sequence[tuple[np.ndarray, np.ndarray]], centres: Sequence[np.ndarray | None]) -> HullBounds:
+    """The :class:`HullBounds` of ``planes``, each about its given centre (None: unbounded,
+    e.g. a support slab)."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    cs, rs, ks = [], [], []
+    for (n, off), c in zip(planes, centres):
+        n = np.asarray(n, dtype=np.float64)
+        kappa, radius, centre = 0.0, np.inf, np.zeros(3)
+        if c is not None and len(n) >= 4:
+            centre = np.asarray(c, dtype=np.float64)
+            radius = float((np.asarray(off) - n @ centre).max())
+            try:
+                kappa = float(max(-ConvexHull(n).equations[:, 3].max(), 0.0))
+            except QhullError:  # normals on a plane: no bound
+                kappa = 0.0
+        cs.append(centre)
+        rs.append(radius)
+        ks.append(kappa)
+    return HullBounds(np.array(cs).reshape(-1, 3), np.array(rs), np.array(ks))
+
+
+def hull_sdf(points: np.ndarray, planes: list[tuple[np.ndarray, np.ndarray]], bounds: HullBounds | None = None
+             ) -> np.ndarray:
     """Signed distance (N,) of points (N, 3) to a union of convex hulls given as halfspaces
     (normals (K, 3), offsets (K,)): exact inside, a lower bound outside near edges and corners
-    (max of the face-plane distances), which only makes the closure stop a little early there."""
-    d = np.full(len(points), np.inf)
-    for n, off in planes:
-        d = np.minimum(d, (points @ n.T - off).max(axis=1))
+    (max of the face-plane distances), which only makes the closure stop a little early there.
+
+    With ``bounds`` (:func:`hull_bounds`) a hull is skipped at the points where its lower bound
+    already exceeds the smallest distance found so far: the same values, at a fraction of the
+    cost when most hulls are far from most points."""
+    # points as (3, N) so that each hull's (K, N) plane distances reduce along contiguous
+    # memory: about 2x faster than (N, K) blocks, and than one product over all hulls at once
+    # (a (N, sum K) buffer spills the cache)
+    pts = np.asarray(points, dtype=np.float64)
+    pts_t = np.ascontiguousarray(pts.T)
+    d = np.full(pts_t.shape[1], np.inf)
+    if bounds is None:
+        for n, off in planes:
+            np.minimum(d, (n @ pts_t - off[:, None]).max(axis=0), out=d)
+        return d
+    lower = bounds.kappa[None] * np.linalg.norm(pts[:, None, :] - bounds.centres[None], axis=2) - bounds.radii[None]
+    # unbounded pieces first, then the nearest: the running minimum then culls the most
+    order = np.lexsort((lower.min(axis=0) if len(pts) else np.zeros(len(planes)), bounds.kappa > 0))
+    for h in order:
+        n, off = planes[h]
+        if bounds.kappa[h] <= 0:
+            np.minimum(d, (n @ pts_t - off[:, None]).max(axis=0), out=d)
+            continue
+        idx = np.flatnonzero(lower[:, h] < d)
+        if len(idx):
+            d[idx] = np.minimum(d[idx], (n @ pts_t[:, idx] - off[:, None]).max(axis=0))
     return d
 
 

@@ -201,11 +201,17 @@ def hand_pose_to_euler_torch(rig, hand_pose: torch.Tensor) -> torch.Tensor:
     return rot.matrix_to_euler_torch(a.transpose(-1, -2) @ r @ a, rig.euler_sequence)
 
 
+def euler_to_local_rotations_torch(rig, euler: torch.Tensor) -> torch.Tensor:
+    """(B, 15, 3) -> (B, 15, 3, 3) joint rotations relative to the parent, differentiable (the
+    matrices :func:`euler_to_hand_pose_torch` converts to axis-angle; posing from them directly
+    skips that round trip)."""
+    a = _frames_torch(rig, euler.dtype, str(euler.device))
+    return a @ rot.euler_to_matrix_torch(euler, rig.euler_sequence) @ a.transpose(-1, -2)
+
+
 def euler_to_hand_pose_torch(rig, euler: torch.Tensor) -> torch.Tensor:
     """(B, 15, 3) -> (B, 45), differentiable."""
-    a = _frames_torch(rig, euler.dtype, str(euler.device))
-    r = a @ rot.euler_to_matrix_torch(euler, rig.euler_sequence) @ a.transpose(-1, -2)
-    return rot.matrix_to_axis_angle_torch(r).reshape(-1, NUM_POSE)
+    return rot.matrix_to_axis_angle_torch(euler_to_local_rotations_torch(rig, euler)).reshape(-1, NUM_POSE)
 
 
 # ---- limits ------------------------------------------------------------------------------

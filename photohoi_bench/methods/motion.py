@@ -37,7 +37,9 @@ import numpy as np
 from photohoi_bench.core.types import HandSequence, HOISequence, ObjectTrajectory, Phase, Scene, TaskSpec
 from photohoi_bench.geometry import rotations as rot
 from photohoi_bench.hand import euler_to_hand_pose
-from photohoi_bench.hand.grasping import _radii, bezier, hull_planes, hull_sdf, min_jerk, posed_capsules
+from photohoi_bench.hand.grasping import (
+    HullBounds, _radii, bezier, hull_bounds, hull_planes, hull_sdf, min_jerk, posed_capsules,
+)
 
 __all__ = ["Grasp", "MotionConfig", "canonical_hulls", "compose_sequence", "hand_clearance", "object_hulls", "scene_obstacles"]
 
@@ -117,27 +119,52 @@ def object_hulls(obj, rotation: np.ndarray | None = None, position: np.ndarray |
     return [(v * s) @ r.T + t for v in verts], faces
 
 
-def scene_obstacles(scene: Scene, exclude: str) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Halfspaces of every object but ``exclude`` and of the support (a slab below its top)."""
-    planes = []
+@functools.lru_cache(maxsize=128)
+def _canonical_hull_bounds(object_id: str, params_key: tuple) -> HullBounds:
+    """:func:`~photohoi_bench.hand.grasping.hull_bounds` of the canonical hulls about their
+    vertex means (kappa is rotation invariant; centre and radius move and scale with the pose)."""
+    verts, faces = canonical_hulls(object_id, params_key)
+    return hull_bounds(hull_planes(verts, faces), [v.mean(axis=0) for v in verts])
+
+
+def _object_planes(obj, rotation: np.ndarray | None = None, position: np.ndarray | None = None
+                   ) -> tuple[list[tuple[np.ndarray, np.ndarray]], HullBounds]:
+    """World-frame halfspaces of a scene object's hulls and their bounds (see object_hulls)."""
+    v, f = object_hulls(obj, rotation, position)
+    b = _canonical_hull_bounds(obj.object_id, tuple(sorted((obj.params or {}).items())))
+    r = obj.pose.rotation_matrix if rotation is None else np.asarray(rotation)
+    t = obj.pose.translation if position is None else np.asarray(position)
+    s = float(obj.pose.scale)
+    return hull_planes(v, f), HullBounds((b.centres * s) @ r.T + t, b.radii * s, b.kappa)
+
+
+def scene_obstacles(scene: Scene, exclude: str) -> tuple[list[tuple[np.ndarray, np.ndarray]], HullBounds]:
+    """Halfspaces of every object but ``exclude`` and of the support (a slab below its top),
+    with their :class:`~photohoi_bench.hand.grasping.HullBounds` (the slab is unbounded)."""
+    planes, bounds = [], []
     for o in scene.objects:
         if o.instance_id == exclude:
             continue
-        v, f = object_hulls(o)
-        planes.extend(hull_planes(v, f))
+        p, b = _object_planes(o)
+        planes.extend(p)
+        bounds.append(b)
     planes.append((np.array([[0.0, 0.0, 1.0]]), np.array([float(scene.support.top_height)])))
-    return planes
+    bounds.append(HullBounds(np.zeros((1, 3)), np.array([np.inf]), np.array([0.0])))
+    return planes, HullBounds(np.concatenate([b.centres for b in bounds]), np.concatenate([b.radii for b in bounds]),
+                              np.concatenate([b.kappa for b in bounds]))
 
 
-def hand_clearance(rig, euler: np.ndarray, wrist_r: np.ndarray, wrist_t: np.ndarray, planes) -> np.ndarray:
+def hand_clearance(rig, euler: np.ndarray, wrist_r: np.ndarray, wrist_t: np.ndarray, planes,
+                   bounds: HullBounds | None = None) -> np.ndarray:
     """(T,) smallest signed distance of the rig's capsule surfaces to the halfspace union
-    ``planes``: euler (T, 15, 3), wrist_r (T, 3, 3), wrist_t (T, 3)."""
+    ``planes`` (with their optional bounds, which only speed it up): euler (T, 15, 3),
+    wrist_r (T, 3, 3), wrist_t (T, 3)."""
     if not planes:
         return np.full(len(euler), np.inf)
     pts = posed_capsules(rig, euler)  # (T, C, S, 3) hand frame
     world = np.einsum("tij,tcsj->tcsi", wrist_r, pts) + wrist_t[:, None, None, :]
     t, c, s, _ = world.shape
-    d = hull_sdf(world.reshape(-1, 3), planes).reshape(t, c, s).min(2) - _radii(rig)[None]
+    d = hull_sdf(world.reshape(-1, 3), planes, bounds).reshape(t, c, s).min(2) - _radii(rig)[None]
     return d.min(1)
 
 
@@ -168,7 +195,8 @@ def _approach_path(grasp: Grasp, n: int, yaw_deg: float, via_height: float, conf
 def plan_approach(rig, grasp: Grasp, obstacles, object_planes, n: int, config: MotionConfig
                   ) -> tuple[np.ndarray, np.ndarray, dict]:
     """The approach wrist path (positions (n, 3), rotations (n, 3, 3)) with the fewest colliding
-    frames (module docstring, steps 1-3) and its figures."""
+    frames (module docstring, steps 1-3) and its figures; ``obstacles`` and ``object_planes``
+    are (halfspaces, HullBounds) as from :func:`scene_obstacles`."""
     pre = np.asarray(grasp.euler) * config.preshape_fraction
     euler = np.repeat(pre[None], n, 0)
     n_obj = int(round(config.object_check_fraction * n))
@@ -178,9 +206,9 @@ def plan_approach(rig, grasp: Grasp, obstacles, object_planes, n: int, config: M
         for yaw in config.start_yaws_deg:
             tried += 1
             pos, rots = _approach_path(grasp, n, yaw, via, config)
-            d = hand_clearance(rig, euler, rots, pos, obstacles)
-            if n_obj > 0 and object_planes:
-                d[:n_obj] = np.minimum(d[:n_obj], hand_clearance(rig, euler[:n_obj], rots[:n_obj], pos[:n_obj], object_planes))
+            d = hand_clearance(rig, euler, rots, pos, *obstacles)
+            if n_obj > 0 and object_planes[0]:
+                d[:n_obj] = np.minimum(d[:n_obj], hand_clearance(rig, euler[:n_obj], rots[:n_obj], pos[:n_obj], *object_planes))
             bad = int((d < -config.clearance).sum())
             if best is None or bad < best[0]:
                 best = (bad, pos, rots, yaw, via, float(d.min()))
@@ -217,8 +245,7 @@ def compose_sequence(scene: Scene, task: TaskSpec, trajectory: ObjectTrajectory,
 
     if check_collisions:
         obstacles = scene_obstacles(scene, task.interaction_object)
-        ov, of = object_hulls(obj, r0, p0)
-        app_pos, app_rot, info = plan_approach(rig, grasp, obstacles, hull_planes(ov, of), n_app, c)
+        app_pos, app_rot, info = plan_approach(rig, grasp, obstacles, _object_planes(obj, r0, p0), n_app, c)
     else:
         app_pos, app_rot = _approach_path(grasp, n_app, c.start_yaws_deg[0], c.via_heights[0], c)
         info = {"approach_candidates_tried": 0}

@@ -82,6 +82,7 @@ TSR holds when all TSR conditions hold; SCR when all SCR conditions hold.
 
 from __future__ import annotations
 
+import functools
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -140,6 +141,8 @@ REST_MAX_ANGULAR_SPEED_RAD_S = 0.2
 #: scene
 SCENE_DISPLACEMENT_TOLERANCE_M = 0.01
 KINEMATIC_COLLISION_TOLERANCE_M = 0.001
+#: bounding spheres closer than this (m) send a frame to the broadphase (a float margin only)
+_SPHERE_SLACK_M = 1e-6
 PLACEMENT_PENETRATION_TOLERANCE_M = 0.003
 #: hand_penetration_free: deepest hand vertex inside the interaction object on the contact frames.
 #: A fingertip or palm pad compresses by a few millimetres under grasping forces, and a rigid
@@ -261,12 +264,15 @@ class SceneGeometry:
     """Object-frame meshes (canonical x scale), convex hulls and derived data of a scene.
 
     ``hull_fn(mesh, name)`` gives the convex pieces (default: the cached CoACD decomposition,
-    the same hulls the physics uses).
+    the same hulls the physics uses); ``convex_fn(instance_id)``, when given, gives the
+    object's :class:`~photohoi_bench.geometry.collision.ConvexSet` directly (a caller's cache
+    of built sets) and ``hull_fn`` is then not used for it.
     """
 
-    def __init__(self, scene: Scene, hull_fn: HullFn | None = None) -> None:
+    def __init__(self, scene: Scene, hull_fn: HullFn | None = None, convex_fn: Callable[[str], object] | None = None) -> None:
         self.scene = scene
         self.hull_fn = hull_fn or _coacd_hulls
+        self.convex_fn = convex_fn
         self._mesh: dict[str, trimesh.Trimesh] = {}
         self._hulls: dict[str, object] = {}
         self._anchors: dict[str, dict[str, np.ndarray]] = {}
@@ -301,8 +307,11 @@ class SceneGeometry:
         from photohoi_bench.geometry.collision import ConvexSet
 
         if instance_id not in self._hulls:
-            hulls = self.hull_fn(self.mesh(instance_id), instance_id)
-            self._hulls[instance_id] = ConvexSet.from_hulls(hulls, name=instance_id)
+            if self.convex_fn is not None:
+                self._hulls[instance_id] = self.convex_fn(instance_id)
+            else:
+                hulls = self.hull_fn(self.mesh(instance_id), instance_id)
+                self._hulls[instance_id] = ConvexSet.from_hulls(hulls, name=instance_id)
         return self._hulls[instance_id]
 
     def scene_pose(self, instance_id: str) -> np.ndarray:
@@ -711,7 +720,7 @@ def kinematic_collisions(scene: Scene, sequence: HOISequence, geometry: SceneGeo
         KINEMATIC_COLLISION_TOLERANCE_M beyond the pair's frame-0 depth; ``what`` is
         ``"object"`` or ``"hand:<capsule>"``.
     """
-    from photohoi_bench.geometry.collision import CollisionWorld, convex_pair_depth
+    from photohoi_bench.geometry.collision import CollisionWorld, penetration_depth
     from photohoi_bench.hand import default_rig, forward, make_params
 
     geo = geometry or SceneGeometry(scene)
@@ -741,16 +750,11 @@ def kinematic_collisions(scene: Scene, sequence: HOISequence, geometry: SceneGeo
     found = []
 
     def depth(mover: str, other: str, mover_pose: np.ndarray) -> float:
-        a, b = sets[mover], geo.convex_set(other)
-        pb = geo.scene_pose(other)
-        best = 0.0
-        for i in range(len(a)):
-            for j in range(len(b)):
-                d, _ = convex_pair_depth(a.world_vertices(i, mover_pose), b.world_vertices(j, pb))
-                best = max(best, d)
-        return best
+        # the largest exact hull-pair depth; pairs whose bounding spheres or fcl say apart have 0
+        return penetration_depth(sets[mover], mover_pose, geo.convex_set(other), geo.scene_pose(other))
 
-    for f in range(n):
+    for f in np.flatnonzero(_frames_near_others(sets, cap_poses, traj, [(geo.convex_set(o), geo.scene_pose(o)) for o in others])):
+        f = int(f)
         obj_pose = _pose(traj.rotation_matrices[f], traj.positions[f])
         world.set_pose("object", obj_pose)
         for name, c in cap_index.items():
@@ -769,11 +773,33 @@ def kinematic_collisions(scene: Scene, sequence: HOISequence, geometry: SceneGeo
     return found
 
 
+def _bounding_sphere(cs) -> tuple[np.ndarray, float]:
+    """A sphere (centre, radius) in a ConvexSet's own frame that contains all its hulls."""
+    centre = np.vstack(cs.hull_vertices).mean(axis=0)
+    return centre, float(max(np.linalg.norm(v - centre, axis=1).max() for v in cs.hull_vertices))
+
+
+def _frames_near_others(sets: dict, cap_poses: np.ndarray, traj, others: list) -> np.ndarray:
+    """(T,) bool: the frames where a mover's bounding sphere (the object's or a capsule's) meets
+    a non-target object's; elsewhere nothing can collide, so the broadphase is skipped there."""
+    spheres = [_bounding_sphere(cs) for cs, _ in others]
+    oc = np.array([pose[:3, :3] @ c + pose[:3, 3] for (c, _), (_, pose) in zip(spheres, others)])  # (O, 3)
+    orad = np.array([r for _, r in spheres])
+    c_obj, r_obj = _bounding_sphere(sets["object"])
+    movers_c = [np.einsum("tij,j->ti", traj.rotation_matrices, c_obj) + traj.positions]  # (T, 3) each
+    movers_r = [r_obj]
+    for k, name in enumerate(n for n in sets if n != "object"):
+        c, r = _bounding_sphere(sets[name])
+        movers_c.append(np.einsum("tij,j->ti", cap_poses[:, k, :3, :3], c) + cap_poses[:, k, :3, 3])
+        movers_r.append(r)
+    mc = np.stack(movers_c, axis=1)  # (T, M, 3)
+    gap = np.linalg.norm(mc[:, :, None] - oc[None, None], axis=3) - np.array(movers_r)[None, :, None] - orad[None, None]
+    return (gap <= _SPHERE_SLACK_M).any(axis=(1, 2))
+
+
 def _capsule_sets(rig, out, scale: float):
     """Convex polytopes of the rig capsules (local frame: segment along +z from the origin) and
     their per-frame poses (T, C, 4, 4)."""
-    from photohoi_bench.geometry.collision import ConvexSet
-
     sets, poses = [], []
     joint = np.array([c.joint for c in rig.capsules])
     rot = out.joint_transforms[:, joint, :3, :3]  # (T, C, 3, 3)
@@ -786,12 +812,21 @@ def _capsule_sets(rig, out, scale: float):
         x = np.cross(z, [1.0, 0, 0]) if abs(z[0]) < 0.9 else np.cross(z, [0, 1.0, 0])
         x /= np.linalg.norm(x)
         local = np.stack([x, np.cross(z, x), z], axis=1)  # capsule-local -> joint-local
-        sets.append(ConvexSet.from_hulls([_capsule_mesh(cap.radius * scale, length)], name=cap.name))
+        sets.append(_capsule_set(float(cap.radius * scale), length, cap.name))
         m = np.tile(np.eye(4), (len(rot), 1, 1))
         m[:, :3, :3] = rot[:, c] @ local
         m[:, :3, 3] = origin[:, c] + np.einsum("tij,j->ti", rot[:, c], a)
         poses.append(m)
     return sets, np.stack(poses, axis=1)
+
+
+@functools.lru_cache(maxsize=256)
+def _capsule_set(radius: float, length: float, name: str):
+    """The ConvexSet of one capsule polytope (cached: the same rig and scale recur every trial;
+    callers pass poses explicitly and never move the set itself)."""
+    from photohoi_bench.geometry.collision import ConvexSet
+
+    return ConvexSet.from_hulls([_capsule_mesh(radius, length)], name=name)
 
 
 def _capsule_mesh(radius: float, length: float, sides: int = 10) -> trimesh.Trimesh:

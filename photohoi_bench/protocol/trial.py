@@ -238,6 +238,30 @@ def physics_hulls(scene: Scene):
     return hull_fn
 
 
+@functools.lru_cache(maxsize=256)
+def _physics_convex_set(object_id: str, params_key: tuple, scale: float):
+    from photohoi_bench.geometry.collision import ConvexSet
+
+    hulls = []
+    for h in _canonical_hulls(object_id, params_key):
+        h = h.copy()
+        h.apply_scale(scale)
+        hulls.append(h)
+    return ConvexSet.from_hulls(hulls, name=object_id)
+
+
+def physics_convex_sets(scene: Scene):
+    """A ``convex_fn(instance_id)`` for :class:`~photohoi_bench.metrics.task.SceneGeometry`: the
+    ConvexSet of :func:`physics_hulls`, cached per (object, parameters, scale) across trials
+    (the judge never moves a set; it passes poses)."""
+
+    def convex_fn(instance_id: str):
+        obj = scene.object(instance_id)
+        return _physics_convex_set(obj.object_id, tuple(sorted((obj.params or {}).items())), float(obj.pose.scale))
+
+    return convex_fn
+
+
 def _sim_displacement_cm(sequence: HOISequence, scene: Scene) -> float:
     """ObMan-style displacement (cm) of the static grasp at the last grasp-phase frame, the
     hand expressed relative to the object's scene pose (NaN when there is no grasp phase)."""
@@ -392,7 +416,7 @@ def judge_sequence(true: Scene, sequence: HOISequence, replay: ReplayResult) -> 
     from photohoi_bench.metrics.task import SceneGeometry, evaluate_task
 
     measure_object = prepare_scene_object(true.object(sequence.task.interaction_object))
-    evaluation = evaluate_task(true, sequence, replay, geometry=SceneGeometry(true, hull_fn=physics_hulls(true)),
+    evaluation = evaluate_task(true, sequence, replay, geometry=SceneGeometry(true, hull_fn=physics_hulls(true), convex_fn=physics_convex_sets(true)),
                                measure_object=measure_object)
     return evaluation, measure_sequence(sequence, measure_object).reported()
 

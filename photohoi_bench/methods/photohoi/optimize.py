@@ -34,9 +34,9 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import torch
 
-from photohoi_bench.geometry.rotations import matrix_to_axis_angle_torch
 from photohoi_bench.geometry.sdf import sdf_query_torch
-from photohoi_bench.hand import HandParams, euler_to_hand_pose_torch, forward_torch
+from photohoi_bench.hand.kinematics import forward_rotations_torch
+from photohoi_bench.hand.params import euler_to_local_rotations_torch
 from photohoi_bench.hand.constants import FINGER_JOINTS
 from photohoi_bench.hand.grasping import _radii, hull_sdf, posed_capsules
 from photohoi_bench.methods.photohoi.networks import GraspCVAE, rot6d_to_matrix
@@ -86,9 +86,9 @@ class OptimResult:
 
 def _energy(rig, theta, r, t, points, contact, depth_fn, support, config: OptimConfig):
     k = theta.shape[0]
-    hp = euler_to_hand_pose_torch(rig, theta.reshape(k, 15, 3))
-    out = forward_torch(rig, HandParams(matrix_to_axis_angle_torch(r), hp, t, theta.new_ones(k)))
-    v = out.vertices[:, ::config.vertex_stride]
+    # pose from rotation matrices (no axis-angle round trip), skinning only the vertices used
+    local = torch.cat([r[:, None], euler_to_local_rotations_torch(rig, theta.reshape(k, 15, 3))], 1)
+    v = forward_rotations_torch(rig, local, t, theta.new_ones(k), vertex_stride=config.vertex_stride).vertices
     d = torch.cdist(points[None].expand(k, -1, -1), v).min(dim=-1).values  # (K, M)
     w = contact / contact.sum(-1, keepdim=True).clamp(min=1e-6)
     e_contact = 100.0 * (w * d).sum(-1)

@@ -1,0 +1,119 @@
+"""The protocol's fast paths give the values of the plain computations they replace.
+
+Each speed-up of the trial loop (culled hull distances, the judge's bounding-sphere frame filter,
+strided skinning, posing from rotation matrices) is checked here against the direct computation,
+so that a faster run never means a different result.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+import trimesh
+
+from photohoi_bench.hand import default_rig, euler_to_hand_pose_torch, forward_torch, make_params
+from photohoi_bench.hand.grasping import hull_bounds, hull_planes, hull_sdf
+from photohoi_bench.hand.kinematics import forward_rotations_torch
+from photohoi_bench.hand.params import HandParams, euler_to_local_rotations_torch, local_rotations_torch
+
+
+def _random_hulls(rng, n: int) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    verts, faces = [], []
+    for _ in range(n):
+        centre = rng.uniform(-0.3, 0.3, 3)
+        hull = trimesh.convex.convex_hull(centre + rng.normal(0.0, rng.uniform(0.005, 0.05), (24, 3)))
+        verts.append(np.asarray(hull.vertices))
+        faces.append(np.asarray(hull.faces))
+    return verts, faces
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_culled_hull_distance_equals_the_plain_one(seed):
+    rng = np.random.default_rng(seed)
+    verts, faces = _random_hulls(rng, 12)
+    planes = hull_planes(verts, faces) + [(np.array([[0.0, 0.0, 1.0]]), np.array([-0.2]))]  # an unbounded slab
+    bounds = hull_bounds(planes, [v.mean(axis=0) for v in verts] + [None])
+    assert np.all(bounds.kappa[:-1] > 0) and bounds.kappa[-1] == 0 and np.isinf(bounds.radii[-1])
+    pts = rng.uniform(-0.5, 0.5, (3000, 3))
+    plain = hull_sdf(pts, planes)
+    culled = hull_sdf(pts, planes, bounds)
+    assert np.allclose(culled, plain, rtol=0, atol=1e-12)
+    assert (plain < 0).any()  # some points are inside a hull: the comparison covers both signs
+
+
+def test_hull_bound_is_a_lower_bound():
+    rng = np.random.default_rng(3)
+    verts, faces = _random_hulls(rng, 6)
+    planes = hull_planes(verts, faces)
+    b = hull_bounds(planes, [v.mean(axis=0) for v in verts])
+    pts = rng.uniform(-1.0, 1.0, (2000, 3))
+    for h, (n, off) in enumerate(planes):
+        exact = (pts @ n.T - off).max(axis=1)
+        lower = b.kappa[h] * np.linalg.norm(pts - b.centres[h], axis=1) - b.radii[h]
+        assert np.all(lower <= exact + 1e-12)
+
+
+def test_strided_skinning_equals_the_full_pass():
+    rig = default_rig("right")
+    rng = np.random.default_rng(0)
+    params = make_params(hand_pose=rng.normal(0, 0.3, (4, 45)), global_orient=rng.normal(0, 1, (4, 3)),
+                         transl=rng.normal(0, 0.1, (4, 3))).to_torch()
+    full = forward_torch(rig, params).vertices
+    strided = forward_torch(rig, params, vertex_stride=4).vertices
+    assert strided.shape == full[:, ::4].shape
+    assert torch.allclose(strided, full[:, ::4], atol=1e-6)
+
+
+def test_posing_from_rotation_matrices_equals_posing_from_axis_angle():
+    rig = default_rig("right")
+    g = torch.Generator().manual_seed(0)
+    euler = 0.4 * torch.randn(3, 15, 3, generator=g, dtype=torch.float64)
+    params = make_params(hand_pose=euler_to_hand_pose_torch(rig, euler).numpy(),
+                         global_orient=np.array([[0.3, -0.2, 1.0]] * 3), transl=np.zeros((3, 3))).to_torch()
+    via_axis_angle = forward_torch(rig, params).vertices
+    local = torch.cat([local_rotations_torch(params)[:, :1], euler_to_local_rotations_torch(rig, euler)], 1)
+    direct = forward_rotations_torch(rig, local, params.transl, params.scale).vertices
+    assert torch.allclose(direct, via_axis_angle, atol=1e-9)
+    assert isinstance(params, HandParams)
+
+
+def _blocks_scene_and_sequence():
+    """Three blocks in a row and a sequence that slides block-1 through block-3 onto block-2."""
+    from photohoi_bench.core.types import (
+        Camera, HandSequence, HOISequence, ObjectTrajectory, Phase, Scene, SceneObject, SimilarityTransform,
+        SupportSurface, TaskSpec,
+    )
+
+    top, n = 0.75, 90
+    objects = tuple(SceneObject(f"block-{i}", "block", SimilarityTransform(np.eye(3), np.array([x, 0.0, top])))
+                    for i, x in ((1, 0.0), (2, 0.25), (3, 0.12)))
+    scene = Scene("synthetic", SupportSurface(top_height=top), objects, Camera.look_at([0.0, -0.9, 1.35], [0.0, 0.0, top]))
+    task = TaskSpec("place", "block-1", "on", "block-2", ("block-1", "block-2"))
+    s = np.clip((np.arange(n) - 30) / 39.0, 0, 1)
+    pos = np.array([0.0, 0.0, top]) + np.array([0.25, 0.0, 0.04]) * s[:, None]
+    # the hand low over the blocks for the second half, so that capsules are checked too
+    transl = np.tile([0.0, -0.06, top + 0.05], (n, 1))
+    transl[n // 2:, 0] = np.linspace(0.0, 0.3, n - n // 2)
+    hand = HandSequence(np.zeros((n, 3)), np.zeros((n, 45)), transl)
+    traj = ObjectTrajectory("block-1", pos, np.tile(np.eye(3), (n, 1, 1)), 30.0)
+    phases = (Phase("approach", 0, 20), Phase("grasp", 20, 30), Phase("manipulation", 30, 70),
+              Phase("release", 70, 80), Phase("retreat", 80, 90))
+    return scene, HOISequence("synthetic", "test", task, hand, traj, phases)
+
+
+def test_judge_frame_filter_keeps_every_collision(monkeypatch):
+    """kinematic_collisions with the bounding-sphere frame filter equals checking every frame."""
+    from photohoi_bench.metrics import task as task_mod
+
+    scene, seq = _blocks_scene_and_sequence()
+    geo = task_mod.SceneGeometry(scene, hull_fn=task_mod.convex_hull_only)
+    filtered = task_mod.kinematic_collisions(scene, seq, geo)
+    near = task_mod._frames_near_others(  # noqa: SLF001 - the filter under test
+        {"object": geo.convex_set("block-1")}, np.zeros((seq.num_frames, 0, 4, 4)), seq.object_trajectory,
+        [(geo.convex_set("block-3"), geo.scene_pose("block-3"))])
+    assert 0 < near.sum() < seq.num_frames  # the filter does skip frames here
+    monkeypatch.setattr(task_mod, "_frames_near_others", lambda sets, poses, traj, others: np.ones(len(poses), bool))
+    every_frame = task_mod.kinematic_collisions(scene, seq, geo)
+    assert filtered and filtered == every_frame
+    assert {h[2] for h in filtered} == {"block-3"}
