@@ -182,3 +182,15 @@ def test_trial_command_reruns_one_trial_alone(clean):
     tmp, db, rid, df = clean
     out = trial_command(rid, "real-photo-v1/plate/001", db=db)
     assert out["identical"] is True and out["result"]["failure_category"] == "synthesis"
+
+
+def test_trials_run_index_major_so_any_prefix_is_balanced(tmp_path):
+    """trial 0 of every object, then trial 1, ...: an interrupted run is a fair sample."""
+    import sqlite3
+
+    db = tmp_path / "order.sqlite"
+    rid = run("real-photo-v1", [RAISES], trials_per_object=2, objects=("can", "plate", "mug"), db=db, out_dir=tmp_path,
+              workers=0, progress=False, record="none")
+    with sqlite3.connect(db) as conn:
+        order = [r[0] for r in conn.execute("SELECT trial_id FROM results WHERE run_id = ? ORDER BY rowid", (rid,))]
+    assert order == [f"real-photo-v1/{o}/{i:03d}" for i in range(2) for o in ("can", "plate", "mug")]

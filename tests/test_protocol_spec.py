@@ -100,3 +100,44 @@ def test_store_schema_roundtrip_and_idempotent_put(tmp_path):
         with pytest.raises(RunNotFoundError):
             store.to_dataframe("nope")
     assert isinstance(spec, TrialSpec)
+
+
+def _stored_run(store, run_id, method, objects=("can", "mug"), tsr=True, trials_per_object=1):
+    store.create_run(run_id, protocol="real-photo-v1", methods=[method], seed=REAL_PHOTO_V1.seed,
+                     trials_per_object=trials_per_object, objects=list(objects), config={"run_dir": f"/tmp/{run_id}"},
+                     versions={}, git_commit=f"commit-{run_id}")
+    for o in objects:
+        spec = REAL_PHOTO_V1.trial_spec(o, 0, method)
+        result = (TrialResult(spec.trial_id, method, True, True, {"iv_cm3": 0.5}) if tsr
+                  else TrialResult(spec.trial_id, method, False, True, {"iv_cm3": 2.0}, "dropped", "fell"))
+        store.put_result(run_id, spec, result)
+
+
+def test_runs_of_the_same_trials_join_into_one_comparison(tmp_path, capsys):
+    from photohoi_bench.cli.main import main
+    from photohoi_bench.core.errors import SchemaError
+    from photohoi_bench.protocol.commands import load_runs
+
+    db = tmp_path / "r.sqlite"
+    with ResultsStore(db) as store:
+        _stored_run(store, "ra", "method-a", tsr=True)
+        _stored_run(store, "rb", "method-b", tsr=False)
+        _stored_run(store, "rc", "method-a", tsr=False)  # the same method again
+        _stored_run(store, "rd", "method-d", objects=("can",))  # other trials
+    df, meta = load_runs(["ra", "rb"], db)
+    assert meta["run_id"] == "ra+rb" and meta["methods"] == ["method-a", "method-b"]
+    assert meta["git_commit"] == "commit-ra, commit-rb" and [m["run_id"] for m in meta["runs"]] == ["ra", "rb"]
+    assert len(df) == 4 and set(df["method"]) == {"method-a", "method-b"}
+    assert df.groupby("method")["tsr"].mean().to_dict() == {"method-a": 1.0, "method-b": 0.0}
+    with pytest.raises(SchemaError, match="method-a"):
+        load_runs(["ra", "rc"], db)
+    with pytest.raises(SchemaError, match="objects"):
+        load_runs(["ra", "rd"], db)
+    assert load_runs(["ra"], db)[1]["run_id"] == "ra"  # one run: as stored
+    out = tmp_path / "report"
+    assert main(["report", "ra", "rb", "--db", str(db), "--out", str(out)]) == 0
+    text = (out / "report.md").read_text()
+    assert "method-a" in text and "method-b" in text and "run ra" in text and "run rb" in text
+    capsys.readouterr()
+    assert main(["results", "ra", "rb", "--db", str(db), "--json"]) == 0
+    assert "method-b" in capsys.readouterr().out

@@ -105,7 +105,7 @@ class HullField:
 
 def hull_field(hull_vertices: list[np.ndarray], hull_faces, pitch: float = FIELD_PITCH_M) -> HullField:
     """The :class:`HullField` of hulls given in the object's own frame (identity pose)."""
-    from photohoi_bench.hand.grasping import hull_planes, hull_sdf
+    from photohoi_bench.hand.grasping import hull_bounds, hull_planes, hull_sdf
 
     allv = np.vstack(hull_vertices)
     lo, hi = allv.min(0) - FIELD_MARGIN_M, allv.max(0) + FIELD_MARGIN_M
@@ -113,7 +113,9 @@ def hull_field(hull_vertices: list[np.ndarray], hull_faces, pitch: float = FIELD
     axes = [np.linspace(lo[i], hi[i], n[i]) for i in range(3)]
     zz, yy, xx = np.meshgrid(axes[2], axes[1], axes[0], indexing="ij")
     pts = np.stack([xx, yy, zz], -1).reshape(-1, 3)
-    vals = hull_sdf(pts, hull_planes(hull_vertices, hull_faces)).reshape(n[2], n[1], n[0])
+    planes = hull_planes(hull_vertices, hull_faces)
+    bounds = hull_bounds(planes, [np.asarray(v).mean(axis=0) for v in hull_vertices])  # exact, only faster
+    vals = hull_sdf(pts, planes, bounds).reshape(n[2], n[1], n[0])
     return HullField(torch.as_tensor(vals, dtype=torch.float64), lo, hi, np.eye(3), np.zeros(3))
 
 

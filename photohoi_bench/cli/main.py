@@ -670,10 +670,10 @@ def cmd_trial(args) -> int:
 
 
 def cmd_results(args) -> int:
-    from photohoi_bench.protocol.commands import load_run
+    from photohoi_bench.protocol.commands import load_runs
     from photohoi_bench.report.commands import results_json, results_markdown
 
-    df, meta = load_run(args.run, args.db)
+    df, meta = load_runs(args.run, args.db)
     if args.json:
         _emit_json(results_json(df, meta))
     else:
@@ -682,11 +682,16 @@ def cmd_results(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from photohoi_bench.protocol.commands import load_run
+    from photohoi_bench.protocol.commands import load_runs
     from photohoi_bench.report.commands import report_command
 
-    df, meta = load_run(args.run, args.db)
-    out = Path(args.out) if args.out else Path(meta["config"].get("run_dir", "out/runs")) / "report"
+    df, meta = load_runs(args.run, args.db)
+    if args.out:
+        out = Path(args.out)
+    elif len(meta.get("runs", ())) > 1:  # joined runs: beside the first run's folder
+        out = Path(meta["runs"][0]["config"].get("run_dir") or "out/runs").parent / meta["run_id"] / "report"
+    else:
+        out = Path(meta["config"].get("run_dir") or "out/runs") / "report"
     paths = report_command(df, meta, out)
     doc = {k: [str(p) for p in v] if isinstance(v, list) else str(v) for k, v in paths.items()}
     if args.json:
@@ -799,7 +804,7 @@ def build_parser() -> argparse.ArgumentParser:
     protocol_commands.add_results_arguments(p)
     p.set_defaults(func=cmd_results)
     p = sub.add_parser("report", help="write a run's report (Markdown, HTML, LaTeX, plots, Parquet)")
-    p.add_argument("run", metavar="RUN")
+    p.add_argument("run", metavar="RUN", nargs="+", help="a run, or several runs of the same trials (e.g. one per method) to compare")
     p.add_argument("--db", default=DEFAULT_DB_PATH)
     p.add_argument("--out", default=None, help="report folder (default: <run dir>/report)")
     p.add_argument("--json", action="store_true")

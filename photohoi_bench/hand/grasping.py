@@ -141,10 +141,22 @@ def hull_sdf(points: np.ndarray, planes: list[tuple[np.ndarray, np.ndarray]], bo
     pts = np.asarray(points, dtype=np.float64)
     pts_t = np.ascontiguousarray(pts.T)
     d = np.full(pts_t.shape[1], np.inf)
-    if bounds is None:
-        for n, off in planes:
-            np.minimum(d, (n @ pts_t - off[:, None]).max(axis=0), out=d)
-        return d
+    for i in range(0, len(pts), _SDF_CHUNK):  # blocks of points bound the (planes, points) buffers
+        block = slice(i, i + _SDF_CHUNK)
+        if bounds is None:
+            for n, off in planes:
+                np.minimum(d[block], (n @ pts_t[:, block] - off[:, None]).max(axis=0), out=d[block])
+        else:
+            d[block] = _bounded_sdf(pts[block], pts_t[:, block], planes, bounds)
+    return d
+
+
+#: points per block of :func:`hull_sdf` (a hull of 1,000 planes on 100k points is 0.8 GB at once)
+_SDF_CHUNK = 16384
+
+
+def _bounded_sdf(pts: np.ndarray, pts_t: np.ndarray, planes, bounds: HullBounds) -> np.ndarray:
+    d = np.full(len(pts), np.inf)
     lower = bounds.kappa[None] * np.linalg.norm(pts[:, None, :] - bounds.centres[None], axis=2) - bounds.radii[None]
     # unbounded pieces first, then the nearest: the running minimum then culls the most
     order = np.lexsort((lower.min(axis=0) if len(pts) else np.zeros(len(planes)), bounds.kappa > 0))

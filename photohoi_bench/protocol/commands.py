@@ -6,7 +6,8 @@
   [--timeout S] [--no-progress] [--json]`` -> :func:`run_command`
 - ``photohoi-bench trial RUN TRIAL_ID [--method M] [--db PATH] [--out DIR] [--json]``
   -> :func:`trial_command` (re-run one trial alone and compare with the stored result)
-- ``photohoi-bench results RUN [--db PATH] [--json]`` -> :func:`results_command`
+- ``photohoi-bench results RUN [RUN ...] [--db PATH] [--json]`` -> :func:`results_command`
+  (several runs of the same trials, e.g. one per method, are joined into one comparison)
 - ``photohoi-bench ls runs [--db PATH] [--json]`` -> :func:`ls_runs_command`
 
 :func:`add_run_arguments` / :func:`add_trial_arguments` / :func:`add_results_arguments` add the
@@ -28,7 +29,7 @@ from photohoi_bench.protocol.store import DEFAULT_DB_PATH, ResultsStore
 logger = logging.getLogger(__name__)
 
 __all__ = [
-    "add_results_arguments", "add_run_arguments", "add_trial_arguments", "load_run", "ls_runs_command",
+    "add_results_arguments", "add_run_arguments", "add_trial_arguments", "load_run", "load_runs", "ls_runs_command",
     "results_command", "results_summary", "run_command", "trial_command",
 ]
 
@@ -75,7 +76,7 @@ def add_trial_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def add_results_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("run", metavar="RUN")
+    p.add_argument("run", metavar="RUN", nargs="+", help="a run, or several runs of the same trials to compare")
     p.add_argument("--db", default=DEFAULT_DB_PATH)
     p.add_argument("--json", action="store_true")
 
@@ -100,6 +101,55 @@ def load_run(run_id: str, db: str | os.PathLike = DEFAULT_DB_PATH):
     """(DataFrame, run metadata dict) of a stored run (for ``report``/``inspect``)."""
     with ResultsStore(db) as store:
         return store.to_dataframe(run_id), store.run(run_id)
+
+
+#: run fields that must agree for runs to be compared in one table (the same trial specs)
+COMPARABLE_FIELDS = ("protocol", "seed", "trials_per_object", "objects")
+
+
+def load_runs(run_ids, db: str | os.PathLike = DEFAULT_DB_PATH):
+    """(DataFrame, metadata) of one run, or of several runs of the same trials joined into one
+    comparison (each method from one run only): a week of compute is usually one run per
+    method, and the paper's table compares them all.
+
+    The joined metadata has ``run_id`` ``"A+B+..."``, the shared protocol fields, every git
+    commit, the earliest start and latest finish, and ``runs``: each run's own metadata.
+
+    Raises:
+        SchemaError: the runs differ in a field of :data:`COMPARABLE_FIELDS`, or share a method.
+    """
+    from photohoi_bench.core.errors import SchemaError
+
+    ids = list(dict.fromkeys(run_ids))
+    if len(ids) == 1:
+        return load_run(ids[0], db)
+    import pandas as pd
+
+    loaded = [load_run(r, db) for r in ids]
+    first = loaded[0][1]
+    owner: dict[str, str] = {}
+    for df, meta in loaded:
+        for f in COMPARABLE_FIELDS:
+            if meta[f] != first[f]:
+                raise SchemaError(f"runs {first['run_id']} and {meta['run_id']} differ in {f} ({first[f]!r} against "
+                                  f"{meta[f]!r}): their trials are not the same, so one table would mislead")
+        for m in meta["methods"]:
+            if m in owner:
+                raise SchemaError(f"method {m!r} is in both {owner[m]} and {meta['run_id']}: pass one of them")
+            owner[m] = meta["run_id"]
+    metas = [m for _, m in loaded]
+    finished = [m.get("finished_at") for m in metas]
+    commits = list(dict.fromkeys(str(m.get("git_commit")) for m in metas))
+    joined = {
+        "run_id": "+".join(ids), **{f: first[f] for f in COMPARABLE_FIELDS},
+        "methods": [m for meta in metas for m in meta["methods"]],
+        "git_commit": ", ".join(commits),
+        "created_at": min(m["created_at"] for m in metas), "started_at": min(m["started_at"] for m in metas),
+        "finished_at": None if None in finished else max(finished),
+        "status": "finished" if all(m["status"] == "finished" for m in metas) else "incomplete",
+        "config": {**first["config"], "run_dir": None}, "versions": first["versions"], "runs": metas,
+    }
+    return pd.concat([df for df, _ in loaded], ignore_index=True), joined
 
 
 def _mean(values) -> float | None:
@@ -127,10 +177,11 @@ def results_summary(df) -> dict:
     return out
 
 
-def results_command(run_id: str, db: str | os.PathLike = DEFAULT_DB_PATH) -> dict:
-    """``results RUN --json``: ``{"run": {run metadata}, "methods": results_summary(...)}``.
-    (The report package's ``results_json(df, meta)`` gives the report's figures from :func:`load_run`.)"""
-    df, meta = load_run(run_id, db)
+def results_command(run_id, db: str | os.PathLike = DEFAULT_DB_PATH) -> dict:
+    """``results RUN [RUN ...] --json``: ``{"run": {run metadata}, "methods": results_summary(...)}``
+    (several runs: joined as :func:`load_runs`). (The report package's ``results_json(df, meta)``
+    gives the report's figures from :func:`load_runs`.)"""
+    df, meta = load_runs([run_id] if isinstance(run_id, str) else run_id, db)
     expected = len(meta["methods"]) * len(meta["objects"]) * int(meta["trials_per_object"])
     return {"run": {**meta, "stored": int(len(df)), "expected": expected}, "methods": results_summary(df)}
 

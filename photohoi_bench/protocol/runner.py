@@ -169,8 +169,11 @@ def run(
             store.create_run(rid, protocol=proto.protocol_id, methods=methods_t, seed=proto.seed, trials_per_object=n_per,
                              objects=objs, config=cfg, versions=collect_versions(), git_commit=git_commit())
         done = store.completed(rid)
+        # index-major (trial 0 of every object and method, then trial 1, ...): any prefix of the
+        # run, an interrupted one included, is then a balanced sample of every object and method
+        specs = sorted(proto.trial_specs(n_per, objects=objs), key=lambda sp: (sp.trial_index, objs.index(sp.object_id)))
         jobs = [TrialJob(rid, spec, m, record, str(run_dir), timeout_s, recorder)
-                for spec in proto.trial_specs(n_per, objects=objs) for m in methods_t if (m, spec.trial_id) not in done]
+                for spec in specs for m in methods_t if (m, spec.trial_id) not in done]
         total = len(methods_t) * len(objs) * n_per
         session = store.start_session(rid, len(jobs))
         logger.info("run %s: %d of %d trials to do (%s, %d workers)", rid, len(jobs), total, executor, workers)

@@ -236,7 +236,10 @@ def _meta_rows(df: pd.DataFrame, meta: dict) -> list[tuple[str, str]]:
     run = _run_block(meta)
     return [("run", str(run["run_id"])), ("protocol", str(run["protocol"])), ("seed", str(run["seed"])),
             ("git commit", str(run["git_commit"])), ("started", str(run["started"])), ("finished", str(run["finished"])),
-            ("trials", str(len(df))), ("methods", ", ".join(agg.order_methods(df["method"].unique())))]
+            ("trials", str(len(df))), ("methods", ", ".join(agg.order_methods(df["method"].unique())))] + [
+        (f"run {m.get('run_id')}", f"{', '.join(m.get('methods') or ())}; commit {m.get('git_commit')}; "
+                                   f"{m.get('started_at')} to {m.get('finished_at')}; {m.get('status')}")
+        for m in (meta or {}).get("runs", ())]
 
 
 def _markdown(df, meta, tables, plots, out_dir: Path, examples, resamples, seed) -> str:
