@@ -141,3 +141,20 @@ def test_runs_of_the_same_trials_join_into_one_comparison(tmp_path, capsys):
     capsys.readouterr()
     assert main(["results", "ra", "rb", "--db", str(db), "--json"]) == 0
     assert "method-b" in capsys.readouterr().out
+
+
+def test_common_trials_compare_unfinished_runs_fairly(tmp_path):
+    from photohoi_bench.protocol.commands import common_trials, load_runs
+
+    db = tmp_path / "r.sqlite"
+    with ResultsStore(db) as store:
+        _stored_run(store, "full", "method-a", tsr=True)
+        store.create_run("part", protocol="real-photo-v1", methods=["method-b"], seed=REAL_PHOTO_V1.seed,
+                         trials_per_object=1, objects=["can", "mug"], config={}, versions={}, git_commit=None)
+        spec = REAL_PHOTO_V1.trial_spec("can", 0, "method-b")  # mug/000 not run yet
+        store.put_result("part", spec, TrialResult(spec.trial_id, "method-b", False, False, {}, "dropped", "fell"))
+    df, meta = load_runs(["full", "part"], db)
+    assert len(df) == 3 and meta["status"] == "incomplete"
+    fair, fmeta = common_trials(df, meta)
+    assert sorted(fair["trial_id"].unique()) == ["real-photo-v1/can/000"] and len(fair) == 2
+    assert "1 trials every method has (2 of 3 rows)" in fmeta["common_trials"]

@@ -670,10 +670,12 @@ def cmd_trial(args) -> int:
 
 
 def cmd_results(args) -> int:
-    from photohoi_bench.protocol.commands import load_runs
+    from photohoi_bench.protocol.commands import common_trials, load_runs
     from photohoi_bench.report.commands import results_json, results_markdown
 
     df, meta = load_runs(args.run, args.db)
+    if args.common_trials:
+        df, meta = common_trials(df, meta)
     if args.json:
         _emit_json(results_json(df, meta))
     else:
@@ -682,14 +684,17 @@ def cmd_results(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from photohoi_bench.protocol.commands import load_runs
+    from photohoi_bench.protocol.commands import common_trials, load_runs
     from photohoi_bench.report.commands import report_command
 
     df, meta = load_runs(args.run, args.db)
+    if args.common_trials:
+        df, meta = common_trials(df, meta)
     if args.out:
         out = Path(args.out)
     elif len(meta.get("runs", ())) > 1:  # joined runs: beside the first run's folder
-        out = Path(meta["runs"][0]["config"].get("run_dir") or "out/runs").parent / meta["run_id"] / "report"
+        joined = "+".join(m["run_id"] for m in meta["runs"])
+        out = Path(meta["runs"][0]["config"].get("run_dir") or "out/runs").parent / joined / "report"
     else:
         out = Path(meta["config"].get("run_dir") or "out/runs") / "report"
     paths = report_command(df, meta, out)
@@ -807,6 +812,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("run", metavar="RUN", nargs="+", help="a run, or several runs of the same trials (e.g. one per method) to compare")
     p.add_argument("--db", default=DEFAULT_DB_PATH)
     p.add_argument("--out", default=None, help="report folder (default: <run dir>/report)")
+    p.add_argument("--common-trials", action="store_true", help="only the trials every method has (unfinished runs)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_report)
     p = sub.add_parser("inspect", help="open the rerun viewer on recorded trials (web viewer on 127.0.0.1 without a display)")

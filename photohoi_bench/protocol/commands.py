@@ -29,7 +29,7 @@ from photohoi_bench.protocol.store import DEFAULT_DB_PATH, ResultsStore
 logger = logging.getLogger(__name__)
 
 __all__ = [
-    "add_results_arguments", "add_run_arguments", "add_trial_arguments", "load_run", "load_runs", "ls_runs_command",
+    "add_results_arguments", "add_run_arguments", "add_trial_arguments", "common_trials", "load_run", "load_runs", "ls_runs_command",
     "results_command", "results_summary", "run_command", "trial_command",
 ]
 
@@ -78,6 +78,7 @@ def add_trial_arguments(p: argparse.ArgumentParser) -> None:
 def add_results_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("run", metavar="RUN", nargs="+", help="a run, or several runs of the same trials to compare")
     p.add_argument("--db", default=DEFAULT_DB_PATH)
+    p.add_argument("--common-trials", action="store_true", help="only the trials every method has (unfinished runs)")
     p.add_argument("--json", action="store_true")
 
 
@@ -105,6 +106,17 @@ def load_run(run_id: str, db: str | os.PathLike = DEFAULT_DB_PATH):
 
 #: run fields that must agree for runs to be compared in one table (the same trial specs)
 COMPARABLE_FIELDS = ("protocol", "seed", "trials_per_object", "objects")
+
+
+def common_trials(df, meta: dict):
+    """The rows of the trials that every method of ``df`` has (a fair comparison when some runs
+    are unfinished), and ``meta`` noting how many trials were kept of how many."""
+    methods = df["method"].unique()
+    counts = df.groupby("trial_id")["method"].nunique()
+    keep = set(counts.index[counts == len(methods)])
+    out = df[df["trial_id"].isin(keep)].reset_index(drop=True)
+    note = f"only the {len(keep)} trials every method has ({len(out)} of {len(df)} rows)"
+    return out, {**meta, "run_id": f"{meta['run_id']} (common trials)", "common_trials": note}
 
 
 def load_runs(run_ids, db: str | os.PathLike = DEFAULT_DB_PATH):
@@ -177,11 +189,13 @@ def results_summary(df) -> dict:
     return out
 
 
-def results_command(run_id, db: str | os.PathLike = DEFAULT_DB_PATH) -> dict:
+def results_command(run_id, db: str | os.PathLike = DEFAULT_DB_PATH, *, common: bool = False) -> dict:
     """``results RUN [RUN ...] --json``: ``{"run": {run metadata}, "methods": results_summary(...)}``
     (several runs: joined as :func:`load_runs`). (The report package's ``results_json(df, meta)``
     gives the report's figures from :func:`load_runs`.)"""
     df, meta = load_runs([run_id] if isinstance(run_id, str) else run_id, db)
+    if common:
+        df, meta = common_trials(df, meta)
     expected = len(meta["methods"]) * len(meta["objects"]) * int(meta["trials_per_object"])
     return {"run": {**meta, "stored": int(len(df)), "expected": expected}, "methods": results_summary(df)}
 

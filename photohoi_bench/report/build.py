@@ -239,7 +239,8 @@ def _meta_rows(df: pd.DataFrame, meta: dict) -> list[tuple[str, str]]:
             ("trials", str(len(df))), ("methods", ", ".join(agg.order_methods(df["method"].unique())))] + [
         (f"run {m.get('run_id')}", f"{', '.join(m.get('methods') or ())}; commit {m.get('git_commit')}; "
                                    f"{m.get('started_at')} to {m.get('finished_at')}; {m.get('status')}")
-        for m in (meta or {}).get("runs", ())]
+        for m in (meta or {}).get("runs", ())] + (
+        [("trials compared", str(meta["common_trials"]))] if (meta or {}).get("common_trials") else [])
 
 
 def _markdown(df, meta, tables, plots, out_dir: Path, examples, resamples, seed) -> str:
