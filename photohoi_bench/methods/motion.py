@@ -113,10 +113,15 @@ def object_hulls(obj, rotation: np.ndarray | None = None, position: np.ndarray |
     """World-frame hull vertices [(n_i, 3)] and faces of a scene object (its own pose, or the
     given rigid pose; the object's scale always applies)."""
     verts, faces = canonical_hulls(obj.object_id, tuple(sorted((obj.params or {}).items())))
+    r, t, s = _object_transform(obj, rotation, position)
+    return [(v * s) @ r.T + t for v in verts], faces
+
+
+def _object_transform(obj, rotation: np.ndarray | None, position: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, float]:
+    """(rotation, position, scale) of a scene object: its own pose unless given."""
     r = obj.pose.rotation_matrix if rotation is None else np.asarray(rotation)
     t = obj.pose.translation if position is None else np.asarray(position)
-    s = float(obj.pose.scale)
-    return [(v * s) @ r.T + t for v in verts], faces
+    return r, t, float(obj.pose.scale)
 
 
 @functools.lru_cache(maxsize=128)
@@ -132,9 +137,7 @@ def _object_planes(obj, rotation: np.ndarray | None = None, position: np.ndarray
     """World-frame halfspaces of a scene object's hulls and their bounds (see object_hulls)."""
     v, f = object_hulls(obj, rotation, position)
     b = _canonical_hull_bounds(obj.object_id, tuple(sorted((obj.params or {}).items())))
-    r = obj.pose.rotation_matrix if rotation is None else np.asarray(rotation)
-    t = obj.pose.translation if position is None else np.asarray(position)
-    s = float(obj.pose.scale)
+    r, t, s = _object_transform(obj, rotation, position)
     return hull_planes(v, f), HullBounds((b.centres * s) @ r.T + t, b.radii * s, b.kappa)
 
 

@@ -228,26 +228,26 @@ def physics_hulls(scene: Scene):
 
     def hull_fn(mesh, instance_id: str) -> list:
         obj = scene.object(instance_id)
-        out = []
-        for h in _canonical_hulls(obj.object_id, tuple(sorted((obj.params or {}).items()))):
-            h = h.copy()
-            h.apply_scale(float(obj.pose.scale))
-            out.append(h)
-        return out
+        return _scaled_hulls(obj.object_id, tuple(sorted((obj.params or {}).items())), float(obj.pose.scale))
 
     return hull_fn
+
+
+def _scaled_hulls(object_id: str, params_key: tuple, scale: float) -> list[trimesh.Trimesh]:
+    """Copies of the canonical physics hulls scaled by ``scale`` (the caller may move them)."""
+    out = []
+    for h in _canonical_hulls(object_id, params_key):
+        h = h.copy()
+        h.apply_scale(scale)
+        out.append(h)
+    return out
 
 
 @functools.lru_cache(maxsize=256)
 def _physics_convex_set(object_id: str, params_key: tuple, scale: float):
     from photohoi_bench.geometry.collision import ConvexSet
 
-    hulls = []
-    for h in _canonical_hulls(object_id, params_key):
-        h = h.copy()
-        h.apply_scale(scale)
-        hulls.append(h)
-    return ConvexSet.from_hulls(hulls, name=object_id)
+    return ConvexSet.from_hulls(_scaled_hulls(object_id, params_key, scale), name=object_id)
 
 
 def physics_convex_sets(scene: Scene):
