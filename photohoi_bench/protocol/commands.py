@@ -101,7 +101,11 @@ def run_command(args: argparse.Namespace, recorder: Callable | None = None) -> d
 def load_run(run_id: str, db: str | os.PathLike = DEFAULT_DB_PATH):
     """(DataFrame, run metadata dict) of a stored run (for ``report``/``inspect``)."""
     with ResultsStore(db) as store:
-        return store.to_dataframe(run_id), store.run(run_id)
+        meta = store.run(run_id)
+        # a resumed run may have run on later commits: name them (older stores have NULL here)
+        later = [s["git_commit"] for s in store.sessions(run_id) if s.get("git_commit")]
+        meta["resumed_at_commits"] = [c for c in dict.fromkeys(later) if c != meta.get("git_commit")]
+        return store.to_dataframe(run_id), meta
 
 
 #: run fields that must agree for runs to be compared in one table (the same trial specs)

@@ -175,7 +175,11 @@ def run(
         jobs = [TrialJob(rid, spec, m, record, str(run_dir), timeout_s, recorder)
                 for spec in specs for m in methods_t if (m, spec.trial_id) not in done]
         total = len(methods_t) * len(objs) * n_per
-        session = store.start_session(rid, len(jobs))
+        commit = git_commit()
+        if resume is not None and meta.get("git_commit") != commit:
+            logger.warning("run %s was started at commit %s and resumes at %s: the sessions' commits are recorded",
+                           rid, meta.get("git_commit"), commit)
+        session = store.start_session(rid, len(jobs), git_commit=commit)
         logger.info("run %s: %d of %d trials to do (%s, %d workers)", rid, len(jobs), total, executor, workers)
         complete = False
         try:

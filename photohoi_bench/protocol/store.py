@@ -14,7 +14,9 @@ Tables
     (``running`` | ``finished`` | ``interrupted``).
 
     ``run_sessions``: one row per start or resume of a run (run_id, session, started_at,
-    finished_at, pending, host, pid).
+    finished_at, pending, host, pid, git_commit): a resumed run may span several commits, and
+    each session says which code ran its trials. Stores made before the column existed gain it
+    (NULL for their old sessions) when opened.
 
     ``results``: the columns of :data:`RESULT_COLUMNS` (below) plus ``result_json`` (the full
     :class:`~photohoi_bench.core.types.TrialResult`, incl. events) and ``spec_json`` (the
@@ -111,6 +113,7 @@ CREATE TABLE IF NOT EXISTS run_sessions (
     pending INTEGER NOT NULL,
     host TEXT,
     pid INTEGER,
+    git_commit TEXT,
     PRIMARY KEY (run_id, session)
 );
 CREATE TABLE IF NOT EXISTS results (
@@ -176,6 +179,10 @@ class ResultsStore:
             for stmt in filter(None, (s.strip() for s in _SCHEMA.split(";"))):
                 c.execute(stmt)
             c.execute("INSERT OR IGNORE INTO meta (key, value) VALUES ('schema_version', ?)", (str(SCHEMA_VERSION),))
+            # additive column of a later release: older stores gain it in place (same schema version)
+            cols = {r[1] for r in c.execute("PRAGMA table_info(run_sessions)")}
+            if "git_commit" not in cols:
+                c.execute("ALTER TABLE run_sessions ADD COLUMN git_commit TEXT")
         found = int(self._conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()[0])
         if found != SCHEMA_VERSION:
             raise PhotoHOIError(f"{self.path}: results store schema version {found}, this photohoi-bench reads {SCHEMA_VERSION}")
@@ -238,13 +245,19 @@ class ResultsStore:
             out.append(d)
         return out
 
-    def start_session(self, run_id: str, pending: int) -> int:
+    def start_session(self, run_id: str, pending: int, git_commit: str | None = None) -> int:
         with self.transaction() as c:
             n = c.execute("SELECT COALESCE(MAX(session), -1) + 1 FROM run_sessions WHERE run_id = ?", (run_id,)).fetchone()[0]
-            c.execute("INSERT INTO run_sessions (run_id, session, started_at, finished_at, pending, host, pid) "
-                      "VALUES (?, ?, ?, NULL, ?, ?, ?)", (run_id, n, utc_now(), int(pending), socket.gethostname(), os.getpid()))
+            c.execute("INSERT INTO run_sessions (run_id, session, started_at, finished_at, pending, host, pid, git_commit) "
+                      "VALUES (?, ?, ?, NULL, ?, ?, ?, ?)",
+                      (run_id, n, utc_now(), int(pending), socket.gethostname(), os.getpid(), git_commit))
             c.execute("UPDATE runs SET status = 'running', finished_at = NULL WHERE run_id = ?", (run_id,))
         return int(n)
+
+    def sessions(self, run_id: str) -> list[dict]:
+        """The run's sessions (start and every resume), oldest first."""
+        return [dict(r) for r in self._conn.execute(
+            "SELECT * FROM run_sessions WHERE run_id = ? ORDER BY session", (run_id,))]
 
     def finish_session(self, run_id: str, session: int, *, complete: bool) -> None:
         now = utc_now()

@@ -18,6 +18,7 @@ import json
 import logging
 import math
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -91,6 +92,7 @@ def _run_block(meta: dict) -> dict:
         "run_id": meta.get("run_id"), "protocol": meta.get("protocol"), "seed": meta.get("seed"),
         "git_commit": _git_commit(meta), "started": _meta_get(meta, "started", "started_at"),
         "finished": _meta_get(meta, "finished", "finished_at"),
+        "resumed_at_commits": list(meta.get("resumed_at_commits") or ()),
         "versions": meta.get("versions") or {}, "config": meta.get("config") or {},
     })
 
@@ -232,12 +234,18 @@ def _method_text(resamples: int, seed: int) -> str:
             "(n given in the metrics table). \u2191 higher is better, \u2193 lower is better; the best mean of a column is bold.")
 
 
+def _commit_text(commit: Any, resumed_at: Sequence[str] | None) -> str:
+    return str(commit) + "".join(f" (resumed at {c})" for c in resumed_at or ())
+
+
 def _meta_rows(df: pd.DataFrame, meta: dict) -> list[tuple[str, str]]:
     run = _run_block(meta)
     return [("run", str(run["run_id"])), ("protocol", str(run["protocol"])), ("seed", str(run["seed"])),
-            ("git commit", str(run["git_commit"])), ("started", str(run["started"])), ("finished", str(run["finished"])),
+            ("git commit", _commit_text(run["git_commit"], run["resumed_at_commits"])),
+            ("started", str(run["started"])), ("finished", str(run["finished"])),
             ("trials", str(len(df))), ("methods", ", ".join(agg.order_methods(df["method"].unique())))] + [
-        (f"run {m.get('run_id')}", f"{', '.join(m.get('methods') or ())}; commit {m.get('git_commit')}; "
+        (f"run {m.get('run_id')}", f"{', '.join(m.get('methods') or ())}; "
+                                   f"commit {_commit_text(m.get('git_commit'), m.get('resumed_at_commits'))}; "
                                    f"{m.get('started_at')} to {m.get('finished_at')}; {m.get('status')}")
         for m in (meta or {}).get("runs", ())] + (
         [("trials compared", str(meta["common_trials"]))] if (meta or {}).get("common_trials") else [])
