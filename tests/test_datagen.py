@@ -11,7 +11,7 @@ import pytest
 
 from photohoi_bench.datagen import GeneratorConfig, dataset_stats, generate_dataset, load_shard
 from photohoi_bench.datagen.corpus import build_corpus, build_shape, is_held_out, protocol_instances, ShapeSpec
-from photohoi_bench.datagen.dataset import DATASET_FORMAT, DATASET_VERSION, DatasetError, shape_order
+from photohoi_bench.datagen.dataset import DATASET_FORMAT, DATASET_VERSION, DatasetError, STAGES, shape_order
 from photohoi_bench.datagen.labels import sample_surface
 from photohoi_bench.datagen.synthesis import GraspProblem, OptConfig, optimise_grasps
 from photohoi_bench.datagen.tasks import AFFORDANCE_AVOID, AFFORDANCE_TARGET, affordance_classes
@@ -138,6 +138,13 @@ def test_generation_is_deterministic_valid_and_resumable(tmp_path):
         generate_dataset(tmp_path / "a", shapes=4, grasps_per_shape=7, seed=3, progress=False, config=cfg)
     stats = dataset_stats(tmp_path / "a")
     assert stats["shapes"] == 4 and set(stats["by_action"]) >= {"pick_up", "place"}
+    # the generation log: one line per session that made shards (the refused call made none)
+    gen = stats["generation"]
+    assert [r["shapes"] for r in gen["sessions"]] == [3, 1, 1] and all(r["complete"] for r in gen["sessions"])
+    assert gen["sessions"][0]["kept"] == a.counts["kept"] and gen["sessions"][0]["attempted"] == 18
+    assert gen["wall_s"] > 0 and gen["kept_per_min"] == pytest.approx(60.0 * gen["kept"] / gen["wall_s"])
+    assert {"shape", "hulls", "optimise", "close", "figures", "physics", "labels"} <= set(gen["stage_seconds"]) <= set(STAGES)
+    assert sum(gen["stage_share"].values()) == pytest.approx(1.0)
 
 
 def test_kept_grasps_pass_the_hold_test_when_rechecked(tmp_path):

@@ -194,7 +194,8 @@ def test_results_json_keys(df, meta, report):
     assert list(doc) == ["schema_version", "run", "n_trials", "methods", "objects", "metrics", "bootstrap", "policy",
                          "summary", "tables", "per_object", "failures"]
     assert doc["schema_version"] == 1 and doc["n_trials"] == len(df)
-    assert set(doc["run"]) == {"run_id", "protocol", "seed", "git_commit", "started", "finished", "versions", "config"}
+    assert set(doc["run"]) == {"run_id", "protocol", "seed", "git_commit", "resumed_at_commits", "started", "finished",
+                           "versions", "config"}
     assert doc["methods"] == agg.order_methods(METHODS)
     assert set(doc["metrics"]) == set(agg.REPORT_METRICS)
     assert set(doc["metrics"]["iv_cm3"]) == {"label", "unit", "higher_is_better", "description"}

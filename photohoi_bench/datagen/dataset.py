@@ -74,13 +74,14 @@ from photohoi_bench.datagen.wraps import WrapConfig, support_plane, wrap_candida
 logger = logging.getLogger(__name__)
 
 __all__ = [
-    "DATASET_FORMAT", "DATASET_VERSION", "DatasetError", "GeneratorConfig", "Manifest", "dataset_stats",
-    "generate_dataset", "load_shard", "process_shape", "shape_order",
+    "DATASET_FORMAT", "DATASET_VERSION", "DatasetError", "GENERATION_LOG", "GeneratorConfig", "Manifest", "STAGES",
+    "dataset_stats", "generate_dataset", "generation_summary", "load_shard", "process_shape", "shape_order",
 ]
 
 DATASET_FORMAT = "photohoi-grasps"
 DATASET_VERSION = "1.0"
 MANIFEST = "manifest.json"
+GENERATION_LOG = "generation_log.jsonl"  # one line per generate session (wall time, throughput)
 SHARD_DIR = "shards"
 
 
@@ -190,9 +191,29 @@ def _split(total: int, k: int) -> list[int]:
     return [total // k + (1 if i < total % k else 0) for i in range(k)]
 
 
-def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, validator=None) -> dict[str, np.ndarray]:
+#: the stages of :func:`process_shape` whose seconds ``timings`` collects
+STAGES = ("shape", "hulls", "optimise", "close", "wraps", "figures", "physics", "labels")
+
+
+class _StageClock:
+    """Adds the seconds since the last mark to ``timings[stage]`` (no-op without a dict)."""
+
+    def __init__(self, timings: dict | None) -> None:
+        self.timings, self.t = timings, time.perf_counter()
+
+    def mark(self, stage: str) -> None:
+        now = time.perf_counter()
+        if self.timings is not None:
+            self.timings[stage] = self.timings.get(stage, 0.0) + now - self.t
+        self.t = now
+
+
+def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, validator=None,
+                  timings: dict | None = None) -> dict[str, np.ndarray]:
     """The shard arrays of one shape (module docstring). ``validator(rig, params, geom) ->
-    (hold_result, shake_result or None)`` replaces the MuJoCo tests (for tests of this module)."""
+    (hold_result, shake_result or None)`` replaces the MuJoCo tests (for tests of this module).
+    ``timings``, when given, gains the seconds spent in each of :data:`STAGES` (never in the shard:
+    the shard is byte-identical for a seed, the clock is not)."""
     import torch
 
     from photohoi_bench.hand import default_rig, forward, make_params
@@ -201,6 +222,7 @@ def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, valid
     )
 
     torch.set_num_threads(1)
+    clock = _StageClock(timings)
     validator = validator or _physics_validator(config.friction)
     rig = default_rig()
     geom = build_shape(spec)
@@ -210,7 +232,9 @@ def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, valid
     sphere = geom.mesh.bounding_sphere.primitive
     problem = GraspProblem(obj.sdf, pts, nrm, np.asarray(sphere.center, dtype=np.float64), float(sphere.radius),
                            float(math.sqrt(geom.mesh.area / config.n_points)))
+    clock.mark("shape")
     hulls = _collision_hulls(spec, geom, config.opt)
+    clock.mark("hulls")
     classes = {a: affordance_classes(a, pts, nrm, parts, geom.part_names, _grasp_parts(spec)) for a in ACTIONS}
     actions = applicable_actions(spec.object_id, classes)
     counts = {k: np.zeros(len(ACTIONS), dtype=np.int64) for k in ("attempted", "prefiltered", "held", "kept")}
@@ -224,7 +248,9 @@ def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, valid
     batches = []  # (OptResult, per-candidate action index, pre-filter settings)
     if groups:
         res = optimise_grasp_groups(rig, problem, groups, rng, config.opt, hulls=hulls)
+        clock.mark("optimise")
         res = close_grasps(rig, problem, res, groups, hulls, config.opt)
+        clock.mark("close")
         batches.append((res, np.concatenate([np.full(g[2], a) for g, a in zip(groups, group_action)]), config.opt))
     if config.wraps_per_shape > 0 and actions:
         res = _wrap_batch(rig, spec, geom, problem, classes, actions, config, rng, counts, hulls)
@@ -232,9 +258,11 @@ def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, valid
             # the opposition test predicts the hold test of optimised candidates, not of wraps
             # (6 of 7 cup wraps held with opposition up to 0.75): physics decides for them
             batches.append((*res, replace(config.opt, max_opposition=float("inf"))))
+        clock.mark("wraps")
     for res, cand_action, prefilter in batches:
         fig = candidate_figures(rig, problem, res, hulls, config.opt)
         ok = passes_prefilter(fig, prefilter)
+        clock.mark("figures")
         np.add.at(counts["attempted"], cand_action, 1)
         np.add.at(counts["prefiltered"], cand_action[ok], 1)
         for b in np.flatnonzero(ok):
@@ -253,6 +281,7 @@ def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, valid
             kept["fig"].append({k: v[b] for k, v in fig.items()})
             kept["hold"].append(hold)
             kept["shake"].append(shake)
+        clock.mark("physics")
     k = len(kept["params"])
     m = config.n_points
     out: dict[str, np.ndarray] = {
@@ -305,6 +334,7 @@ def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, valid
         "shake_max_displacement_m": np.array([s.max_displacement_m for s in kept["shake"]], dtype=np.float64),
         "shake_final_displacement_m": np.array([s.final_displacement_m for s in kept["shake"]], dtype=np.float64),
     })
+    clock.mark("labels")
     return out
 
 
@@ -414,10 +444,45 @@ def _counts(shards: list[dict]) -> dict:
 
 def _work(args):
     index, spec, config, path = args
-    t0 = time.perf_counter()
-    arrays = process_shape(spec, index, config)
+    timings: dict = {}
+    arrays = process_shape(spec, index, config, timings=timings)
     sha = _write_npz(Path(path), arrays)
-    return index, _summary(arrays, spec, f"{SHARD_DIR}/{Path(path).name}", sha), time.perf_counter() - t0
+    return index, _summary(arrays, spec, f"{SHARD_DIR}/{Path(path).name}", sha), timings
+
+
+@dataclass
+class _SessionLog:
+    """One line of ``generation_log.jsonl``: what one call of :func:`generate_dataset` made and how
+    long it took (wall clock, with its worker count). Not part of the data (shards and manifest are
+    deterministic; this is not), but the throughput figure comes from it."""
+
+    workers: int
+    started_at: str
+    git_commit: str | None
+    t0: float = field(default_factory=time.perf_counter)
+    shapes: int = 0
+    attempted: int = 0
+    kept: int = 0
+    stage_seconds: dict = field(default_factory=dict)
+
+    def add(self, summary: dict, timings: dict) -> None:
+        self.shapes += 1
+        self.attempted += int(sum(summary["attempted"]))
+        self.kept += int(sum(summary["kept"]))
+        for k, v in timings.items():
+            self.stage_seconds[k] = self.stage_seconds.get(k, 0.0) + float(v)
+
+    def write(self, path: Path, *, complete: bool) -> None:
+        from datetime import datetime, timezone
+
+        wall = time.perf_counter() - self.t0
+        row = {"started_at": self.started_at, "finished_at": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+               "complete": complete, "workers": self.workers, "git_commit": self.git_commit, "wall_s": round(wall, 3),
+               "shapes": self.shapes, "attempted": self.attempted, "kept": self.kept,
+               "kept_per_min": round(60.0 * self.kept / wall, 3) if wall > 0 else None,
+               "stage_seconds": {k: round(v, 3) for k, v in sorted(self.stage_seconds.items())}}
+        with open(path, "a") as f:
+            f.write(json.dumps(row, sort_keys=True) + "\n")
 
 
 def generate_dataset(out_dir: str | os.PathLike, *, shapes: int, grasps_per_shape: int, seed: int,
@@ -479,16 +544,22 @@ def generate_dataset(out_dir: str | os.PathLike, *, shapes: int, grasps_per_shap
             bar = tqdm(total=len(order), initial=len(order) - len(todo), desc="shapes", unit="shape", file=sys.stderr)
         except ImportError:
             bar = None
-    timing = []
+    from datetime import datetime, timezone
+
+    from photohoi_bench.core.provenance import git_commit
+
+    session = _SessionLog(workers=max(1, workers if validator is None else 1),
+                          started_at=datetime.now(timezone.utc).isoformat(timespec="seconds"), git_commit=git_commit())
+    complete = False
     write_manifest()
     try:
         if workers <= 1 or validator is not None:
             for index, spec, cfg, path in todo:
-                t0 = time.perf_counter()
-                arrays = process_shape(spec, index, cfg, validator=validator)
+                timings: dict = {}
+                arrays = process_shape(spec, index, cfg, validator=validator, timings=timings)
                 sha = _write_npz(Path(path), arrays)
                 summaries[index] = _summary(arrays, spec, f"{SHARD_DIR}/{Path(path).name}", sha)
-                timing.append(time.perf_counter() - t0)
+                session.add(summaries[index], timings)
                 write_manifest()
                 if bar is not None:
                     bar.update(1)
@@ -500,19 +571,24 @@ def generate_dataset(out_dir: str | os.PathLike, *, shapes: int, grasps_per_shap
             with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
                 futures = [pool.submit(_work, t) for t in todo]
                 for fut in as_completed(futures):
-                    index, summary, dt = fut.result()
+                    index, summary, timings = fut.result()
                     summaries[index] = summary
-                    timing.append(dt)
+                    session.add(summary, timings)
                     write_manifest()
                     if bar is not None:
                         bar.update(1)
                         bar.set_postfix(kept=sum(sum(s["kept"]) for s in summaries.values()))
+        complete = True
     finally:
         if bar is not None:
             bar.close()
+        if session.shapes:
+            session.write(out / GENERATION_LOG, complete=complete)
     man = write_manifest()
-    if timing:
-        logger.info("generated %d shapes in %.1f s (%.1f s/shape)", len(timing), sum(timing), sum(timing) / len(timing))
+    if session.shapes:
+        wall = time.perf_counter() - session.t0
+        logger.info("generated %d shapes in %.1f s: %d valid grasps (%.1f per min on %d workers)", session.shapes, wall,
+                    session.kept, 60.0 * session.kept / max(wall, 1e-9), session.workers)
     return man
 
 
@@ -527,6 +603,26 @@ def _dist(x: np.ndarray) -> dict:
     return {"n": int(x.size), "mean": float(x.mean()), "std": float(x.std()), "min": float(x.min()),
             "p5": float(q[0]), "p25": float(q[1]), "median": float(q[2]), "p75": float(q[3]), "p95": float(q[4]),
             "max": float(x.max())}
+
+
+def generation_summary(dir: str | os.PathLike) -> dict:
+    """Totals of ``generation_log.jsonl`` (every generate session that made shards): wall seconds,
+    shapes, attempted and kept candidates, valid grasps per minute of wall time, and the seconds
+    (summed over workers) and share of each stage of :func:`process_shape`. Empty sessions list
+    for a dataset made before the log existed."""
+    path = Path(dir) / GENERATION_LOG
+    sessions = [json.loads(line) for line in path.read_text().splitlines() if line.strip()] if path.exists() else []
+    wall = sum(r["wall_s"] for r in sessions)
+    kept = sum(r["kept"] for r in sessions)
+    stages: dict[str, float] = {}
+    for r in sessions:
+        for k, v in r["stage_seconds"].items():
+            stages[k] = stages.get(k, 0.0) + v
+    busy = sum(stages.values())
+    return {"sessions": sessions, "wall_s": wall, "shapes": sum(r["shapes"] for r in sessions),
+            "attempted": sum(r["attempted"] for r in sessions), "kept": kept,
+            "kept_per_min": 60.0 * kept / wall if wall > 0 else None,
+            "stage_seconds": stages, "stage_share": {k: v / busy for k, v in stages.items()} if busy > 0 else {}}
 
 
 def dataset_stats(dir: str | os.PathLike) -> dict:
@@ -562,6 +658,7 @@ def dataset_stats(dir: str | os.PathLike) -> dict:
         }
     c = man.counts
     return {
+        "generation": generation_summary(root),
         "format": man.format, "version": man.version, "shapes": c["shapes"], "shapes_with_grasps": c["shapes_with_grasps"],
         "attempted": c["attempted"], "prefiltered": c["prefiltered"], "held": c["held"], "kept": c["kept"],
         "yield": c["kept"] / c["attempted"] if c["attempted"] else 0.0,

@@ -262,20 +262,27 @@ def _templates_and_active(names, n, rng):
     return templates, active
 
 
-def _masked_nearest(points: torch.Tensor, targets: torch.Tensor, mask: torch.Tensor | None) -> torch.Tensor:
-    """Distance (B, N) of points (B, N, 3) to the nearest of targets (T, 3) that ``mask`` (B, T)
-    allows for the candidate (all when None; +inf where none)."""
-    if mask is None or targets.shape[0] == 0:
-        return nearest_distance(points, targets)
-    d = torch.cdist(points, targets.expand(points.shape[0], -1, -1))
-    return d.masked_fill(~mask[:, None, :], float("inf")).min(dim=-1).values
+def _grouped_nearest(points: torch.Tensor, targets: list[torch.Tensor], bounds: list[tuple[int, int]]) -> torch.Tensor:
+    """Distance (B, N) of points (B, N, 3) to the nearest of their own group's targets: the
+    candidates ``bounds[g]`` = (start, stop) belong to group g, whose targets are ``targets[g]``
+    (T_g, 3); +inf where a group has none. One small cdist per group instead of a masked one
+    over every group's targets (5x less work with 5 actions, and no (B, N, T) mask)."""
+    return torch.cat([nearest_distance(points[s:e], t) for (s, e), t in zip(bounds, targets) if e > s])
 
 
-def _group_points(points: np.ndarray, masks: list[np.ndarray], k: int) -> tuple[np.ndarray, np.ndarray]:
-    """The union of each group's (subsampled) masked points and the group index of each."""
-    parts = [_subsample(points[m], k) for m in masks]
-    gid = np.concatenate([np.full(len(p), g, dtype=np.int64) for g, p in enumerate(parts)]) if parts else np.zeros(0, np.int64)
-    return (np.concatenate(parts) if parts else np.zeros((0, 3))), gid
+def _group_points(points: np.ndarray, masks: list[np.ndarray], k: int) -> list[np.ndarray]:
+    """Each group's masked points, subsampled to at most k."""
+    return [_subsample(points[m], k) for m in masks]
+
+
+def _group_bounds(group_of: np.ndarray, n_groups: int) -> list[tuple[int, int]]:
+    """(start, stop) of each group's candidates; candidates are listed group by group."""
+    group_of = np.asarray(group_of)
+    if np.any(np.diff(group_of) < 0):
+        raise ValueError("candidates must be listed group by group (group_of non-decreasing)")
+    stops = np.searchsorted(group_of, np.arange(n_groups), side="right")
+    starts = np.searchsorted(group_of, np.arange(n_groups), side="left")
+    return [(int(a), int(b)) for a, b in zip(starts, stops)]
 
 
 def hull_sdf_torch(points: torch.Tensor, planes: torch.Tensor) -> torch.Tensor:
@@ -307,12 +314,9 @@ def _energy_model(rig, problem: GraspProblem, groups: list[tuple[np.ndarray, np.
     act = torch.as_tensor(active)
     ids = torch.as_tensor(_anchor_ids(rig))
     lim = conv(rig.limits[1:])
-    tgt_np, tgt_gid = _group_points(problem.points, [g[0] for g in groups], config.max_target_points)
-    avd_np, avd_gid = _group_points(problem.points, [g[1] for g in groups], config.max_avoid_points)
-    tgt, avd = conv(tgt_np), conv(avd_np)
-    single = len(groups) == 1
-    tmask = None if single else torch.as_tensor(tgt_gid[None, :] == group_of[:, None])
-    amask = None if single else torch.as_tensor(avd_gid[None, :] == group_of[:, None])
+    bounds = _group_bounds(group_of, len(groups))
+    tgt = [conv(p).reshape(-1, 3) for p in _group_points(problem.points, [g[0] for g in groups], config.max_target_points)]
+    avd = [conv(p).reshape(-1, 3) for p in _group_points(problem.points, [g[1] for g in groups], config.max_avoid_points)]
     centre = conv(problem.centre)
     w = config.weights
     stride = max(1, int(config.vertex_stride_avoid))
@@ -327,7 +331,7 @@ def _energy_model(rig, problem: GraspProblem, groups: list[tuple[np.ndarray, np.
         x = v[:, ids]
         cap_pts, cap_rad = capsule_points_torch(rig, out, params.scale)
         terms = {
-            "dis": contact_distance_energy(sdf_v[:, ids], _masked_nearest(x, tgt, tmask), act, problem.spacing),
+            "dis": contact_distance_energy(sdf_v[:, ids], _grouped_nearest(x, tgt, bounds), act, problem.spacing),
             "pen": penetration_energy(sdf_v),
             "cpen": capsule_penetration_energy(problem.sdf.query_torch(cap_pts) if planes is None
                                                else hull_sdf_torch(cap_pts, planes), cap_rad),
@@ -336,8 +340,8 @@ def _energy_model(rig, problem: GraspProblem, groups: list[tuple[np.ndarray, np.
             "fc": force_closure_energy(x, _normals_fd(problem.sdf, x), act, centre, problem.radius),
             "table": table_energy(v[..., 2], config.table_clearance),
         }
-        if avd.shape[0]:
-            terms["avoid"] = avoid_energy(_masked_nearest(v[:, ::stride], avd, amask), config.avoid_margin)
+        if any(a.shape[0] for a in avd):
+            terms["avoid"] = avoid_energy(_grouped_nearest(v[:, ::stride], avd, bounds), config.avoid_margin)
         weights = replace(w, fc=w.fc * fc_scale)
         return total_energy(terms, weights), terms
 

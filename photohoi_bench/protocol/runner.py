@@ -22,7 +22,6 @@ import logging
 import os
 import platform
 import secrets
-import subprocess
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -30,6 +29,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from photohoi_bench.core.errors import SchemaError
+from photohoi_bench.core.provenance import git_commit
 from photohoi_bench.protocol.executors import EXECUTORS, make_executor
 from photohoi_bench.protocol.spec import get_protocol
 from photohoi_bench.protocol.store import DEFAULT_DB_PATH, ResultsStore
@@ -43,25 +43,11 @@ __all__ = ["DEFAULT_OUT_DIR", "DEFAULT_WORKERS", "collect_versions", "git_commit
 DEFAULT_OUT_DIR = "out/runs"
 DEFAULT_WORKERS = 2
 DEFAULT_PROTOCOL = "real-photo-v1"
-REPO_ROOT = Path(__file__).resolve().parents[2]
-GIT_TIMEOUT_S = 10.0
 
 
 def new_run_id(protocol: str) -> str:
     """``<protocol>-<UTC yyyymmdd-HHMMSS>-<4 hex>`` (the suffix keeps concurrent starts apart)."""
     return f"{protocol}-{datetime.now(timezone.utc):%Y%m%d-%H%M%S}-{secrets.token_hex(2)}"
-
-
-def git_commit(root: Path = REPO_ROOT) -> str | None:
-    """HEAD's commit, ``+dirty`` when the working tree has changes; None outside a git checkout."""
-    try:
-        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True,
-                              timeout=GIT_TIMEOUT_S, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root, capture_output=True,
-                               text=True, timeout=GIT_TIMEOUT_S, check=True).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return head + ("+dirty" if dirty else "")
 
 
 def collect_versions() -> dict:
