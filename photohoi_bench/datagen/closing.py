@@ -42,7 +42,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from photohoi_bench.hand.constants import FINGER_JOINTS
-from photohoi_bench.hand.grasping import _BEND_MAX, _THUMB_BEND_MAX, hull_sdf, posed_capsules
+from photohoi_bench.hand.grasping import _BEND_MAX, _THUMB_BEND_MAX, HullBounds, hull_bounds, hull_sdf, posed_capsules
 
 __all__ = ["CloseConfig", "HullSet", "capsule_clearance", "close_onto_hulls", "contact_figures", "hull_set"]
 
@@ -82,6 +82,7 @@ class HullSet:
     n_object: int = -1  # the first n_object entries are the object's hulls (the rest: the support)
     spheres: np.ndarray | None = None
     padded: tuple | None = None  # all planes packed: (normals (3, P), offsets (P,), first plane of each hull (H,))
+    bounds: HullBounds | None = None  # exact lower bounds of each entry's distance, for culling (hand.grasping)
 
     @property
     def object_planes(self) -> list:
@@ -122,12 +123,17 @@ def hull_set(hull_vertices, hull_faces, table_clearance: float = 0.002, table: b
     sizes = np.array([len(o) for _, o in planes])
     starts = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
     packed = (np.ascontiguousarray(np.concatenate([n for n, _ in planes]).T), np.concatenate([o for _, o in planes]), starts)
-    return HullSet(planes, len(hull_vertices), np.array(spheres), packed)
+    centres = [sp[:3] for sp in spheres[:len(hull_vertices)]] + [None] * (len(planes) - len(hull_vertices))
+    return HullSet(planes, len(hull_vertices), np.array(spheres), packed, hull_bounds(planes, centres))
 
 
 def _hull_sdf(points: np.ndarray, hulls: HullSet, chunk: int = 4096) -> np.ndarray:
-    """``hand.grasping.hull_sdf`` (max over a hull's planes, min over hulls), vectorised over all
-    hulls at once (one matrix product per chunk of points, a segmented max over each hull's planes)."""
+    """``hand.grasping.hull_sdf`` (max over a hull's planes, min over hulls): with the set's
+    exact bounds, hulls that cannot be the nearest are skipped per point (the same values); without
+    them, vectorised over all hulls at once (one matrix product per chunk of points, a segmented
+    max over each hull's planes)."""
+    if hulls.bounds is not None:
+        return hull_sdf(points, hulls.planes, hulls.bounds)
     if hulls.padded is None:
         return hull_sdf(points, hulls.planes)
     nk, off, starts = hulls.padded

@@ -223,7 +223,7 @@ def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, valid
 
     torch.set_num_threads(1)
     clock = _StageClock(timings)
-    validator = validator or _physics_validator(config.friction)
+    validator = validator or _physics_validator(config.friction, _sim_config(config))
     rig = default_rig()
     geom = build_shape(spec)
     obj = prepare_object(geom.mesh, sdf_pitch=config.sdf_pitch, cache_dir=config.cache_dir, name=spec.shape_id)
@@ -233,7 +233,7 @@ def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, valid
     problem = GraspProblem(obj.sdf, pts, nrm, np.asarray(sphere.center, dtype=np.float64), float(sphere.radius),
                            float(math.sqrt(geom.mesh.area / config.n_points)))
     clock.mark("shape")
-    hulls = _collision_hulls(spec, geom, config.opt)
+    hulls = _collision_hulls(spec, geom, config)
     clock.mark("hulls")
     classes = {a: affordance_classes(a, pts, nrm, parts, geom.part_names, _grasp_parts(spec)) for a in ACTIONS}
     actions = applicable_actions(spec.object_id, classes)
@@ -345,10 +345,9 @@ def _wrap_batch(rig, spec: ShapeSpec, geom, problem: GraspProblem, classes: dict
     physics count as attempted."""
     from photohoi_bench.hand import euler_to_hand_pose, make_params
     from photohoi_bench.hand.grasping import hull_planes
-    from photohoi_bench.sim.contract import SimConfig
     from photohoi_bench.sim.scene_model import geometry_body_spec
 
-    body = geometry_body_spec(spec.shape_id, geom.mesh, geom.density_kg_m3, np.eye(3), np.zeros(3), SimConfig())
+    body = geometry_body_spec(spec.shape_id, geom.mesh, geom.density_kg_m3, np.eye(3), np.zeros(3), _sim_config(config))
     verts = np.vstack(body.hull_vertices)
     planes = hull_planes(body.hull_vertices, body.hull_faces) + [support_plane(config.wrap.table_clearance)]
     parts = []
@@ -374,23 +373,30 @@ def _wrap_batch(rig, spec: ShapeSpec, geom, problem: GraspProblem, classes: dict
     return res, np.concatenate([np.full(len(c.templates), a) for c, a in parts])
 
 
-def _collision_hulls(spec: ShapeSpec, geom, opt: OptConfig):
-    """The halfspaces of the hulls the grasp tests collide (the same CoACD pieces, memoised)."""
+def _sim_config(config: GeneratorConfig):
+    """The physics settings of the grasp tests: the defaults, with the generator's cache (where
+    the CoACD hulls are kept does not change them)."""
     from photohoi_bench.sim.contract import SimConfig
+
+    return SimConfig(cache_dir=config.cache_dir)
+
+
+def _collision_hulls(spec: ShapeSpec, geom, config: GeneratorConfig):
+    """The halfspaces of the hulls the grasp tests collide (the same CoACD pieces, memoised)."""
     from photohoi_bench.sim.scene_model import geometry_body_spec
 
-    body = geometry_body_spec(spec.shape_id, geom.mesh, geom.density_kg_m3, np.eye(3), np.zeros(3), SimConfig())
-    return hull_set(body.hull_vertices, body.hull_faces, opt.close.table_clearance)
+    body = geometry_body_spec(spec.shape_id, geom.mesh, geom.density_kg_m3, np.eye(3), np.zeros(3), _sim_config(config))
+    return hull_set(body.hull_vertices, body.hull_faces, config.opt.close.table_clearance)
 
 
-def _physics_validator(friction: float):
+def _physics_validator(friction: float, sim_config):
     def validate(rig, params, geom):
         from photohoi_bench.sim.grasp_tests import hold_test, lift_and_shake_test
 
-        hold = hold_test(rig, params, geom, np.eye(4), friction=friction)
+        hold = hold_test(rig, params, geom, np.eye(4), friction=friction, config=sim_config)
         if not hold.passed:
             return hold, None
-        return hold, lift_and_shake_test(rig, params, geom, np.eye(4), friction=friction)
+        return hold, lift_and_shake_test(rig, params, geom, np.eye(4), friction=friction, config=sim_config)
     return validate
 
 

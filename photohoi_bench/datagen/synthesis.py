@@ -287,10 +287,22 @@ def _group_bounds(group_of: np.ndarray, n_groups: int) -> list[tuple[int, int]]:
 
 def hull_sdf_torch(points: torch.Tensor, planes: torch.Tensor) -> torch.Tensor:
     """Halfspace distance (..., ) of points (..., 3) to a union of convex hulls given as padded
-    planes (H, K, 4) = (normal, offset); the torch twin of ``hand.grasping.hull_sdf``."""
+    planes (H, K, 4) = (normal, offset); the torch twin of ``hand.grasping.hull_sdf``.
+
+    Differentiable w.r.t. the points only. The (N, H, K) plane distances are computed without
+    autograd and the gradient is routed to the one plane that decides each point, the plane
+    ``min_h max_k`` picks (which is what autograd through max and min does): the same values and
+    gradients, without keeping and back-propagating the (N, H, K) tensor."""
     p = points.reshape(-1, 3)
-    d = torch.einsum("nj,hkj->nhk", p, planes[..., :3]) - planes[None, ..., 3]
-    return d.max(dim=-1).values.min(dim=-1).values.reshape(points.shape[:-1])
+    with torch.no_grad():
+        d = torch.einsum("nj,hkj->nhk", p, planes[..., :3]) - planes[None, ..., 3]
+        per_hull, plane = d.max(dim=-1)
+        value, hull = per_hull.min(dim=-1)
+    if p.requires_grad:
+        normal = planes[hull, plane.gather(1, hull[:, None])[:, 0], :3]
+        linear = (p * normal).sum(-1)
+        value = value + (linear - linear.detach())  # the value unchanged, the gradient d/dp = normal
+    return value.reshape(points.shape[:-1])
 
 
 def _padded_planes(hulls: HullSet, dtype: torch.dtype) -> torch.Tensor:
