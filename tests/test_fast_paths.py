@@ -1,8 +1,9 @@
-"""The protocol's fast paths give the values of the plain computations they replace.
+"""The fast paths give the values of the plain computations they replace.
 
 Each speed-up of the trial loop (culled hull distances, the judge's bounding-sphere frame filter,
-strided skinning, posing from rotation matrices) is checked here against the direct computation,
-so that a faster run never means a different result.
+strided skinning, posing from rotation matrices) and of the data engine (the energy's hull
+distance and its gradient, per-group nearest targets, the closing's culled hull distance) is
+checked here against the direct computation, so that a faster run never means a different result.
 """
 
 from __future__ import annotations
@@ -117,3 +118,55 @@ def test_judge_frame_filter_keeps_every_collision(monkeypatch):
     every_frame = task_mod.kinematic_collisions(scene, seq, geo)
     assert filtered and filtered == every_frame
     assert {h[2] for h in filtered} == {"block-3"}
+
+
+# ---- the data engine's fast paths -----------------------------------------------------------
+def _plain_hull_sdf_torch(points: torch.Tensor, planes: torch.Tensor) -> torch.Tensor:
+    d = torch.einsum("nj,hkj->nhk", points, planes[..., :3]) - planes[None, ..., 3]
+    return d.max(dim=-1).values.min(dim=-1).values
+
+
+def test_hull_energy_distance_has_the_values_and_gradients_of_autograd_through_max_and_min():
+    from photohoi_bench.datagen.closing import hull_set
+    from photohoi_bench.datagen.synthesis import _padded_planes, hull_sdf_torch
+
+    rng = np.random.default_rng(5)
+    verts, faces = _random_hulls(rng, 8)
+    planes = _padded_planes(hull_set(verts, faces), torch.float64)
+    pts = torch.as_tensor(rng.uniform(-0.4, 0.4, (500, 3))).requires_grad_(True)
+    ref = _plain_hull_sdf_torch(pts, planes)
+    (g_ref,) = torch.autograd.grad(torch.relu(0.15 - ref).sum(), pts)
+    fast = hull_sdf_torch(pts, planes)
+    (g_fast,) = torch.autograd.grad(torch.relu(0.15 - fast).sum(), pts)
+    assert torch.equal(fast.detach(), ref.detach()) and torch.equal(g_fast, g_ref)
+    assert (g_ref.abs().sum(dim=1) > 0).sum() > 50  # the comparison covers points with a gradient
+
+
+def test_grouped_nearest_equals_the_masked_nearest_over_every_group():
+    from photohoi_bench.datagen.synthesis import _group_bounds, _grouped_nearest
+
+    rng = np.random.default_rng(6)
+    targets = [torch.as_tensor(rng.normal(size=(n, 3))) for n in (40, 0, 25)]
+    group_of = np.repeat([0, 1, 2], [3, 2, 4])
+    pts = torch.as_tensor(rng.normal(size=(len(group_of), 7, 3)))
+    got = _grouped_nearest(pts, targets, _group_bounds(group_of, 3))
+    for b, g in enumerate(group_of):
+        want = torch.cdist(pts[b], targets[g]).min(dim=1).values if len(targets[g]) else torch.full((7,), float("inf"), dtype=torch.float64)
+        assert torch.allclose(got[b], want, rtol=0, atol=1e-12)
+    with pytest.raises(ValueError):
+        _group_bounds(np.array([0, 1, 0]), 2)  # candidates must come group by group
+
+
+def test_closing_hull_distance_with_bounds_equals_the_packed_one():
+    import dataclasses
+
+    from photohoi_bench.datagen.closing import _hull_sdf, hull_set
+
+    rng = np.random.default_rng(7)
+    verts, faces = _random_hulls(rng, 10)
+    hulls = hull_set(verts, faces)
+    assert hulls.bounds is not None and hulls.bounds.kappa[-1] == 0  # the support is never culled
+    pts = rng.uniform(-0.4, 0.4, (4000, 3))
+    culled = _hull_sdf(pts, hulls)
+    packed = _hull_sdf(pts, dataclasses.replace(hulls, bounds=None))
+    assert np.allclose(culled, packed, rtol=0, atol=1e-12) and (packed < 0).any()
