@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 from scipy.spatial import cKDTree
+from photohoi_bench.geometry.sampling import sample_surface as area_uniform_samples
 
 __all__ = ["CONTACT_SIGMA_M", "contact_map", "hand_surface_points", "sample_surface"]
 
@@ -28,15 +29,7 @@ CONTACT_SIGMA_M = 0.004
 def sample_surface(mesh: trimesh.Trimesh, face_labels: np.ndarray, m: int,
                    rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(points (M, 3), normals (M, 3), part labels (M,) int32) area-uniform on ``mesh``."""
-    tri = np.asarray(mesh.triangles, dtype=np.float64)
-    area = np.asarray(mesh.area_faces, dtype=np.float64)
-    faces = rng.choice(len(area), size=m, p=area / area.sum())
-    u, v = rng.random(m), rng.random(m)
-    flip = u + v > 1
-    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
-    t = tri[faces]
-    points = t[:, 0] + u[:, None] * (t[:, 1] - t[:, 0]) + v[:, None] * (t[:, 2] - t[:, 0])
-    normals = np.asarray(mesh.face_normals, dtype=np.float64)[faces]
+    points, normals, faces = area_uniform_samples(mesh, m, rng)
     return points, normals, np.asarray(face_labels, dtype=np.int32)[faces]
 
 

@@ -46,6 +46,7 @@ import torch
 from photohoi_bench.core.types import ACTIONS, HOISequence, ObjectTrajectory, Scene, TaskSpec
 from photohoi_bench.hand import default_rig
 from photohoi_bench.geometry.convex import merged_halfspaces
+from photohoi_bench.geometry.sampling import sample_surface
 from photohoi_bench.methods.contract import Method, SynthesisError
 from photohoi_bench.methods.motion import Grasp, MotionConfig, compose_sequence, object_hulls
 from photohoi_bench.methods.photohoi.optimize import OptimConfig, complete_contact, optimise_grasp
@@ -81,19 +82,6 @@ def _load(path: str):
     return load_weights(path)
 
 
-def _sample_surface(mesh, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """n area-uniform surface points (n, 3) and their face normals (n, 3)."""
-    tri = np.asarray(mesh.triangles)
-    area = np.asarray(mesh.area_faces)
-    face = rng.choice(len(tri), size=n, p=area / area.sum())
-    u, v = rng.random(n), rng.random(n)
-    flip = u + v > 1
-    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
-    t = tri[face]
-    pts = t[:, 0] + u[:, None] * (t[:, 1] - t[:, 0]) + v[:, None] * (t[:, 2] - t[:, 0])
-    return pts, np.asarray(mesh.face_normals)[face]
-
-
 #: the canonical mesh's SDF grid: the pitch and padding of the measures' grids, so the disk cache is shared
 SDF_PITCH_M = 0.002
 SDF_PADDING_M = 0.01
@@ -120,7 +108,7 @@ def object_inputs(object_id: str, params_key: tuple, scale: float) -> tuple[np.n
     from photohoi_bench.objects import object_geometry
 
     mesh = object_geometry(object_id, dict(params_key)).mesh
-    pts, nrm = _sample_surface(mesh, NUM_POINTS, np.random.default_rng(0))
+    pts, nrm, _ = sample_surface(mesh, NUM_POINTS, np.random.default_rng(0))
     obj = SceneObject("object", object_id, SimilarityTransform(scale=scale), dict(params_key))
     verts, faces = object_hulls(obj, np.eye(3), np.zeros(3))
     return pts * scale, nrm, [merged_halfspaces(v, f) for v, f in zip(verts, faces)]
