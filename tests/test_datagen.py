@@ -14,7 +14,7 @@ from photohoi_bench.datagen.corpus import build_corpus, build_shape, is_held_out
 from photohoi_bench.datagen.dataset import DATASET_FORMAT, DATASET_VERSION, DatasetError, STAGES, shape_order
 from photohoi_bench.datagen.labels import sample_surface
 from photohoi_bench.datagen.synthesis import GraspProblem, OptConfig, optimise_grasps
-from photohoi_bench.datagen.tasks import AFFORDANCE_AVOID, AFFORDANCE_TARGET, affordance_classes
+from photohoi_bench.objects.affordance import AFFORDANCE_AVOID, AFFORDANCE_TARGET, affordance_classes
 from photohoi_bench.objects import get_object
 
 FAST = OptConfig(steps=30)

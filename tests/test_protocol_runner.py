@@ -110,6 +110,12 @@ def test_two_workers_give_the_same_table(clean, tmp_path):
     _same(_table(db, rid), clean[3])
 
 
+def test_workers_replaced_after_every_trial_give_the_same_table(clean, tmp_path):
+    # a fresh worker per trial (the bound on a long run's memory) changes no result
+    db, rid = _run(tmp_path, "recycled", workers=1, max_trials_per_worker=1)
+    _same(_table(db, rid), clean[3])
+
+
 def test_kill_9_then_resume_loses_and_duplicates_nothing(clean, tmp_path):
     db = tmp_path / "killed.sqlite"
     cmd = [sys.executable, "-m", "photohoi_bench.protocol.runner", "--methods", METHOD, "--objects", ",".join(OBJECTS),

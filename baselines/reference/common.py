@@ -54,7 +54,7 @@ class ObjectCloud:
     """A scene object as the models see it (model frame, see the module docstring).
 
     points (N, 3) metres, normals (N, 3) unit, affordance (6, N) int8 coarse classes per action
-    (``datagen.tasks``: 0 avoid, 1 neutral, 2 target), centre (3,) the model frame's origin in
+    (``objects.affordance``: 0 avoid, 1 neutral, 2 target), centre (3,) the model frame's origin in
     the scaled canonical frame (xy centroid, z = 0).
     """
 
@@ -71,13 +71,14 @@ def action_index(action: str) -> int:
 
 @functools.lru_cache(maxsize=64)
 def _canonical_cloud(object_id: str, params_key: tuple, scale: float) -> ObjectCloud:
-    from photohoi_bench.datagen.labels import sample_surface
-    from photohoi_bench.datagen.tasks import affordance_classes
+    from photohoi_bench.geometry.sampling import sample_surface
+    from photohoi_bench.objects.affordance import affordance_classes
     from photohoi_bench.objects import get_object, object_geometry
 
     geom = object_geometry(object_id, dict(params_key))
     rng = np.random.default_rng(0)  # the cloud is part of the object, not of the trial
-    pts, nrm, parts = sample_surface(geom.mesh, geom.face_labels, _SURFACE_SAMPLES, rng)
+    pts, nrm, faces = sample_surface(geom.mesh, _SURFACE_SAMPLES, rng)
+    parts = np.asarray(geom.face_labels, dtype=np.int32)[faces]
     pts = pts * scale
     try:
         grasp_parts = tuple(get_object(object_id).grasp_parts)

@@ -8,7 +8,7 @@ Sec. "Hand Motion Synthesis"): affordance-grounded contact, a diffusion grasp sa
 conditioned on it, and a physical refinement step. Here:
 
 1. **affordance**: the coarse affordance labels of the interaction object for the parsed action
-   (``datagen.tasks.affordance_classes``: part-based TARGET / NEUTRAL / AVOID, the labels the
+   (``objects.affordance.affordance_classes``: part-based TARGET / NEUTRAL / AVOID, the labels the
    data engine conditions on), the TARGET mask as a per-point channel; this stands in for
    OpenHOI's MLLM affordance grounding;
 2. **diffusion**: a :class:`~.models.GraspDiffusion` with that channel (trained on the project's

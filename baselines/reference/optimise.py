@@ -32,7 +32,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import torch
 
-from photohoi_bench.datagen.synthesis import capsule_points_torch
+from photohoi_bench.hand.collision import capsule_points_torch
 from photohoi_bench.geometry import rotations as rot
 from photohoi_bench.hand import euler_to_hand_pose_torch, forward_torch, make_params, self_penetration_torch
 

@@ -11,7 +11,7 @@ Models (:mod:`.models`), trained one after the other with fixed step counts (Ada
 
 - ``diffh2o``: :class:`~.models.GraspDiffusion` without extra channels;
 - ``openhoi``: :class:`~.models.GraspDiffusion` with the affordance target mask of the grasp's
-  action (``datagen.tasks`` labels) as a per-point channel;
+  action (``objects.affordance`` labels) as a per-point channel;
 - ``text2hoi``: :class:`~.models.ContactNet` (BCE to the contact probabilities) and
   :class:`~.models.HandRegressor` (standardised MSE; fed the ground-truth contact map, teacher
   forcing, as ``common.contact_channel``: scaled to a maximum of 1 per object, because the
@@ -52,7 +52,7 @@ logger = logging.getLogger(__name__)
 
 __all__ = ["GraspData", "TrainConfig", "load_grasp_data", "train_baselines", "train_diffusion"]
 
-_TARGET = 2  # affordance class TARGET (datagen.tasks)
+_TARGET = 2  # affordance class TARGET (objects.affordance)
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,7 @@
   the protocol instances held out;
 - :mod:`~photohoi_bench.datagen.energy`: the grasp energies and their weights;
 - :mod:`~photohoi_bench.datagen.synthesis`: batched torch grasp optimisation and the pre-filter;
-- :mod:`~photohoi_bench.datagen.tasks`: task conditioning / coarse affordance labels by parts;
+- task conditioning by parts (coarse affordance labels) comes from :mod:`~photohoi_bench.objects.affordance`;
 - :mod:`~photohoi_bench.datagen.labels`: surface samples and per-point contact maps;
 - :mod:`~photohoi_bench.datagen.dataset`: physics validation, NPZ shards, manifest, stats.
 

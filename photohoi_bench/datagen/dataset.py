@@ -6,7 +6,7 @@ shape:
 
 1. builds the shape, its SDF grid (``metrics.geometric.prepare_object``: 2 mm, cached) and M
    area-uniform surface samples with normals and part labels;
-2. derives the coarse affordance class of every sample for every action (``tasks``) and the
+2. derives the coarse affordance class of every sample for every action (``objects.affordance``) and the
    actions that apply to the shape;
 3. spreads ``grasps_per_shape`` candidates over those actions and optimises them all in one
    batch (``synthesis.optimise_grasp_groups``, E_cpen against the object's CoACD hulls), then
@@ -68,7 +68,7 @@ from photohoi_bench.geometry import rotations as rot
 from photohoi_bench.datagen.synthesis import (
     GraspProblem, OptConfig, OptResult, candidate_figures, close_grasps, optimise_grasp_groups, passes_prefilter,
 )
-from photohoi_bench.datagen.tasks import AFFORDANCE_AVOID, AFFORDANCE_TARGET, affordance_classes, applicable_actions
+from photohoi_bench.objects.affordance import AFFORDANCE_AVOID, AFFORDANCE_TARGET, affordance_classes, applicable_actions
 from photohoi_bench.datagen.wraps import WrapConfig, support_plane, wrap_candidates
 
 logger = logging.getLogger(__name__)

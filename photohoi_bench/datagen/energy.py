@@ -48,7 +48,7 @@ tabletop and task-conditioning terms of this project. Lengths are metres.
 - ``E_avoid`` (:func:`avoid_energy`): task conditioning by parts: hand vertices closer than
   ``margin`` (1 cm) to the sample points of the parts the action must leave free (the bottom for
   place, the opening for pour, the free part for hand-over, the working end for use; see
-  :mod:`photohoi_bench.datagen.tasks`) are pushed away, ``sum relu(margin - d)``. Weight
+  :mod:`photohoi_bench.objects.affordance`) are pushed away, ``sum relu(margin - d)``. Weight
   ``w_avoid = 100``.
 
 Every function returns a (B,) tensor and is differentiable w.r.t. its tensor inputs.

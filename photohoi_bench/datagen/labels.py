@@ -10,7 +10,7 @@
   contact probability ``c_j = exp(-0.5 (d_j / CONTACT_SIGMA_M)^2)`` with ``CONTACT_SIGMA_M`` = 4 mm
   (c = 1 on the hand surface, 0.46 at 5 mm, the CR threshold; 0.04 at 1 cm). Points inside the
   hand count d = 0.
-- Affordance labels per action come from :func:`photohoi_bench.datagen.tasks.affordance_classes`
+- Affordance labels per action come from :func:`photohoi_bench.objects.affordance.affordance_classes`
   (AVOID 0 / NEUTRAL 1 / TARGET 2 per point).
 """
 

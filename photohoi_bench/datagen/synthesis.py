@@ -4,7 +4,7 @@ One call of :func:`optimise_grasps` optimises B candidates at once (torch, CPU) 
 initialisations near the task's target surface:
 
 - **initialisation** (DexGraspNet-style): a target point p with outward normal n is drawn from
-  the action's TARGET samples (:mod:`~photohoi_bench.datagen.tasks`; not facing down); the palm
+  the action's TARGET samples (:mod:`~photohoi_bench.objects.affordance`; not facing down); the palm
   normal (hand -y) is the mean of -n and the direction from p to the object's centre
   (``init_centre_weight``), jittered (``init_jitter``); the fingers point along a random
   tangent; the hand's grasp point (on the palm surface, ``init_grasp_x`` along the fingers and
@@ -47,7 +47,7 @@ from photohoi_bench.datagen.energy import (
 from photohoi_bench.geometry import rotations as rot
 from photohoi_bench.geometry.sdf import SDFGrid
 from photohoi_bench.hand import euler_to_hand_pose, euler_to_hand_pose_torch, forward_torch, make_params
-from photohoi_bench.hand.collision import _capsule_tensors, self_penetration_torch
+from photohoi_bench.hand.collision import AXIS_SAMPLES, capsule_points_torch, self_penetration_torch
 from photohoi_bench.hand.params import HandParams
 
 __all__ = [
@@ -215,23 +215,7 @@ def _initial(rig, problem: GraspProblem, target_mask: np.ndarray, n: int, rng: n
     return euler, go, target - np.einsum("nij,nj->ni", rots, grasp)
 
 
-CAPSULE_SAMPLES = 5
-
-
-def capsule_points_torch(rig, out, scale: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """Points along the axes of the rig's collision capsules (the geometry the simulator
-    collides) and their radii: (B, C * CAPSULE_SAMPLES, 3), (B, C * CAPSULE_SAMPLES)."""
-    joint, start, end, radius, rest, _ = _capsule_tensors(rig, out.joints.dtype, str(out.joints.device))
-    rot_ = out.joint_transforms[:, joint, :3, :3]
-    origin = out.joints[:, joint]
-    s = scale[:, None, None]
-    ps = origin + s * torch.einsum("bcik,ck->bci", rot_, start - rest)
-    pe = origin + s * torch.einsum("bcik,ck->bci", rot_, end - rest)
-    t = torch.linspace(0.0, 1.0, CAPSULE_SAMPLES, dtype=ps.dtype)
-    pts = ps[:, :, None] + (pe - ps)[:, :, None] * t[None, None, :, None]
-    rad = (radius[None, :, None] * s).expand(-1, -1, CAPSULE_SAMPLES)
-    b = pts.shape[0]
-    return pts.reshape(b, -1, 3), rad.reshape(b, -1)
+CAPSULE_SAMPLES = AXIS_SAMPLES  # points per capsule axis in E_cpen (the figures use 2x + 1)
 
 
 def _subsample(points: np.ndarray, k: int) -> np.ndarray:

@@ -121,3 +121,23 @@ def self_penetration_torch(rig, params: HandParams) -> torch.Tensor:
     i, k = pairs[:, 0], pairs[:, 1]
     dist = segment_distance_torch(ps[:, i], pe[:, i], ps[:, k], pe[:, k])
     return torch.relu(rad[:, i] + rad[:, k] - dist)
+
+
+#: points per capsule axis of :func:`capsule_points_torch`
+AXIS_SAMPLES = 5
+
+
+def capsule_points_torch(rig, out, scale: torch.Tensor, samples: int = AXIS_SAMPLES) -> tuple[torch.Tensor, torch.Tensor]:
+    """Points along the axes of the rig's collision capsules (the geometry the simulator
+    collides) and their radii: (B, C * samples, 3), (B, C * samples)."""
+    joint, start, end, radius, rest, _ = _capsule_tensors(rig, out.joints.dtype, str(out.joints.device))
+    rot_ = out.joint_transforms[:, joint, :3, :3]
+    origin = out.joints[:, joint]
+    s = scale[:, None, None]
+    ps = origin + s * torch.einsum("bcik,ck->bci", rot_, start - rest)
+    pe = origin + s * torch.einsum("bcik,ck->bci", rot_, end - rest)
+    t = torch.linspace(0.0, 1.0, samples, dtype=ps.dtype)
+    pts = ps[:, :, None] + (pe - ps)[:, :, None] * t[None, None, :, None]
+    rad = (radius[None, :, None] * s).expand(-1, -1, samples)
+    b = pts.shape[0]
+    return pts.reshape(b, -1, 3), rad.reshape(b, -1)

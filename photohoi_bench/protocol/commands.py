@@ -3,7 +3,7 @@
 - ``photohoi-bench run --protocol real-photo-v1 --methods A,B [--trials-per-object N]
   [--objects O1,O2] [--workers K] [--executor local|ray] [--address HOST:PORT]
   [--record failures|all|none] [--resume RUN] [--db PATH] [--out DIR] [--run-id ID]
-  [--timeout S] [--no-progress] [--json]`` -> :func:`run_command`
+  [--timeout S] [--max-trials-per-worker N] [--no-progress] [--json]`` -> :func:`run_command`
 - ``photohoi-bench trial RUN TRIAL_ID [--method M] [--db PATH] [--out DIR] [--json]``
   -> :func:`trial_command` (re-run one trial alone and compare with the stored result)
 - ``photohoi-bench results RUN [RUN ...] [--db PATH] [--json]`` -> :func:`results_command`
@@ -44,7 +44,7 @@ def _csv(text: str | None) -> list[str] | None:
 
 
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
-    from photohoi_bench.protocol.executors import EXECUTORS
+    from photohoi_bench.protocol.executors import DEFAULT_MAX_TRIALS_PER_WORKER, EXECUTORS
     from photohoi_bench.protocol.runner import DEFAULT_OUT_DIR, DEFAULT_WORKERS
     from photohoi_bench.protocol.trial import DEFAULT_TRIAL_TIMEOUT_S
     from photohoi_bench.protocol.worker import RECORD_MODES
@@ -62,6 +62,9 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default=DEFAULT_OUT_DIR, help=f"runs folder for artefacts (default {DEFAULT_OUT_DIR})")
     p.add_argument("--run-id", default=None, help="id of a new run (default: <protocol>-<UTC time>-<hex>)")
     p.add_argument("--timeout", type=float, default=DEFAULT_TRIAL_TIMEOUT_S, help="per-trial timeout, s")
+    p.add_argument("--max-trials-per-worker", type=int, default=DEFAULT_MAX_TRIALS_PER_WORKER,
+                   help=f"replace a local worker after this many trials, bounding its memory (0: never; "
+                        f"default {DEFAULT_MAX_TRIALS_PER_WORKER})")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print the run summary as JSON")
 
@@ -89,7 +92,7 @@ def run_command(args: argparse.Namespace, recorder: Callable | None = None) -> d
     rid = run(args.protocol, _csv(args.methods), trials_per_object=args.trials_per_object, objects=_csv(args.objects),
               workers=args.workers, executor=args.executor, address=args.address, record=args.record,
               resume=args.resume, db=args.db, out_dir=args.out, recorder=recorder, timeout_s=args.timeout,
-              run_id=args.run_id, progress=not args.no_progress)
+              run_id=args.run_id, progress=not args.no_progress, max_trials_per_worker=args.max_trials_per_worker)
     with ResultsStore(args.db) as store:
         meta = store.run(rid)
         df = store.to_dataframe(rid)

@@ -5,7 +5,10 @@ results as they complete (any order; the store and the DataFrame sort them).
 - ``local``: a process pool of K workers (``spawn`` start method: no state inherited from the
   parent, so a trial's result cannot depend on what ran before it in the parent; each worker
   pins torch and the BLAS libraries to one thread, which keeps results independent of the
-  machine's core count and gives K-fold throughput).
+  machine's core count and gives K-fold throughput). A worker is replaced by a fresh one after
+  ``max_trials_per_worker`` trials (:data:`DEFAULT_MAX_TRIALS_PER_WORKER`; 0 = never): a long
+  run's workers otherwise only grow (rerun 0.41 keeps ~2 MB per written recording, 3x the
+  file, and the per-scale caches fill), and a fresh worker costs ~50 s of warm-up.
 - ``ray``: every trial a Ray task on an existing cluster (``address``, e.g. ``10.0.0.5:6379`` or
   ``ray://head:10001``) or on a local one started on the fly (``address=None``); Ray is imported
   only here, and a missing Ray raises an error naming the ``ray`` extra.
@@ -25,7 +28,7 @@ from photohoi_bench.core.errors import OptionalDependencyError, SchemaError
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["EXECUTORS", "Executor", "InlineExecutor", "LocalExecutor", "RayExecutor", "make_executor"]
+__all__ = ["DEFAULT_MAX_TRIALS_PER_WORKER", "EXECUTORS", "Executor", "InlineExecutor", "LocalExecutor", "RayExecutor", "make_executor"]
 
 EXECUTORS = ("local", "ray")
 #: environment of every worker: one thread per library, so K workers use K cores
@@ -33,6 +36,8 @@ WORKER_THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_N
 #: Ray: tasks kept in flight per CPU of the cluster (bounded, so that a 2,000-trial run does not
 #: hand the scheduler 2,000 tasks at once and a Ctrl-C loses little work)
 RAY_IN_FLIGHT_PER_CPU = 2
+#: trials after which a local worker is replaced (bounds its memory at ~3.5 GB with failures recorded)
+DEFAULT_MAX_TRIALS_PER_WORKER = 500
 RAY_CPUS_PER_TRIAL = 1
 
 
@@ -79,14 +84,18 @@ class InlineExecutor(Executor):
 
 
 class LocalExecutor(Executor):
-    """A pool of ``workers`` spawned processes."""
+    """A pool of ``workers`` spawned processes, each replaced after ``max_trials_per_worker``
+    trials (0: never)."""
 
     name = "local"
 
-    def __init__(self, workers: int) -> None:
+    def __init__(self, workers: int, max_trials_per_worker: int = DEFAULT_MAX_TRIALS_PER_WORKER) -> None:
         if workers < 1:
             raise SchemaError(f"workers: expected >= 1 for the local process pool, got {workers}")
+        if max_trials_per_worker < 0:
+            raise SchemaError(f"max_trials_per_worker: expected >= 0, got {max_trials_per_worker}")
         self.workers = int(workers)
+        self.max_trials_per_worker = int(max_trials_per_worker)
         self._pool = None
 
     def imap_unordered(self, fn, payloads):
@@ -94,7 +103,7 @@ class LocalExecutor(Executor):
         import multiprocessing as mp
 
         self._pool = cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"),
-                                            initializer=init_worker)
+                                            initializer=init_worker, max_tasks_per_child=self.max_trials_per_worker or None)
         pending: set = set()
         it = iter(payloads)
         limit = 2 * self.workers  # a bounded queue: little is lost or duplicated on an interrupt
@@ -187,10 +196,11 @@ def _ray_task(fn, payload):
     return fn(payload)
 
 
-def make_executor(executor: str, workers: int, address: str | None = None) -> Executor:
+def make_executor(executor: str, workers: int, address: str | None = None,
+                  max_trials_per_worker: int = DEFAULT_MAX_TRIALS_PER_WORKER) -> Executor:
     """``local`` with ``workers`` >= 1 (0: inline), or ``ray`` (``address``: an existing cluster)."""
     if executor == "local":
-        return InlineExecutor() if workers == 0 else LocalExecutor(workers)
+        return InlineExecutor() if workers == 0 else LocalExecutor(workers, max_trials_per_worker)
     if executor == "ray":
         return RayExecutor(address)
     raise SchemaError(f"executor: {executor!r} is not one of {EXECUTORS}")

@@ -30,7 +30,7 @@ from pathlib import Path
 
 from photohoi_bench.core.errors import SchemaError
 from photohoi_bench.core.provenance import git_commit
-from photohoi_bench.protocol.executors import EXECUTORS, make_executor
+from photohoi_bench.protocol.executors import DEFAULT_MAX_TRIALS_PER_WORKER, EXECUTORS, make_executor
 from photohoi_bench.protocol.spec import get_protocol
 from photohoi_bench.protocol.store import DEFAULT_DB_PATH, ResultsStore
 from photohoi_bench.protocol.trial import DEFAULT_TRIAL_TIMEOUT_S
@@ -92,6 +92,7 @@ def run(
     timeout_s: float | None = DEFAULT_TRIAL_TIMEOUT_S,
     run_id: str | None = None,
     progress: bool = True,
+    max_trials_per_worker: int = DEFAULT_MAX_TRIALS_PER_WORKER,
 ) -> str:
     """Run (or resume) a protocol; returns the run id.
 
@@ -112,6 +113,8 @@ def run(
         timeout_s: per-trial wall-clock limit.
         run_id: the id of a new run (default :func:`new_run_id`).
         progress: show the tqdm bar on stderr.
+        max_trials_per_worker: a local worker is replaced after this many trials (0: never); it
+            bounds the workers' memory and does not change any result.
     """
     if executor not in EXECUTORS:
         raise SchemaError(f"executor: {executor!r} is not one of {EXECUTORS}")
@@ -169,7 +172,8 @@ def run(
         logger.info("run %s: %d of %d trials to do (%s, %d workers)", rid, len(jobs), total, executor, workers)
         complete = False
         try:
-            _execute(store, rid, jobs, executor, workers, address, progress, already=total - len(jobs), total=total)
+            _execute(store, rid, jobs, executor, workers, address, progress, already=total - len(jobs), total=total,
+                     max_trials_per_worker=max_trials_per_worker)
             complete = store.count(rid) >= total
         finally:
             store.finish_session(rid, session, complete=complete)
@@ -177,7 +181,7 @@ def run(
 
 
 def _execute(store: ResultsStore, rid: str, jobs: list[TrialJob], executor: str, workers: int, address: str | None,
-             progress: bool, *, already: int, total: int) -> None:
+             progress: bool, *, already: int, total: int, max_trials_per_worker: int) -> None:
     from tqdm import tqdm
 
     if not jobs:
@@ -186,7 +190,7 @@ def _execute(store: ResultsStore, rid: str, jobs: list[TrialJob], executor: str,
     n = 0
     t0 = time.perf_counter()
     with tqdm(total=total, initial=already, unit="trial", file=sys.stderr, disable=not progress, dynamic_ncols=True,
-              desc=rid, smoothing=0.1) as bar, make_executor(executor, workers, address) as ex:
+              desc=rid, smoothing=0.1) as bar, make_executor(executor, workers, address, max_trials_per_worker) as ex:
         for out in ex.imap_unordered(run_job, jobs):
             out: JobResult
             store.put_result(rid, out.spec, out.result, out.recording_path)
