@@ -36,7 +36,8 @@ WORKER_THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_N
 #: Ray: tasks kept in flight per CPU of the cluster (bounded, so that a 2,000-trial run does not
 #: hand the scheduler 2,000 tasks at once and a Ctrl-C loses little work)
 RAY_IN_FLIGHT_PER_CPU = 2
-#: trials after which a local worker is replaced (bounds its memory at ~3.5 GB with failures recorded)
+#: trials after which a local worker is replaced (measured: a worker then peaks at ~5.5 GB running
+#: PhotoHOI variants with failures recorded, against 8 GB and growing after 70 min without it)
 DEFAULT_MAX_TRIALS_PER_WORKER = 500
 RAY_CPUS_PER_TRIAL = 1
 
