@@ -1,11 +1,13 @@
-"""Where a result came from: the git commit of the code that made it (runs, datasets)."""
+"""Where and when a result came from: the git commit of the code that made it, UTC timestamps
+(runs, datasets)."""
 
 from __future__ import annotations
 
 import subprocess
+from datetime import datetime, timezone
 from pathlib import Path
 
-__all__ = ["REPO_ROOT", "git_commit"]
+__all__ = ["REPO_ROOT", "git_commit", "utc_now"]
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 GIT_TIMEOUT_S = 10.0
@@ -21,3 +23,8 @@ def git_commit(root: Path = REPO_ROOT) -> str | None:
     except (OSError, subprocess.SubprocessError):
         return None
     return head + ("+dirty" if dirty else "")
+
+
+def utc_now() -> str:
+    """The current UTC time, ISO 8601 to the second."""
+    return datetime.now(timezone.utc).isoformat(timespec="seconds")

@@ -40,7 +40,7 @@ def run_slice(config: GeneratorConfig, start: int, count: int) -> dict:
         rows.append({"shape_id": spec.shape_id, "wall_s": wall, "timings": timings,
                      "attempted": int(out["attempted"].sum()), "prefiltered": int(out["prefiltered"].sum()),
                      "held": int(out["held"].sum()), "kept": int(out["kept"].sum()),
-                     "kept_wraps": sum(t.startswith("wrap") and t != "palm_wrap" for t in templates),
+                     "kept_wraps": sum(t.startswith("wrap_") for t in templates),  # wrap_side / wrap_top
                      "kept_by_action": {a: int(k) for a, k in zip(ACTIONS, out["kept"])}})
         logger.info("%-24s %6.1f s  attempted %3d  pre-filtered %3d  held %3d  kept %3d (%d wraps)  %s",
                     spec.shape_id, wall, rows[-1]["attempted"], rows[-1]["prefiltered"], rows[-1]["held"],

@@ -479,10 +479,10 @@ class _SessionLog:
             self.stage_seconds[k] = self.stage_seconds.get(k, 0.0) + float(v)
 
     def write(self, path: Path, *, complete: bool) -> None:
-        from datetime import datetime, timezone
+        from photohoi_bench.core.provenance import utc_now
 
         wall = time.perf_counter() - self.t0
-        row = {"started_at": self.started_at, "finished_at": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        row = {"started_at": self.started_at, "finished_at": utc_now(),
                "complete": complete, "workers": self.workers, "git_commit": self.git_commit, "wall_s": round(wall, 3),
                "shapes": self.shapes, "attempted": self.attempted, "kept": self.kept,
                "kept_per_min": round(60.0 * self.kept / wall, 3) if wall > 0 else None,
@@ -550,12 +550,10 @@ def generate_dataset(out_dir: str | os.PathLike, *, shapes: int, grasps_per_shap
             bar = tqdm(total=len(order), initial=len(order) - len(todo), desc="shapes", unit="shape", file=sys.stderr)
         except ImportError:
             bar = None
-    from datetime import datetime, timezone
+    from photohoi_bench.core.provenance import git_commit, utc_now
 
-    from photohoi_bench.core.provenance import git_commit
-
-    session = _SessionLog(workers=max(1, workers if validator is None else 1),
-                          started_at=datetime.now(timezone.utc).isoformat(timespec="seconds"), git_commit=git_commit())
+    session = _SessionLog(workers=max(1, workers if validator is None else 1), started_at=utc_now(),
+                          git_commit=git_commit())
     complete = False
     write_manifest()
     try:

@@ -67,10 +67,10 @@ import sqlite3
 import time
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
-from datetime import datetime, timezone
 from pathlib import Path
 
 from photohoi_bench.core.errors import PhotoHOIError
+from photohoi_bench.core.provenance import utc_now
 from photohoi_bench.core.types import TrialResult, TrialSpec
 
 __all__ = ["DEFAULT_DB_PATH", "RESULT_COLUMNS", "ResultsStore", "RunNotFoundError", "SCHEMA_VERSION"]
@@ -147,10 +147,6 @@ class RunNotFoundError(PhotoHOIError, KeyError):
 
     def __str__(self) -> str:
         return str(self.args[0]) if self.args else ""
-
-
-def utc_now() -> str:
-    return datetime.now(timezone.utc).isoformat(timespec="seconds")
 
 
 def _finite_or_none(v) -> float | None:
