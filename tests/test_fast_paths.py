@@ -1,7 +1,8 @@
 """The fast paths give the values of the plain computations they replace.
 
-Each speed-up of the trial loop (culled hull distances, the judge's bounding-sphere frame filter,
-strided skinning, posing from rotation matrices) and of the data engine (the energy's hull
+Each speed-up of the trial loop (culled hull distances and their probe planes, the judge's
+bounding-sphere frame filter, strided skinning, posing from rotation matrices, the optimiser's
+nearest-vertex distance) and of the data engine (the energy's hull
 distance and its gradient, per-group nearest targets, the closing's culled hull distance) is
 checked here against the direct computation, so that a faster run never means a different result.
 """
@@ -14,16 +15,16 @@ import torch
 import trimesh
 
 from photohoi_bench.hand import default_rig, euler_to_hand_pose_torch, forward_torch, make_params
-from photohoi_bench.hand.grasping import hull_bounds, hull_planes, hull_sdf
+from photohoi_bench.hand.grasping import _PROBE_MIN_PLANES, hull_bounds, hull_planes, hull_sdf
 from photohoi_bench.hand.kinematics import forward_rotations_torch
 from photohoi_bench.hand.params import HandParams, euler_to_local_rotations_torch, local_rotations_torch
 
 
-def _random_hulls(rng, n: int) -> tuple[list[np.ndarray], list[np.ndarray]]:
+def _random_hulls(rng, n: int, points: tuple[int, ...] = (24,)) -> tuple[list[np.ndarray], list[np.ndarray]]:
     verts, faces = [], []
-    for _ in range(n):
+    for i in range(n):
         centre = rng.uniform(-0.3, 0.3, 3)
-        hull = trimesh.convex.convex_hull(centre + rng.normal(0.0, rng.uniform(0.005, 0.05), (24, 3)))
+        hull = trimesh.convex.convex_hull(centre + rng.normal(0.0, rng.uniform(0.005, 0.05), (points[i % len(points)], 3)))
         verts.append(np.asarray(hull.vertices))
         faces.append(np.asarray(hull.faces))
     return verts, faces
@@ -32,15 +33,34 @@ def _random_hulls(rng, n: int) -> tuple[list[np.ndarray], list[np.ndarray]]:
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_culled_hull_distance_equals_the_plain_one(seed):
     rng = np.random.default_rng(seed)
-    verts, faces = _random_hulls(rng, 12)
+    verts, faces = _random_hulls(rng, 12, points=(24, 200))  # small hulls and hulls with many faces
     planes = hull_planes(verts, faces) + [(np.array([[0.0, 0.0, 1.0]]), np.array([-0.2]))]  # an unbounded slab
     bounds = hull_bounds(planes, [v.mean(axis=0) for v in verts] + [None])
     assert np.all(bounds.kappa[:-1] > 0) and bounds.kappa[-1] == 0 and np.isinf(bounds.radii[-1])
+    assert max(len(n) for n, _ in planes) > _PROBE_MIN_PLANES  # the probe-plane cull is exercised too
     pts = rng.uniform(-0.5, 0.5, (3000, 3))
     plain = hull_sdf(pts, planes)
     culled = hull_sdf(pts, planes, bounds)
     assert np.allclose(culled, plain, rtol=0, atol=1e-12)
     assert (plain < 0).any()  # some points are inside a hull: the comparison covers both signs
+
+
+def test_nearest_distance_has_the_values_and_gradients_of_cdist_min():
+    from photohoi_bench.methods.photohoi.optimize import nearest_distance
+
+    rng = np.random.default_rng(4)
+    pts = torch.as_tensor(rng.normal(0.0, 0.05, (256, 3)), dtype=torch.float32)
+    verts = torch.as_tensor(rng.normal(0.0, 0.05, (6, 195, 3)), dtype=torch.float32)
+    weights = torch.as_tensor(rng.uniform(0.0, 1.0, (6, 256)), dtype=torch.float32)
+    v1 = verts.clone().requires_grad_(True)
+    plain = torch.cdist(pts[None].expand(6, -1, -1), v1).min(dim=-1).values
+    (plain * weights).sum().backward()
+    v2 = verts.clone().requires_grad_(True)
+    fast = nearest_distance(pts, v2)
+    (fast * weights).sum().backward()
+    assert torch.equal(fast.detach(), plain.detach())
+    assert torch.allclose(v2.grad, v1.grad, rtol=1e-4, atol=1e-5)
+    assert (v1.grad.abs().sum(-1) > 0).sum() > 100  # many vertices are some point's nearest
 
 
 def test_hull_bound_is_a_lower_bound():

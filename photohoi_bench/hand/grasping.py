@@ -166,9 +166,21 @@ def _bounded_sdf(pts: np.ndarray, pts_t: np.ndarray, planes, bounds: HullBounds)
             np.minimum(d, (n @ pts_t - off[:, None]).max(axis=0), out=d)
             continue
         idx = np.flatnonzero(lower[:, h] < d)
+        if len(idx) and len(n) > _PROBE_MIN_PLANES:
+            # the max over a few well-spread planes is a lower bound of the max over all of them:
+            # points where it already reaches d cannot gain from this hull
+            probe = np.unique(np.argmax(n @ _PROBE_DIRECTIONS.T, axis=0))
+            idx = idx[(n[probe] @ pts_t[:, idx] - off[probe, None]).max(axis=0) < d[idx]]
         if len(idx):
             d[idx] = np.minimum(d[idx], (n @ pts_t[:, idx] - off[:, None]).max(axis=0))
     return d
+
+
+#: the probe planes of :func:`_bounded_sdf`: per hull, the face most aligned with each of the
+#: 6 axis and 8 diagonal directions (hulls with fewer planes are evaluated whole)
+_PROBE_DIRECTIONS = np.array([[x, y, z] for x in (-1, 0, 1) for y in (-1, 0, 1) for z in (-1, 0, 1)
+                              if abs(x) + abs(y) + abs(z) in (1, 3)], dtype=np.float64)
+_PROBE_MIN_PLANES = 32
 
 
 def posed_capsules(rig, euler: np.ndarray) -> np.ndarray:

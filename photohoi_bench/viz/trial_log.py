@@ -273,7 +273,7 @@ def _log_replay(rec, scene: Scene, replay: ReplayResult, fps: float) -> None:
             rec.log(path, rr.Mesh3D(vertex_positions=v, triangle_indices=f, albedo_factor=_rgba8(object_rgba(obj))), static=True)
         except Exception as exc:  # noqa: BLE001
             logger.warning("trial recording: no mesh for simulated object %s (%s)", oid, exc)
-        mats = np.stack([_quat_to_matrix(q) for q in quat]) if len(quat) else np.zeros((0, 3, 3))
+        mats = _quat_to_matrix(quat) if len(quat) else np.zeros((0, 3, 3))  # (T, 4) -> (T, 3, 3) at once
         rec.send_columns(path, indexes=idx, columns=rr.Transform3D.columns(translation=pos, mat3x3=mats))
     rec.log(ENTITY["sim_object_path"], rr.LineStrips3D([replay.object_positions], colors=[SIM_PATH_RGBA8]), static=True)
     rec.log(ENTITY["sim_wrist_path"], rr.LineStrips3D([replay.wrist_positions], colors=[WRIST_RGBA8]), static=True)

@@ -41,7 +41,7 @@ from photohoi_bench.hand.constants import FINGER_JOINTS
 from photohoi_bench.hand.grasping import _radii, hull_sdf, posed_capsules
 from photohoi_bench.methods.photohoi.networks import GraspCVAE, rot6d_to_matrix
 
-__all__ = ["OptimConfig", "OptimResult", "complete_contact", "optimise_grasp"]
+__all__ = ["OptimConfig", "OptimResult", "complete_contact", "nearest_distance", "optimise_grasp"]
 
 PEN_VERTEX_SCALE = 10.0
 DEEPEST_WEIGHT = 1.0
@@ -84,12 +84,25 @@ class OptimResult:
     initial_terms: dict
 
 
+def nearest_distance(points: torch.Tensor, vertices: torch.Tensor) -> torch.Tensor:
+    """(K, M) distance from each of points (M, 3) to its nearest of vertices (K, V, 3).
+
+    The values are ``cdist(...).min(-1)``'s; the gradient flows through the nearest vertex
+    alone, as min's subgradient does, but without cdist's backward over all K x M x V pairs
+    (a quarter of the optimiser's time)."""
+    with torch.no_grad():
+        dist, idx = torch.cdist(points[None].expand(vertices.shape[0], -1, -1), vertices).min(dim=-1)
+    near = torch.gather(vertices, 1, idx[..., None].expand(-1, -1, 3))  # (K, M, 3)
+    direct = (points[None] - near).norm(dim=-1)
+    return dist + (direct - direct.detach())
+
+
 def _energy(rig, theta, r, t, points, contact, depth_fn, support, config: OptimConfig):
     k = theta.shape[0]
     # pose from rotation matrices (no axis-angle round trip), skinning only the vertices used
     local = torch.cat([r[:, None], euler_to_local_rotations_torch(rig, theta.reshape(k, 15, 3))], 1)
     v = forward_rotations_torch(rig, local, t, theta.new_ones(k), vertex_stride=config.vertex_stride).vertices
-    d = torch.cdist(points[None].expand(k, -1, -1), v).min(dim=-1).values  # (K, M)
+    d = nearest_distance(points, v)  # (K, M)
     w = contact / contact.sum(-1, keepdim=True).clamp(min=1e-6)
     e_contact = 100.0 * (w * d).sum(-1)
     pen = torch.relu(-depth_fn(v)) * 100.0
