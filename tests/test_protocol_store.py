@@ -46,3 +46,41 @@ def test_a_store_from_before_the_session_commit_column_gains_it(tmp_path):
         _new_run(store, "r", "aaaa")
         store.start_session("r", 1, git_commit="cccc")
         assert store.sessions("r")[0]["git_commit"] == "cccc"
+
+
+class _FullDisk:
+    """A connection whose COMMIT fails as SQLite's does on a full disk."""
+
+    def __init__(self, conn: sqlite3.Connection) -> None:
+        self._conn = conn
+
+    def execute(self, sql, *args):
+        if sql == "COMMIT":
+            raise sqlite3.OperationalError("database or disk is full")
+        return self._conn.execute(sql, *args)
+
+    def __getattr__(self, name):
+        return getattr(self._conn, name)
+
+
+def test_a_full_disk_stops_with_the_resume_command_and_stores_nothing_of_the_trial(tmp_path):
+    import pytest
+
+    from photohoi_bench.core.types import TrialResult
+    from photohoi_bench.protocol.spec import get_protocol
+    from photohoi_bench.protocol.store import StoreWriteError
+
+    proto = get_protocol("real-photo-v1")
+    spec0, spec1 = (proto.trial_spec("mug", i, "m-v1") for i in (0, 1))
+    with ResultsStore(tmp_path / "r.sqlite") as store:
+        _new_run(store, "r", "aaaa")
+        assert store.put_result("r", spec0, TrialResult(spec0.trial_id, "m-v1", True, True))
+        real = store._conn
+        store._conn = _FullDisk(real)
+        with pytest.raises(StoreWriteError, match=r"run --resume r"):
+            store.put_result("r", spec1, TrialResult(spec1.trial_id, "m-v1", False, False, failure_category="dropped"))
+        store._conn = real
+        assert not real.in_transaction  # rolled back: the store takes the next write
+        assert store.count("r") == 1
+        assert store.put_result("r", spec1, TrialResult(spec1.trial_id, "m-v1", False, False, failure_category="dropped"))
+        assert store.count("r") == 2

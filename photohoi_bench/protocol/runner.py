@@ -22,6 +22,7 @@ import logging
 import os
 import platform
 import secrets
+import sqlite3
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -176,7 +177,10 @@ def run(
                      max_trials_per_worker=max_trials_per_worker)
             complete = store.count(rid) >= total
         finally:
-            store.finish_session(rid, session, complete=complete)
+            try:
+                store.finish_session(rid, session, complete=complete)
+            except sqlite3.OperationalError as exc:  # a full disk must not hide the error that stopped the run
+                logger.warning("run %s: the end of session %s could not be recorded (%s)", rid, session, exc)
     return rid
 
 

@@ -73,7 +73,7 @@ from photohoi_bench.core.errors import PhotoHOIError
 from photohoi_bench.core.provenance import utc_now
 from photohoi_bench.core.types import TrialResult, TrialSpec
 
-__all__ = ["DEFAULT_DB_PATH", "RESULT_COLUMNS", "ResultsStore", "RunNotFoundError", "SCHEMA_VERSION"]
+__all__ = ["DEFAULT_DB_PATH", "RESULT_COLUMNS", "ResultsStore", "RunNotFoundError", "SCHEMA_VERSION", "StoreWriteError"]
 
 SCHEMA_VERSION = 1
 DEFAULT_DB_PATH = "runs/results.sqlite"
@@ -149,6 +149,10 @@ class RunNotFoundError(PhotoHOIError, KeyError):
         return str(self.args[0]) if self.args else ""
 
 
+class StoreWriteError(PhotoHOIError, OSError):
+    """The store could not commit a result (typically a full disk); nothing of it was written."""
+
+
 def _finite_or_none(v) -> float | None:
     try:
         f = float(v)
@@ -189,10 +193,11 @@ class ResultsStore:
         self._conn.execute("BEGIN IMMEDIATE")
         try:
             yield self._conn
+            self._conn.execute("COMMIT")
         except BaseException:
-            self._conn.execute("ROLLBACK")
+            if self._conn.in_transaction:  # a failed COMMIT (a full disk) leaves it open
+                self._conn.execute("ROLLBACK")
             raise
-        self._conn.execute("COMMIT")
 
     def close(self) -> None:
         self._conn.close()
@@ -282,9 +287,15 @@ class ResultsStore:
             utc_now(),
         )
         cols = RESULT_COLUMNS + ("result_json", "spec_json", "stored_at")
-        with self.transaction() as c:
-            cur = c.execute(f"INSERT OR IGNORE INTO results ({', '.join(cols)}) VALUES ({', '.join('?' * len(cols))})", row)
-            return cur.rowcount == 1
+        try:
+            with self.transaction() as c:
+                cur = c.execute(f"INSERT OR IGNORE INTO results ({', '.join(cols)}) VALUES ({', '.join('?' * len(cols))})", row)
+                return cur.rowcount == 1
+        except sqlite3.OperationalError as exc:
+            raise StoreWriteError(
+                f"{self.path}: could not store trial {result.trial_id} of {result.method} in run {run_id} ({exc}); "
+                f"the trials stored before it are kept: free space (a run's recordings are under its folder) and "
+                f"continue with `photohoi-bench run --resume {run_id}`") from exc
 
     def count(self, run_id: str) -> int:
         return int(self._conn.execute("SELECT COUNT(*) FROM results WHERE run_id = ?", (run_id,)).fetchone()[0])
