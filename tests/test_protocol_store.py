@@ -19,11 +19,12 @@ def test_a_resume_on_a_later_commit_is_named_in_the_report(tmp_path):
         _new_run(store, "r", "aaaa")
         store.finish_session("r", store.start_session("r", 1, git_commit="aaaa"), complete=False)
         store.finish_session("r", store.start_session("r", 1, git_commit="bbbb"), complete=False)
-        assert [s["git_commit"] for s in store.sessions("r")] == ["aaaa", "bbbb"]
+        store.finish_session("r", store.start_session("r", 1, git_commit="cccc"), complete=False)
+        assert [s["git_commit"] for s in store.sessions("r")] == ["aaaa", "bbbb", "cccc"]
     df, meta = load_run("r", db)
-    assert meta["git_commit"] == "aaaa" and meta["resumed_at_commits"] == ["bbbb"]
+    assert meta["git_commit"] == "aaaa" and meta["resumed_at_commits"] == ["bbbb", "cccc"]
     rows = dict(_meta_rows(df, meta))
-    assert rows["git commit"] == "aaaa (resumed at bbbb)"
+    assert rows["git commit"] == "aaaa (resumed at bbbb, cccc)"
 
 
 def test_a_run_on_one_commit_names_only_that_commit(tmp_path):
