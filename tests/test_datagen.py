@@ -177,3 +177,54 @@ def test_kept_grasps_pass_the_hold_test_when_rechecked(tmp_path):
     templates = {str(t) for s in man.shards for t in load_shard(tmp_path / "d" / s["file"])["template"]}
     assert templates & {"wrap_side", "wrap_top"}, f"no scripted wrap kept ({templates})"
     assert templates - {"wrap_side", "wrap_top"}, f"no optimised grasp kept ({templates})"
+
+
+def test_prefilter_failures_name_exactly_the_candidates_the_prefilter_rejects():
+    from photohoi_bench.datagen.synthesis import passes_prefilter, prefilter_failures
+
+    rng = np.random.default_rng(0)
+    n = 400
+    fig = {"max_penetration_m": rng.uniform(0, 0.008, n), "self_penetration_m": rng.uniform(0, 0.004, n),
+           "capsule_penetration_m": rng.uniform(0, 0.006, n), "min_height_m": rng.uniform(-0.004, 0.01, n),
+           "hull_penetration_m": rng.uniform(0, 0.004, n), "capsule_contacts": rng.integers(0, 5, n),
+           "opposition": rng.uniform(0, 1, n)}
+    fig["opposition"][:3] = np.nan  # an undefined figure fails, as in the plain comparison
+    fails = prefilter_failures(fig)
+    ok = passes_prefilter(fig)
+    assert np.array_equal(ok, ~np.logical_or.reduce(list(fails.values())))
+    assert 0 < ok.sum() < n and not ok[:3].any() and fails["opposition"][:3].all()
+    o = OptConfig()
+    plain = ((fig["max_penetration_m"] <= o.max_penetration) & (fig["self_penetration_m"] <= o.max_self_penetration)
+             & (fig["capsule_penetration_m"] <= o.max_capsule_penetration) & (fig["min_height_m"] >= o.min_height)
+             & (fig["hull_penetration_m"] <= o.max_hull_penetration) & (fig["capsule_contacts"] >= o.min_capsule_contacts)
+             & (fig["opposition"] <= o.max_opposition))
+    assert np.array_equal(ok, plain)
+
+
+def test_rejections_account_for_every_candidate_that_reached_physics(tmp_path):
+    from photohoi_bench.datagen.dataset import process_shape
+
+    cfg = replace(_config(tmp_path), wraps_per_shape=8, grasps_per_shape=8)
+    index, spec = shape_order(cfg)[0]
+
+    def every_other(calls):
+        def validate(rig, params, geom):  # fails the hold test of every other candidate, the shake of none
+            calls.append(1)
+            hold = types.SimpleNamespace(passed=len(calls) % 2 == 0, per_direction_displacement_m=np.zeros(6),
+                                         squeeze_displacement_m=0.0, squeeze_contacts=1)
+            return hold, types.SimpleNamespace(passed=True, max_displacement_m=0.0, final_displacement_m=0.0)
+        return validate
+
+    rejections: dict = {}
+    calls: list = []
+    out = process_shape(spec, index, cfg, validator=every_other(calls), rejections=rejections)
+    assert set(rejections) <= {"optimised", "wrap"} and "optimised" in rejections
+    hold_failed = sum(r.get("hold_test", 0) for r in rejections.values())
+    assert out["prefiltered"].sum() == len(calls) > 0
+    assert out["kept"].sum() + hold_failed == out["prefiltered"].sum() and hold_failed == len(calls) // 2 + len(calls) % 2
+    # the shard does not depend on whether the reasons were collected
+    again = process_shape(spec, index, cfg, validator=every_other([]))
+    assert out.keys() == again.keys()
+    for k in out:
+        nan_ok = out[k].dtype.kind == "f"  # the wraps' energy terms are NaN (not optimised)
+        assert np.array_equal(out[k], again[k], equal_nan=nan_ok), k

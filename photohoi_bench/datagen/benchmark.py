@@ -1,5 +1,7 @@
 """Benchmark of the grasp data engine (not a test): valid grasps per minute on one core, where the
-time goes, and what each candidate source yields, on a fixed slice of the generation order.
+time goes, what each candidate source yields and why the others were rejected (pre-filter
+criterion, hold or shake test, wrap draws dropped before closing), on a fixed slice of the
+generation order.
 
     python -m photohoi_bench.datagen.benchmark [--start 216] [--count 24] [--grasps-per-shape 16]
         [--wraps-per-shape 32] [--cache-dir DIR]
@@ -33,11 +35,12 @@ def run_slice(config: GeneratorConfig, start: int, count: int) -> dict:
     order = shape_order(config)[start:start + count]
     for index, spec in order:
         timings: dict = {}
+        rejections: dict = {}
         t0 = time.perf_counter()
-        out = process_shape(spec, index, config, timings=timings)
+        out = process_shape(spec, index, config, timings=timings, rejections=rejections)
         wall = time.perf_counter() - t0
         templates = out["template"].tolist()
-        rows.append({"shape_id": spec.shape_id, "wall_s": wall, "timings": timings,
+        rows.append({"shape_id": spec.shape_id, "wall_s": wall, "timings": timings, "rejections": rejections,
                      "attempted": int(out["attempted"].sum()), "prefiltered": int(out["prefiltered"].sum()),
                      "held": int(out["held"].sum()), "kept": int(out["kept"].sum()),
                      "kept_wraps": sum(t.startswith("wrap_") for t in templates),  # wrap_side / wrap_top
@@ -49,7 +52,14 @@ def run_slice(config: GeneratorConfig, start: int, count: int) -> dict:
     wall = sum(r["wall_s"] for r in rows)
     kept = sum(r["kept"] for r in rows)
     stages = {s: sum(r["timings"].get(s, 0.0) for r in rows) for s in STAGES}
+    rejections: dict = {}
+    for r in rows:
+        for source, reasons in r["rejections"].items():
+            total = rejections.setdefault(source, {})
+            for reason, k in reasons.items():
+                total[reason] = total.get(reason, 0) + k
     return {"rows": rows, "wall_s": wall, "kept": kept, "kept_wraps": sum(r["kept_wraps"] for r in rows),
+            "rejections": rejections,
             "attempted": sum(r["attempted"] for r in rows), "prefiltered": sum(r["prefiltered"] for r in rows),
             "held": sum(r["held"] for r in rows), "kept_per_min": 60.0 * kept / wall if wall > 0 else float("nan"),
             "stages": stages}
@@ -75,6 +85,14 @@ def main() -> None:
                 res["kept_per_min"], 100.0 * res["kept"] / max(1, res["attempted"]))
     logger.info("stages: %s", ", ".join(f"{k} {v:.1f} s ({100.0 * v / busy:.0f} %)" for k, v in res["stages"].items()
                                          if busy > 0 and v > 0))
+    for source, reasons in sorted(res["rejections"].items()):
+        logger.info("why %s candidates were not kept: %s", source,
+                    ", ".join(f"{k} {v}" for k, v in sorted(reasons.items(), key=lambda kv: -kv[1]) if v))
+    for r in res["rows"]:
+        if r["kept"] == 0:
+            logger.info("  %-24s kept none: %s", r["shape_id"], "; ".join(
+                f"{src}: " + ", ".join(f"{k} {v}" for k, v in sorted(why.items(), key=lambda kv: -kv[1])[:3] if v)
+                for src, why in sorted(r["rejections"].items())))
     per_shape = np.array([r["kept"] for r in res["rows"]])
     logger.info("kept per shape: median %.1f, shapes with none %d of %d", float(np.median(per_shape)) if len(per_shape) else 0.0,
                 int((per_shape == 0).sum()), len(per_shape))

@@ -52,7 +52,7 @@ from photohoi_bench.hand.params import HandParams
 
 __all__ = [
     "ANCHOR_NAMES", "CONTACT_TEMPLATES", "GraspProblem", "OptConfig", "OptResult", "candidate_figures", "close_grasps", "grasp_figures",
-    "optimise_grasp_groups", "optimise_grasps", "passes_prefilter",
+    "optimise_grasp_groups", "optimise_grasps", "passes_prefilter", "prefilter_failures",
 ]
 
 ANCHOR_NAMES = (
@@ -473,6 +473,27 @@ def candidate_figures(rig, problem: GraspProblem, result: OptResult, hulls: Hull
     return fig
 
 
+def prefilter_failures(figures: dict[str, np.ndarray], config: OptConfig = OptConfig()) -> dict[str, np.ndarray]:
+    """criterion -> (B,) bool, the candidates that fail it (:func:`passes_prefilter`; one candidate
+    may fail several; a NaN figure fails). Criteria: ``penetration``, ``self_penetration``, ``capsule_penetration``,
+    ``below_table`` and, with the simulator-side figures, ``hull_penetration``,
+    ``capsule_contacts``, ``opposition``; without them ``anchor_contacts`` and ``no_opposing_contact``."""
+    fails = {
+        "penetration": ~(figures["max_penetration_m"] <= config.max_penetration),
+        "self_penetration": ~(figures["self_penetration_m"] <= config.max_self_penetration),
+        "capsule_penetration": ~(figures["capsule_penetration_m"] <= config.max_capsule_penetration),
+        "below_table": ~(figures["min_height_m"] >= config.min_height),
+    }
+    if "opposition" in figures:
+        fails["hull_penetration"] = ~(figures["hull_penetration_m"] <= config.max_hull_penetration)
+        fails["capsule_contacts"] = ~(figures["capsule_contacts"] >= config.min_capsule_contacts)
+        fails["opposition"] = ~(figures["opposition"] <= config.max_opposition)
+    else:
+        fails["anchor_contacts"] = ~(figures["anchors_in_contact"] >= config.min_contacts)
+        fails["no_opposing_contact"] = ~(figures["tips_in_contact"][:, 0] | figures["palm_in_contact"])
+    return fails
+
+
 def passes_prefilter(figures: dict[str, np.ndarray], config: OptConfig = OptConfig()) -> np.ndarray:
     """(B,) bool: the geometric pre-filter that decides which candidates are replayed in physics.
 
@@ -483,14 +504,5 @@ def passes_prefilter(figures: dict[str, np.ndarray], config: OptConfig = OptConf
     ``min_capsule_contacts`` capsules touching the hulls, and contact normals that can balance each other (``opposition`` <= ``max_opposition``; measured
     on a labelled batch, this predicts the hold test best, see the datagen report). Without them
     (figures of :func:`grasp_figures` only): ``min_contacts`` anchors on the surface including the
-    thumb tip or the palm."""
-    ok = ((figures["max_penetration_m"] <= config.max_penetration)
-          & (figures["self_penetration_m"] <= config.max_self_penetration)
-          & (figures["capsule_penetration_m"] <= config.max_capsule_penetration)
-          & (figures["min_height_m"] >= config.min_height))
-    if "opposition" in figures:
-        return (ok & (figures["hull_penetration_m"] <= config.max_hull_penetration)
-                & (figures["capsule_contacts"] >= config.min_capsule_contacts)
-                & (figures["opposition"] <= config.max_opposition))
-    opposing = figures["tips_in_contact"][:, 0] | figures["palm_in_contact"]
-    return ok & (figures["anchors_in_contact"] >= config.min_contacts) & opposing
+    thumb tip or the palm. The failing criteria of each candidate: :func:`prefilter_failures`."""
+    return ~np.logical_or.reduce(list(prefilter_failures(figures, config).values()))
