@@ -199,6 +199,20 @@ def test_prefilter_failures_name_exactly_the_candidates_the_prefilter_rejects():
              & (fig["hull_penetration_m"] <= o.max_hull_penetration) & (fig["capsule_contacts"] >= o.min_capsule_contacts)
              & (fig["opposition"] <= o.max_opposition))
     assert np.array_equal(ok, plain)
+    # the figures without the hulls' (grasp_figures only): anchors and an opposing contact instead
+    bare = {k: fig[k] for k in ("max_penetration_m", "self_penetration_m", "capsule_penetration_m", "min_height_m")}
+    bare["max_penetration_m"] = bare["max_penetration_m"].copy()
+    bare["max_penetration_m"][3] = np.nan
+    bare.update(anchors_in_contact=rng.integers(0, 4, n), tips_in_contact=rng.random((n, 5)) < 0.5,
+                palm_in_contact=rng.random(n) < 0.3)
+    fails = prefilter_failures(bare)
+    assert {"anchor_contacts", "no_opposing_contact"} <= set(fails) and "opposition" not in fails
+    ok = passes_prefilter(bare)
+    assert np.array_equal(ok, ~np.logical_or.reduce(list(fails.values()))) and not ok[3] and fails["penetration"][3]
+    plain = ((bare["max_penetration_m"] <= o.max_penetration) & (bare["self_penetration_m"] <= o.max_self_penetration)
+             & (bare["capsule_penetration_m"] <= o.max_capsule_penetration) & (bare["min_height_m"] >= o.min_height)
+             & (bare["anchors_in_contact"] >= o.min_contacts) & (bare["tips_in_contact"][:, 0] | bare["palm_in_contact"]))
+    assert np.array_equal(ok, plain) and 0 < ok.sum() < n
 
 
 def test_rejections_account_for_every_candidate_that_reached_physics(tmp_path):
@@ -207,23 +221,35 @@ def test_rejections_account_for_every_candidate_that_reached_physics(tmp_path):
     cfg = replace(_config(tmp_path), wraps_per_shape=8, grasps_per_shape=8)
     index, spec = shape_order(cfg)[0]
 
-    def every_other(calls):
-        def validate(rig, params, geom):  # fails the hold test of every other candidate, the shake of none
+    def validator(calls):
+        def validate(rig, params, geom):  # odd calls fail the hold test, calls 2, 6, 10, ... the shake test
             calls.append(1)
-            hold = types.SimpleNamespace(passed=len(calls) % 2 == 0, per_direction_displacement_m=np.zeros(6),
+            k = len(calls)
+            hold = types.SimpleNamespace(passed=k % 2 == 0, per_direction_displacement_m=np.zeros(6),
                                          squeeze_displacement_m=0.0, squeeze_contacts=1)
-            return hold, types.SimpleNamespace(passed=True, max_displacement_m=0.0, final_displacement_m=0.0)
+            shake = types.SimpleNamespace(passed=k % 4 != 2, max_displacement_m=0.0, final_displacement_m=0.0)
+            return hold, (shake if hold.passed else None)
         return validate
 
     rejections: dict = {}
     calls: list = []
-    out = process_shape(spec, index, cfg, validator=every_other(calls), rejections=rejections)
-    assert set(rejections) <= {"optimised", "wrap"} and "optimised" in rejections
-    hold_failed = sum(r.get("hold_test", 0) for r in rejections.values())
-    assert out["prefiltered"].sum() == len(calls) > 0
-    assert out["kept"].sum() + hold_failed == out["prefiltered"].sum() and hold_failed == len(calls) // 2 + len(calls) % 2
+    out = process_shape(spec, index, cfg, validator=validator(calls), rejections=rejections)
+    assert set(rejections) == {"optimised", "wrap"}
+    n = len(calls)
+    assert n == out["prefiltered"].sum() >= 2
+    total = {k: sum(r.get(k, 0) for r in rejections.values()) for k in ("hold_test", "shake_test", "prefilter_rejected")}
+    assert total["hold_test"] == (n + 1) // 2 and total["shake_test"] == (n + 2) // 4 > 0
+    assert out["kept"].sum() + total["hold_test"] + total["shake_test"] == n
+    # every attempted candidate is accounted for: dropped before physics, rejected by the pre-filter, or replayed
+    dropped = sum(v for k, v in rejections["wrap"].items() if k.startswith("dropped:"))
+    assert out["attempted"].sum() == dropped + total["prefilter_rejected"] + n
+    assert rejections["optimised"]["prefilter_rejected"] <= cfg.grasps_per_shape
+    for source in rejections.values():  # a rejected candidate fails at least one criterion
+        criteria = sum(v for k, v in source.items() if k not in ("prefilter_rejected", "hold_test", "shake_test")
+                       and not k.startswith("dropped:"))
+        assert criteria >= source["prefilter_rejected"]
     # the shard does not depend on whether the reasons were collected
-    again = process_shape(spec, index, cfg, validator=every_other([]))
+    again = process_shape(spec, index, cfg, validator=validator([]))
     assert out.keys() == again.keys()
     for k in out:
         nan_ok = out[k].dtype.kind == "f"  # the wraps' energy terms are NaN (not optimised)

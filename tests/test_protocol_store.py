@@ -3,6 +3,8 @@ older stores gain that column in place, and a report names the commits a resumed
 
 import sqlite3
 
+import pytest
+
 from photohoi_bench.protocol.commands import load_run
 from photohoi_bench.protocol.store import SCHEMA_VERSION, ResultsStore
 from photohoi_bench.report.build import _meta_rows
@@ -49,39 +51,53 @@ def test_a_store_from_before_the_session_commit_column_gains_it(tmp_path):
         assert store.sessions("r")[0]["git_commit"] == "cccc"
 
 
-class _FullDisk:
-    """A connection whose COMMIT fails as SQLite's does on a full disk."""
+def _sqlite_error(message: str, code: int) -> sqlite3.OperationalError:
+    exc = sqlite3.OperationalError(message)
+    exc.sqlite_errorcode = code
+    return exc
 
-    def __init__(self, conn: sqlite3.Connection) -> None:
-        self._conn = conn
+
+class _FailingCommit:
+    """A connection whose COMMIT fails with ``error``, after rolling back itself when
+    ``rolls_back`` (SQLite may do either on a full disk)."""
+
+    def __init__(self, conn: sqlite3.Connection, error: sqlite3.OperationalError, rolls_back: bool) -> None:
+        self._conn, self._error, self._rolls_back = conn, error, rolls_back
 
     def execute(self, sql, *args):
         if sql == "COMMIT":
-            raise sqlite3.OperationalError("database or disk is full")
+            if self._rolls_back:
+                self._conn.execute("ROLLBACK")
+            raise self._error
         return self._conn.execute(sql, *args)
 
     def __getattr__(self, name):
         return getattr(self._conn, name)
 
 
-def test_a_full_disk_stops_with_the_resume_command_and_stores_nothing_of_the_trial(tmp_path):
-    import pytest
-
+@pytest.mark.parametrize("rolls_back", [False, True])
+def test_a_full_disk_stops_with_the_resume_command_and_stores_nothing_of_the_trial(tmp_path, rolls_back):
     from photohoi_bench.core.types import TrialResult
     from photohoi_bench.protocol.spec import get_protocol
     from photohoi_bench.protocol.store import StoreWriteError
 
     proto = get_protocol("real-photo-v1")
-    spec0, spec1 = (proto.trial_spec("mug", i, "m-v1") for i in (0, 1))
+    spec0, spec1, spec2 = (proto.trial_spec("mug", i, "m-v1") for i in (0, 1, 2))
+    failed = TrialResult(spec1.trial_id, "m-v1", False, False, failure_category="dropped")
     with ResultsStore(tmp_path / "r.sqlite") as store:
         _new_run(store, "r", "aaaa")
         assert store.put_result("r", spec0, TrialResult(spec0.trial_id, "m-v1", True, True))
         real = store._conn
-        store._conn = _FullDisk(real)
+        store._conn = _FailingCommit(real, _sqlite_error("database or disk is full", sqlite3.SQLITE_FULL), rolls_back)
         with pytest.raises(StoreWriteError, match=r"run --resume r"):
-            store.put_result("r", spec1, TrialResult(spec1.trial_id, "m-v1", False, False, failure_category="dropped"))
+            store.put_result("r", spec1, failed)
+        # a lock is not a full disk: it is not dressed up as one
+        store._conn = _FailingCommit(real, _sqlite_error("database is locked", sqlite3.SQLITE_BUSY), rolls_back)
+        with pytest.raises(sqlite3.OperationalError) as info:
+            store.put_result("r", spec2, failed)
+        assert not isinstance(info.value, StoreWriteError)
         store._conn = real
         assert not real.in_transaction  # rolled back: the store takes the next write
         assert store.count("r") == 1
-        assert store.put_result("r", spec1, TrialResult(spec1.trial_id, "m-v1", False, False, failure_category="dropped"))
+        assert store.put_result("r", spec1, failed)
         assert store.count("r") == 2

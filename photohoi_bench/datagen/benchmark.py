@@ -1,6 +1,6 @@
 """Benchmark of the grasp data engine (not a test): valid grasps per minute on one core, where the
 time goes, what each candidate source yields and why the others were rejected (pre-filter
-criterion, hold or shake test, wrap draws dropped before closing), on a fixed slice of the
+criterion, hold or shake test, wrap draws dropped before physics), on a fixed slice of the
 generation order.
 
     python -m photohoi_bench.datagen.benchmark [--start 216] [--count 24] [--grasps-per-shape 16]
@@ -18,6 +18,7 @@ import argparse
 import logging
 import tempfile
 import time
+from collections import Counter
 from dataclasses import replace
 
 import numpy as np
@@ -52,12 +53,10 @@ def run_slice(config: GeneratorConfig, start: int, count: int) -> dict:
     wall = sum(r["wall_s"] for r in rows)
     kept = sum(r["kept"] for r in rows)
     stages = {s: sum(r["timings"].get(s, 0.0) for r in rows) for s in STAGES}
-    rejections: dict = {}
+    rejections: dict[str, Counter] = {}
     for r in rows:
         for source, reasons in r["rejections"].items():
-            total = rejections.setdefault(source, {})
-            for reason, k in reasons.items():
-                total[reason] = total.get(reason, 0) + k
+            rejections.setdefault(source, Counter()).update(reasons)
     return {"rows": rows, "wall_s": wall, "kept": kept, "kept_wraps": sum(r["kept_wraps"] for r in rows),
             "rejections": rejections,
             "attempted": sum(r["attempted"] for r in rows), "prefiltered": sum(r["prefiltered"] for r in rows),
@@ -86,12 +85,12 @@ def main() -> None:
     logger.info("stages: %s", ", ".join(f"{k} {v:.1f} s ({100.0 * v / busy:.0f} %)" for k, v in res["stages"].items()
                                          if busy > 0 and v > 0))
     for source, reasons in sorted(res["rejections"].items()):
-        logger.info("why %s candidates were not kept: %s", source,
-                    ", ".join(f"{k} {v}" for k, v in sorted(reasons.items(), key=lambda kv: -kv[1]) if v))
+        logger.info("why %s candidates were not kept (a candidate may fail several criteria): %s", source,
+                    ", ".join(f"{k} {v}" for k, v in reasons.most_common() if v))
     for r in res["rows"]:
         if r["kept"] == 0:
             logger.info("  %-24s kept none: %s", r["shape_id"], "; ".join(
-                f"{src}: " + ", ".join(f"{k} {v}" for k, v in sorted(why.items(), key=lambda kv: -kv[1])[:3] if v)
+                f"{src}: " + ", ".join(f"{k} {v}" for k, v in why.most_common(4) if v)
                 for src, why in sorted(r["rejections"].items())))
     per_shape = np.array([r["kept"] for r in res["rows"]])
     logger.info("kept per shape: median %.1f, shapes with none %d of %d", float(np.median(per_shape)) if len(per_shape) else 0.0,

@@ -53,6 +53,7 @@ import math
 import os
 import time
 import zipfile
+from collections import Counter
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
@@ -66,7 +67,8 @@ from photohoi_bench.datagen.labels import contact_map, sample_surface
 from photohoi_bench.datagen.closing import _resolve_self, hull_set
 from photohoi_bench.geometry import rotations as rot
 from photohoi_bench.datagen.synthesis import (
-    GraspProblem, OptConfig, OptResult, candidate_figures, close_grasps, optimise_grasp_groups, prefilter_failures,
+    GraspProblem, OptConfig, OptResult, candidate_figures, close_grasps, optimise_grasp_groups, passes_prefilter,
+    prefilter_failures,
 )
 from photohoi_bench.objects.affordance import AFFORDANCE_AVOID, AFFORDANCE_TARGET, affordance_classes, applicable_actions
 from photohoi_bench.datagen.wraps import WrapConfig, support_plane, wrap_candidates
@@ -214,10 +216,11 @@ def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, valid
     (hold_result, shake_result or None)`` replaces the MuJoCo tests (for tests of this module).
     ``timings``, when given, gains the seconds spent in each of :data:`STAGES` (never in the shard:
     the shard is byte-identical for a seed, the clock is not). ``rejections``, when given, gains
-    why candidates were not kept, per source (``"optimised"``, ``"wrap"``): reason -> count, the
-    reasons being the pre-filter's criteria (``synthesis.prefilter_failures``; a candidate may
-    fail several), ``"hold_test"``, ``"shake_test"`` and, for wraps, the draws dropped before
-    closing (``wraps.WrapCandidates.dropped``)."""
+    why candidates were not kept, per source (``"optimised"``, ``"wrap"``): a Counter of reason ->
+    candidates, the reasons being ``"prefilter_rejected"`` (distinct candidates the pre-filter
+    rejected), each of its criteria (``synthesis.prefilter_failures``; one candidate may fail
+    several), ``"hold_test"``, ``"shake_test"`` and, for wraps, ``"dropped:<reason>"`` for the
+    draws dropped before physics (``wraps.WrapCandidates.dropped``)."""
     import torch
 
     from photohoi_bench.hand import default_rig, forward, make_params
@@ -259,7 +262,7 @@ def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, valid
                         "optimised"))
     if config.wraps_per_shape > 0 and actions:
         res = _wrap_batch(rig, spec, geom, problem, classes, actions, config, rng, counts, hulls,
-                          None if rejections is None else rejections.setdefault("wrap", {}))
+                          None if rejections is None else rejections.setdefault("wrap", Counter()))
         if res is not None:
             # the opposition test predicts the hold test of optimised candidates, not of wraps
             # (6 of 7 cup wraps held with opposition up to 0.75): physics decides for them
@@ -267,12 +270,11 @@ def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, valid
         clock.mark("wraps")
     for res, cand_action, prefilter, source in batches:
         fig = candidate_figures(rig, problem, res, hulls, config.opt)
-        fails = prefilter_failures(fig, prefilter)
-        ok = ~np.logical_or.reduce(list(fails.values()))
-        why = None if rejections is None else rejections.setdefault(source, {})
+        ok = passes_prefilter(fig, prefilter)
+        why = None if rejections is None else rejections.setdefault(source, Counter())
         if why is not None:
-            for reason, failed in fails.items():
-                why[reason] = why.get(reason, 0) + int(failed.sum())
+            why["prefilter_rejected"] += int((~ok).sum())
+            why.update({reason: int(failed.sum()) for reason, failed in prefilter_failures(fig, prefilter).items()})
         clock.mark("figures")
         np.add.at(counts["attempted"], cand_action, 1)
         np.add.at(counts["prefiltered"], cand_action[ok], 1)
@@ -283,8 +285,7 @@ def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, valid
             counts["held"][a] += int(hold.passed)
             if not (hold.passed and shake is not None and shake.passed):
                 if why is not None:
-                    reason = "shake_test" if hold.passed else "hold_test"
-                    why[reason] = why.get(reason, 0) + 1
+                    why["shake_test" if hold.passed else "hold_test"] += 1
                 continue
             counts["kept"][a] += 1
             kept["params"].append(p)
@@ -353,10 +354,10 @@ def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, valid
 
 
 def _wrap_batch(rig, spec: ShapeSpec, geom, problem: GraspProblem, classes: dict, actions, config: GeneratorConfig,
-                rng: np.random.Generator, counts: dict, hulls, dropped: dict | None = None):
+                rng: np.random.Generator, counts: dict, hulls, dropped: Counter | None = None):
     """The scripted wrap candidates of every applicable action as one OptResult (energy terms
     are not optimised: history/terms hold NaN) and their action indices; draws dropped before
-    physics count as attempted (and, by reason, in ``dropped``)."""
+    physics count as attempted (and, by reason, in ``dropped`` as ``"dropped:<reason>"``)."""
     from photohoi_bench.hand import euler_to_hand_pose, make_params
     from photohoi_bench.hand.grasping import hull_planes
     from photohoi_bench.sim.scene_model import geometry_body_spec
@@ -373,8 +374,7 @@ def _wrap_batch(rig, spec: ShapeSpec, geom, problem: GraspProblem, classes: dict
         a = ACTIONS.index(action)
         counts["attempted"][a] += sum(c.dropped.values())
         if dropped is not None:
-            for reason, k in c.dropped.items():
-                dropped[reason] = dropped.get(reason, 0) + k
+            dropped.update({f"dropped:{reason}": k for reason, k in c.dropped.items()})
         parts.append((c, a))
     parts = [(c, a) for c, a in parts if len(c.templates)]
     if not parts:

@@ -171,16 +171,16 @@ def run(
                            rid, meta.get("git_commit"), commit)
         session = store.start_session(rid, len(jobs), git_commit=commit)
         logger.info("run %s: %d of %d trials to do (%s, %d workers)", rid, len(jobs), total, executor, workers)
-        complete = False
         try:
             _execute(store, rid, jobs, executor, workers, address, progress, already=total - len(jobs), total=total,
                      max_trials_per_worker=max_trials_per_worker)
-            complete = store.count(rid) >= total
-        finally:
+        except BaseException:
             try:
-                store.finish_session(rid, session, complete=complete)
+                store.finish_session(rid, session, complete=False)
             except sqlite3.OperationalError as exc:  # a full disk must not hide the error that stopped the run
                 logger.warning("run %s: the end of session %s could not be recorded (%s)", rid, session, exc)
+            raise
+        store.finish_session(rid, session, complete=store.count(rid) >= total)
     return rid
 
 

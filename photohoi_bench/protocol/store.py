@@ -153,6 +153,13 @@ class StoreWriteError(PhotoHOIError, OSError):
     """The store could not commit a result (typically a full disk); nothing of it was written."""
 
 
+def _out_of_space(exc: sqlite3.Error) -> bool:
+    """A full disk or a failed write (SQLITE_FULL, SQLITE_IOERR and its extended codes), not a
+    lock or a schema error."""
+    code = getattr(exc, "sqlite_errorcode", None)
+    return code is not None and (code & 0xFF) in (sqlite3.SQLITE_FULL, sqlite3.SQLITE_IOERR)
+
+
 def _finite_or_none(v) -> float | None:
     try:
         f = float(v)
@@ -195,7 +202,7 @@ class ResultsStore:
             yield self._conn
             self._conn.execute("COMMIT")
         except BaseException:
-            if self._conn.in_transaction:  # a failed COMMIT (a full disk) leaves it open
+            if self._conn.in_transaction:  # a failed COMMIT may leave it open (or SQLite rolled it back itself)
                 self._conn.execute("ROLLBACK")
             raise
 
@@ -292,6 +299,8 @@ class ResultsStore:
                 cur = c.execute(f"INSERT OR IGNORE INTO results ({', '.join(cols)}) VALUES ({', '.join('?' * len(cols))})", row)
                 return cur.rowcount == 1
         except sqlite3.OperationalError as exc:
+            if not _out_of_space(exc):
+                raise
             raise StoreWriteError(
                 f"{self.path}: could not store trial {result.trial_id} of {result.method} in run {run_id} ({exc}); "
                 f"the trials stored before it are kept: free space (a run's recordings are under its folder) and "

@@ -235,7 +235,7 @@ def _method_text(resamples: int, seed: int) -> str:
 
 
 def _commit_text(commit: Any, resumed_at: Sequence[str] | None) -> str:
-    return str(commit) + (f" (resumed at {', '.join(resumed_at)})" if resumed_at else "")
+    return str(commit) + (f" (resumed at {', '.join(map(str, resumed_at))})" if resumed_at else "")
 
 
 def _meta_rows(df: pd.DataFrame, meta: dict) -> list[tuple[str, str]]:
