@@ -200,3 +200,25 @@ def test_trials_run_index_major_so_any_prefix_is_balanced(tmp_path):
     with sqlite3.connect(db) as conn:
         order = [r[0] for r in conn.execute("SELECT trial_id FROM results WHERE run_id = ? ORDER BY rowid", (rid,))]
     assert order == [f"real-photo-v1/{o}/{i:03d}" for i in range(2) for o in ("can", "plate", "mug")]
+
+
+def test_a_store_that_cannot_write_stops_the_run_with_its_own_error(tmp_path, monkeypatch, caplog):
+    """A full disk fails the trial's write and then the session's end: the run stops with the
+    first error (naming the resume command), the second is only logged."""
+    import sqlite3
+
+    from photohoi_bench.protocol.store import StoreWriteError
+
+    def full_disk(self, run_id, *args, **kwargs):
+        raise StoreWriteError(f"disk full; continue with `photohoi-bench run --resume {run_id}`")
+
+    def no_end(self, *args, **kwargs):
+        raise sqlite3.OperationalError("database or disk is full")
+
+    monkeypatch.setattr(ResultsStore, "put_result", full_disk)
+    monkeypatch.setattr(ResultsStore, "finish_session", no_end)
+    with caplog.at_level("WARNING", logger="photohoi_bench.protocol.runner"):
+        with pytest.raises(StoreWriteError, match="run --resume full"):
+            run("real-photo-v1", [RAISES], trials_per_object=1, objects=("can",), db=tmp_path / "f.sqlite",
+                out_dir=tmp_path, workers=0, progress=False, record="none", run_id="full")
+    assert "could not be recorded" in caplog.text
