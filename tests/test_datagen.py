@@ -90,7 +90,8 @@ def _fake_validator(calls):
 
 
 def _config(tmp_path):
-    return GeneratorConfig(opt=FAST, n_points=512, object_filter=PRIMS, cache_dir=str(tmp_path / "cache"), wraps_per_shape=0)
+    return GeneratorConfig(opt=FAST, n_points=512, object_filter=PRIMS, cache_dir=str(tmp_path / "cache"), wraps_per_shape=0,
+                           pairs_per_shape=4)
 
 
 def test_generation_is_deterministic_valid_and_resumable(tmp_path):
@@ -108,7 +109,7 @@ def test_generation_is_deterministic_valid_and_resumable(tmp_path):
     man = json.loads((tmp_path / "a" / "manifest.json").read_text())
     assert man["format"] == DATASET_FORMAT and man["version"] == DATASET_VERSION
     assert man["config"]["seed"] == 3 and man["config"]["grasps_per_shape"] == 6
-    assert man["counts"]["shapes"] == 3 and man["counts"]["attempted"] == 18
+    assert man["counts"]["shapes"] == 3 and man["counts"]["attempted"] == 3 * (6 + 4)  # pairs not found count too
     kept = 0
     for s in man["shards"]:
         z = load_shard(tmp_path / "a" / s["file"])
@@ -141,7 +142,7 @@ def test_generation_is_deterministic_valid_and_resumable(tmp_path):
     # the generation log: one line per session that made shards (the refused call made none)
     gen = stats["generation"]
     assert [r["shapes"] for r in gen["sessions"]] == [3, 1, 1] and all(r["complete"] for r in gen["sessions"])
-    assert gen["sessions"][0]["kept"] == a.counts["kept"] and gen["sessions"][0]["attempted"] == 18
+    assert gen["sessions"][0]["kept"] == a.counts["kept"] and gen["sessions"][0]["attempted"] == 3 * (6 + 4)
     assert gen["wall_s"] > 0 and gen["kept_per_min"] == pytest.approx(60.0 * gen["kept"] / gen["wall_s"])
     assert {"shape", "hulls", "optimise", "close", "figures", "physics", "labels"} <= set(gen["stage_seconds"]) <= set(STAGES)
     assert sum(gen["stage_share"].values()) == pytest.approx(1.0)
@@ -154,7 +155,7 @@ def test_kept_grasps_pass_the_hold_test_when_rechecked(tmp_path):
     cfg = replace(_config(tmp_path), opt=OptConfig(steps=60), object_filter=("primitive:box", "primitive:cylinder"),
                   wraps_per_shape=12)
     man = generate_dataset(tmp_path / "d", shapes=2, grasps_per_shape=12, seed=1, progress=False, config=cfg)
-    assert man.counts["attempted"] == 48  # 12 optimised + 12 scripted wraps per shape
+    assert man.counts["attempted"] == 2 * (12 + 12 + 4)  # optimised, scripted wraps and antipodal pairs per shape
     rig = default_rig()
     n = 0
     for s in man.shards:
@@ -234,18 +235,18 @@ def test_rejections_account_for_every_candidate_that_reached_physics(tmp_path):
     rejections: dict = {}
     calls: list = []
     out = process_shape(spec, index, cfg, validator=validator(calls), rejections=rejections)
-    assert set(rejections) == {"optimised", "wrap"}
+    assert set(rejections) == {"optimised", "wrap", "pair"}
     n = len(calls)
     assert n == out["prefiltered"].sum() >= 2
     total = {k: sum(r.get(k, 0) for r in rejections.values()) for k in ("hold_test", "shake_test", "prefilter_rejected")}
     assert total["hold_test"] == (n + 1) // 2 and total["shake_test"] == (n + 2) // 4 > 0
     assert out["kept"].sum() + total["hold_test"] + total["shake_test"] == n
     # every attempted candidate is accounted for: dropped before physics, rejected by the pre-filter, or replayed
-    dropped = sum(v for k, v in rejections["wrap"].items() if k.startswith("dropped:"))
+    dropped = sum(v for r in rejections.values() for k, v in r.items() if k.startswith("dropped:"))
     assert out["attempted"].sum() == dropped + total["prefilter_rejected"] + n
     assert rejections["optimised"]["prefilter_rejected"] <= cfg.grasps_per_shape
     for source in rejections.values():  # a rejected candidate fails at least one criterion
-        criteria = sum(v for k, v in source.items() if k not in ("prefilter_rejected", "hold_test", "shake_test")
+        criteria = sum(v for k, v in source.items() if k not in ("prefilter_rejected", "hold_test", "shake_test", "unplaced")
                        and not k.startswith("dropped:"))
         assert criteria >= source["prefilter_rejected"]
     # the shard does not depend on whether the reasons were collected

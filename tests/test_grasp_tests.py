@@ -96,3 +96,19 @@ def test_bad_inputs(can_grasp):
         hold_test(rig, make_params(np.repeat(p.hand_pose, 2, 0)), geom, pose)
     with pytest.raises(SchemaError, match="friction"):
         hold_test(rig, params, geom, pose, friction=0.0)
+
+
+def test_fail_fast_hold_test_keeps_the_verdict_and_a_passing_grasps_figures(can_grasp):
+    rig, params, geom, pose, approach = can_grasp
+    full, fast = hold_test(rig, params, geom, pose), hold_test(rig, params, geom, pose, fail_fast=True)
+    assert full.passed and fast.passed
+    np.testing.assert_array_equal(full.per_direction_displacement_m, fast.per_direction_displacement_m)
+    p = params.to_numpy()
+    open_hand = make_params(hand_pose=np.zeros((1, 45)), global_orient=p.global_orient,
+                            transl=p.transl - OPEN_HAND_OFFSET_M * approach[None])
+    full, fast = hold_test(rig, open_hand, geom, pose), hold_test(rig, open_hand, geom, pose, fail_fast=True)
+    assert not full.passed and not fast.passed
+    first = int(np.flatnonzero(~full.per_direction_passed)[0])
+    assert fast.per_direction_displacement_m[first] == full.per_direction_displacement_m[first]
+    assert np.isnan(fast.per_direction_displacement_m[first + 1:]).all()
+    assert fast.timing["steps"] < full.timing["steps"]

@@ -606,6 +606,8 @@ def cmd_data_generate(args) -> int:
     config = GeneratorConfig()
     if args.wraps_per_shape is not None:
         config = replace(config, wraps_per_shape=args.wraps_per_shape)
+    if args.pairs_per_shape is not None:
+        config = replace(config, pairs_per_shape=args.pairs_per_shape)
     manifest = generate_dataset(
         Path(args.out), shapes=args.shapes, grasps_per_shape=args.grasps_per_shape, seed=args.seed,
         resume=not args.no_resume, progress=not args.no_progress, workers=args.workers, config=config,
@@ -785,6 +787,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--grasps-per-shape", type=int, default=32, help="candidates optimised per shape")
     p.add_argument("--wraps-per-shape", type=int, default=None,
                    help="scripted wrap candidates per shape (default: the generator's, 32)")
+    p.add_argument("--pairs-per-shape", type=int, default=None,
+                   help="candidates placed across antipodal pairs per shape (default: the generator's, 64)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--no-resume", action="store_true", help="refuse to continue an existing dataset folder")

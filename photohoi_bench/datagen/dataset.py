@@ -10,7 +10,11 @@ shape:
    actions that apply to the shape;
 3. spreads ``grasps_per_shape`` candidates over those actions and optimises them all in one
    batch (``synthesis.optimise_grasp_groups``, E_cpen against the object's CoACD hulls), then
-   closes them onto the hulls (``synthesis.close_grasps``);
+   closes them onto the hulls (``synthesis.close_grasps``); ``pairs_per_shape`` more are
+   placed across antipodal thumb-index pairs of the action's target parts and optimised with the
+   thumb and index tips assigned to them (``synthesis.optimise_pair_groups``,
+   :mod:`~photohoi_bench.datagen.pairs`), and ``wraps_per_shape`` scripted wraps are closed onto
+   the hulls (:mod:`~photohoi_bench.datagen.wraps`);
 4. measures every candidate (``synthesis.candidate_figures``); those that pass the geometric
    pre-filter (penetration of the skin <= 4 mm, of the collision capsules into the SDF <= 3 mm
    and into the hulls <= 2 mm, self-penetration <= 2 mm, above the table, >= 2 capsules
@@ -67,10 +71,11 @@ from photohoi_bench.datagen.labels import contact_map, sample_surface
 from photohoi_bench.datagen.closing import _resolve_self, hull_set
 from photohoi_bench.geometry import rotations as rot
 from photohoi_bench.datagen.synthesis import (
-    GraspProblem, OptConfig, OptResult, candidate_figures, close_grasps, optimise_grasp_groups, passes_prefilter,
-    prefilter_failures,
+    GraspProblem, OptConfig, OptResult, candidate_figures, close_grasps, optimise_grasp_groups, optimise_pair_groups,
+    passes_prefilter, prefilter_failures,
 )
 from photohoi_bench.objects.affordance import AFFORDANCE_AVOID, AFFORDANCE_TARGET, affordance_classes, applicable_actions
+from photohoi_bench.datagen.pairs import PairConfig
 from photohoi_bench.datagen.wraps import WrapConfig, support_plane, wrap_candidates
 
 logger = logging.getLogger(__name__)
@@ -106,10 +111,12 @@ class GeneratorConfig:
     seed: int = 0
     grasps_per_shape: int = 32
     wraps_per_shape: int = 32
+    pairs_per_shape: int = 64
     n_points: int = 2048
     sdf_pitch: float = 0.003  # 3 mm: 3.4x fewer cells than the measures' 2 mm; its exact band still covers 9 mm
     opt: OptConfig = field(default_factory=OptConfig)
     wrap: WrapConfig = field(default_factory=WrapConfig)
+    pair: PairConfig = field(default_factory=PairConfig)
     corpus_variants_per_object: int = 40
     corpus_primitives_per_kind: int = 60
     object_filter: tuple[str, ...] = ()
@@ -120,6 +127,7 @@ class GeneratorConfig:
         d = asdict(self)
         d["opt"] = self.opt.to_dict()
         d["wrap"] = self.wrap.to_dict()
+        d["pair"] = self.pair.to_dict()
         d["object_filter"] = list(self.object_filter)
         d.pop("cache_dir")  # where the cache lives does not change the data
         return d
@@ -194,7 +202,7 @@ def _split(total: int, k: int) -> list[int]:
 
 
 #: the stages of :func:`process_shape` whose seconds ``timings`` collects
-STAGES = ("shape", "hulls", "optimise", "close", "wraps", "figures", "physics", "labels")
+STAGES = ("shape", "hulls", "optimise", "close", "pairs", "wraps", "figures", "physics", "labels")
 
 
 class _StageClock:
@@ -260,6 +268,26 @@ def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, valid
         clock.mark("close")
         batches.append((res, np.concatenate([np.full(g[2], a) for g, a in zip(groups, group_action)]), config.opt,
                         "optimised"))
+    grasp_actions = [a for a in actions if a != "push"]
+    if config.pairs_per_shape > 0 and grasp_actions:
+        pair_groups, pair_action = [], []
+        for action, n in zip(grasp_actions, _split(config.pairs_per_shape, len(grasp_actions))):
+            if n:
+                pair_groups.append((classes[action] == AFFORDANCE_TARGET, classes[action] == AFFORDANCE_AVOID, n, False))
+                pair_action.append(ACTIONS.index(action))
+        res, made, dropped = optimise_pair_groups(rig, problem, pair_groups, rng, config.opt, config.pair, hulls=hulls)
+        # requested pairs without a partner point count as attempted (their action's), like dropped wraps
+        for g, a in zip(pair_groups, pair_action):
+            counts["attempted"][a] += g[2] - next((m[2] for m in made if m[0] is g[0]), 0)
+        if rejections is not None:
+            # unplaced candidates are still optimised: they are counted, not dropped
+            rejections.setdefault("pair", Counter()).update({"dropped:no_pair": dropped["no_pair"],
+                                                             "unplaced": dropped["unplaced"]})
+        if res is not None:
+            made_action = [a for g, a in zip(pair_groups, pair_action) if any(m[0] is g[0] for m in made)]
+            res = close_grasps(rig, problem, res, made, hulls, config.opt)
+            batches.append((res, np.concatenate([np.full(m[2], a) for m, a in zip(made, made_action)]), config.opt, "pair"))
+        clock.mark("pairs")
     if config.wraps_per_shape > 0 and actions:
         res = _wrap_batch(rig, spec, geom, problem, classes, actions, config, rng, counts, hulls,
                           None if rejections is None else rejections.setdefault("wrap", Counter()))
@@ -410,7 +438,8 @@ def _physics_validator(friction: float, sim_config):
     def validate(rig, params, geom):
         from photohoi_bench.sim.grasp_tests import hold_test, lift_and_shake_test
 
-        hold = hold_test(rig, params, geom, np.eye(4), friction=friction, config=sim_config)
+        # a failing grasp's figures are not kept: stop at its first failing direction
+        hold = hold_test(rig, params, geom, np.eye(4), friction=friction, config=sim_config, fail_fast=True)
         if not hold.passed:
             return hold, None
         return hold, lift_and_shake_test(rig, params, geom, np.eye(4), friction=friction, config=sim_config)

@@ -17,7 +17,9 @@ tabletop and task-conditioning terms of this project. Lengths are metres.
   object's signed distance grid and ``d_part`` the distance to the nearest sample point of the
   target parts (``tol_part`` = their sample spacing, so a point on the part surface costs 0).
   Mean over the candidate's active anchors. Weight ``w_dis = 300`` (3x DexGraspNet's: ours is a
-  mean over anchors, theirs a sum over 4 contact points).
+  mean over anchors, theirs a sum over 4 contact points). Candidates placed across an antipodal
+  pair (:mod:`~photohoi_bench.datagen.pairs`) replace the term of their thumb and index tips by the
+  distance to the pair's points, which fixes where they touch instead of only that they touch.
 - ``E_pen`` (:func:`penetration_energy`): sum over hand vertices of the depth inside the object,
   ``relu(-sdf(v))``. Weight ``w_pen = 100`` (DexGraspNet; theirs sums object points inside
   the hand, ours hand vertices inside the object, which the SDF grid gives directly).
@@ -100,12 +102,18 @@ def nearest_distance(points: torch.Tensor, targets: torch.Tensor, chunk: int = 4
 
 
 def contact_distance_energy(sdf_at_anchors: torch.Tensor, part_distance: torch.Tensor, active: torch.Tensor,
-                            part_tolerance: float) -> torch.Tensor:
-    """E_dis: mean over active anchors of ``|sdf| + relu(d_part - tol)`` (m).
+                            part_tolerance: float, target_distance: torch.Tensor | None = None,
+                            assigned: torch.Tensor | None = None) -> torch.Tensor:
+    """E_dis: mean over active anchors of ``|sdf| + relu(d_part - tol)`` (m), or, for anchors with
+    an assigned target point (an antipodal pair's, :mod:`~photohoi_bench.datagen.pairs`), of the
+    distance to that point.
 
-    sdf_at_anchors (B, A), part_distance (B, A), active (B, A) bool/0-1 -> (B,).
+    sdf_at_anchors (B, A), part_distance (B, A), active (B, A) bool/0-1; target_distance (B, A)
+    and assigned (B, A) bool, both or neither -> (B,).
     """
     per = sdf_at_anchors.abs() + torch.relu(part_distance - part_tolerance)
+    if assigned is not None:
+        per = torch.where(assigned, target_distance, per)
     w = active.to(per.dtype)
     return (per * w).sum(-1) / w.sum(-1).clamp_min(1.0)
 

@@ -40,6 +40,7 @@ import numpy as np
 import torch
 
 from photohoi_bench.datagen.closing import CloseConfig, HullSet, close_onto_hulls, contact_figures
+from photohoi_bench.datagen.pairs import PAIR_ANCHORS, PairConfig, antipodal_pairs, pair_initial
 from photohoi_bench.datagen.energy import (
     EnergyWeights, avoid_energy, capsule_penetration_energy, contact_distance_energy, force_closure_energy, joint_limit_energy,
     nearest_distance, penetration_energy, self_penetration_energy, table_energy, total_energy,
@@ -51,8 +52,8 @@ from photohoi_bench.hand.collision import AXIS_SAMPLES, capsule_points_torch, se
 from photohoi_bench.hand.params import HandParams
 
 __all__ = [
-    "ANCHOR_NAMES", "CONTACT_TEMPLATES", "GraspProblem", "OptConfig", "OptResult", "candidate_figures", "close_grasps", "grasp_figures",
-    "optimise_grasp_groups", "optimise_grasps", "passes_prefilter", "prefilter_failures",
+    "ANCHOR_NAMES", "CONTACT_TEMPLATES", "GraspProblem", "OptConfig", "OptResult", "PAIR_TEMPLATES", "candidate_figures",
+    "close_grasps", "grasp_figures", "optimise_grasp_groups", "optimise_grasps", "optimise_pair_groups", "passes_prefilter", "prefilter_failures",
 ]
 
 ANCHOR_NAMES = (
@@ -70,9 +71,13 @@ CONTACT_TEMPLATES: dict[str, tuple[str, ...]] = {
               "ring3_pad", "palm_centre"),
     "palm": ("palm_centre", "index2_pad", "middle2_pad", "ring2_pad"),
     "palm_wrap": ("palm_centre", "thumb_tip", "index_tip", "middle_tip", "ring_tip", "pinky_tip"),
+    # across an antipodal pair (datagen.pairs): thumb and index tips assigned to the pair's points
+    "pinch_pair": ("thumb_tip", "index_tip"),
+    "tripod_pair": ("thumb_tip", "index_tip", "middle_tip"),
 }
 GRASP_TEMPLATES = ("pinch", "tripod", "quad", "five", "power")
 PUSH_TEMPLATES = ("palm", "palm_wrap")
+PAIR_TEMPLATES = ("pinch_pair", "tripod_pair")
 
 
 @dataclass(frozen=True)
@@ -152,6 +157,7 @@ class OptResult:
     templates: tuple[str, ...]
     history: np.ndarray
     terms: dict[str, np.ndarray]
+    targets: np.ndarray | None = None  # (B, A, 3) assigned anchor targets (NaN: none), pair candidates
 
 
 def _frame_from(approach: np.ndarray, tangent: np.ndarray) -> np.ndarray:
@@ -300,11 +306,13 @@ def _padded_planes(hulls: HullSet, dtype: torch.dtype) -> torch.Tensor:
 
 
 def _energy_model(rig, problem: GraspProblem, groups: list[tuple[np.ndarray, np.ndarray]], group_of: np.ndarray,
-                  active: np.ndarray, config: OptConfig, dtype: torch.dtype, hulls: HullSet | None = None):
+                  active: np.ndarray, config: OptConfig, dtype: torch.dtype, hulls: HullSet | None = None,
+                  targets: np.ndarray | None = None):
     """energy(euler, go, tr, fc_scale) -> (total (B,), terms) for candidates with contact sets
     ``active`` (B, A); candidate b belongs to ``groups[group_of[b]]`` = (target mask, avoid mask).
     With ``hulls``, E_cpen measures the capsules against the collision hulls (what the simulator
-    collides) instead of the mesh's SDF grid."""
+    collides) instead of the mesh's SDF grid. ``targets`` (B, A, 3), NaN where none, assigns
+    anchors their contact points (E_dis measures the distance to them)."""
     planes = _padded_planes(hulls, dtype) if hulls is not None else None
     conv = lambda a: torch.as_tensor(np.array(a), dtype=dtype)
     act = torch.as_tensor(active)
@@ -316,6 +324,8 @@ def _energy_model(rig, problem: GraspProblem, groups: list[tuple[np.ndarray, np.
     centre = conv(problem.centre)
     w = config.weights
     stride = max(1, int(config.vertex_stride_avoid))
+    assigned = None if targets is None else torch.as_tensor(~np.isnan(targets).any(-1))
+    tpoints = None if targets is None else conv(np.nan_to_num(targets))
 
     def energy(euler, go, tr, fc_scale: float = 1.0):
         n = euler.shape[0]
@@ -327,7 +337,8 @@ def _energy_model(rig, problem: GraspProblem, groups: list[tuple[np.ndarray, np.
         x = v[:, ids]
         cap_pts, cap_rad = capsule_points_torch(rig, out, params.scale)
         terms = {
-            "dis": contact_distance_energy(sdf_v[:, ids], _grouped_nearest(x, tgt, bounds), act, problem.spacing),
+            "dis": contact_distance_energy(sdf_v[:, ids], _grouped_nearest(x, tgt, bounds), act, problem.spacing,
+                                           None if tpoints is None else (x - tpoints).norm(dim=-1), assigned),
             "pen": penetration_energy(sdf_v),
             "cpen": capsule_penetration_energy(problem.sdf.query_torch(cap_pts) if planes is None
                                                else hull_sdf_torch(cap_pts, planes), cap_rad),
@@ -362,12 +373,69 @@ def optimise_grasp_groups(rig, problem: GraspProblem, groups: list[Group], rng: 
         actives.append(a)
         gof.append(np.full(n, g, dtype=np.int64))
     euler0, go0, tr0 = (np.concatenate([x[k] for x in inits]) for k in range(3))
-    active, group_of = np.concatenate(actives), np.concatenate(gof)
+    return _descend(rig, problem, groups, np.concatenate(gof), np.concatenate(actives), tuple(templates),
+                    euler0, go0, tr0, config, dtype, hulls)
+
+
+def optimise_pair_groups(rig, problem: GraspProblem, groups: list[Group], rng: np.random.Generator,
+                         config: OptConfig = OptConfig(), pair_config: PairConfig | None = None,
+                         dtype: torch.dtype = torch.float32, hulls: HullSet | None = None,
+                         lowest_point=None) -> tuple[OptResult | None, list[Group], dict[str, int]]:
+    """Candidates placed across antipodal pairs (:mod:`~photohoi_bench.datagen.pairs`), one group
+    per action as :func:`optimise_grasp_groups` (the finger point avoids the group's avoid mask;
+    push groups get none), optimised with the thumb and index tips assigned to the pair.
+
+    ``lowest_point(euler, rots, transl) -> (n,)`` the hand's lowest capsule point (default:
+    :func:`~photohoi_bench.datagen.wraps.lowest_points`). Returns (result or None when no pair
+    was found, the groups with the counts actually made, dropped reason -> count:
+    ``no_pair`` requested pairs without a partner point, ``unplaced`` placed without a roll that
+    clears the support or a pre-shape wide enough, which are still optimised)."""
+    from photohoi_bench.datagen.wraps import lowest_points
+
+    pair_config = pair_config or PairConfig()
+    lowest_point = lowest_point or (lambda e, r, t: lowest_points(rig, e, r, t))
+    anchor_cols = [ANCHOR_NAMES.index(a) for a in PAIR_ANCHORS]
+    made, templates, actives, gof, inits, targets = [], [], [], [], [], []
+    dropped = {"no_pair": 0, "unplaced": 0}
+    for target, avoid, n, push in groups:
+        if push:
+            continue
+        i1, i2, missing = antipodal_pairs(problem.points, problem.normals, target, ~avoid, n, rng, pair_config)
+        dropped["no_pair"] += missing
+        k = len(i1)
+        if k == 0:
+            continue
+        euler0, _, _ = _initial(rig, problem, target, k, rng, config)
+        p1, p2 = problem.points[i1], problem.points[i2]
+        e, go, tr, placed = pair_initial(rig, p1, p2, euler0, lowest_point, rng, pair_config)
+        dropped["unplaced"] += int((~placed).sum())
+        t, a = _templates_and_active(PAIR_TEMPLATES, k, rng)
+        tg = np.full((k, len(ANCHOR_NAMES), 3), np.nan)
+        tg[:, anchor_cols[0]], tg[:, anchor_cols[1]] = p1, p2
+        gof.append(np.full(k, len(made), dtype=np.int64))
+        made.append((target, avoid, k, push))
+        templates.extend(t)
+        actives.append(a)
+        inits.append((e, go, tr))
+        targets.append(tg)
+    if not made:
+        return None, [], dropped
+    euler0, go0, tr0 = (np.concatenate([x[k] for x in inits]) for k in range(3))
+    res = _descend(rig, problem, made, np.concatenate(gof), np.concatenate(actives), tuple(templates),
+                   euler0, go0, tr0, replace(config, steps=pair_config.steps), dtype, hulls, np.concatenate(targets))
+    return res, made, dropped
+
+
+def _descend(rig, problem: GraspProblem, groups: list[Group], group_of: np.ndarray, active: np.ndarray,
+             templates: tuple[str, ...], euler0: np.ndarray, go0: np.ndarray, tr0: np.ndarray, config: OptConfig,
+             dtype: torch.dtype, hulls: HullSet | None, targets: np.ndarray | None = None) -> OptResult:
+    """Adam on the energy from the given initial candidates (module docstring)."""
     conv = lambda a: torch.as_tensor(np.array(a), dtype=dtype)
     euler = conv(euler0).requires_grad_(True)
     go = conv(go0).requires_grad_(True)
     tr = conv(tr0).requires_grad_(True)
-    energy, lim = _energy_model(rig, problem, [(g[0], g[1]) for g in groups], group_of, active, config, dtype, hulls)
+    energy, lim = _energy_model(rig, problem, [(g[0], g[1]) for g in groups], group_of, active, config, dtype, hulls,
+                                targets)
     opt = torch.optim.Adam([{"params": [tr], "lr": config.lr_transl}, {"params": [go], "lr": config.lr_orient},
                             {"params": [euler], "lr": config.lr_pose}])
     history = []
@@ -386,8 +454,8 @@ def optimise_grasp_groups(rig, problem: GraspProblem, groups: list[Group], rng: 
     eu = euler.detach().numpy().astype(np.float64)
     params = make_params(euler_to_hand_pose(rig, eu), go.detach().numpy().astype(np.float64),
                          tr.detach().numpy().astype(np.float64))
-    return OptResult(params, eu, tuple(templates), np.stack(history),
-                     {k: v.numpy().astype(np.float64) for k, v in terms.items()})
+    return OptResult(params, eu, templates, np.stack(history),
+                     {k: v.numpy().astype(np.float64) for k, v in terms.items()}, targets)
 
 
 def optimise_grasps(rig, problem: GraspProblem, target_mask: np.ndarray, avoid_mask: np.ndarray, n: int,
@@ -415,13 +483,15 @@ def close_grasps(rig, problem: GraspProblem, result: OptResult, groups: list[Gro
     for i, t in enumerate(result.templates):
         active[i, [ANCHOR_NAMES.index(a) for a in CONTACT_TEMPLATES[t]]] = True
     group_of = np.concatenate([np.full(g[2], k, dtype=np.int64) for k, g in enumerate(groups)])
-    energy, _ = _energy_model(rig, problem, [(g[0], g[1]) for g in groups], group_of, active, config, dtype, hulls)
+    energy, _ = _energy_model(rig, problem, [(g[0], g[1]) for g in groups], group_of, active, config, dtype, hulls,
+                              result.targets)
     conv = lambda a: torch.as_tensor(np.array(a), dtype=dtype)
     with torch.no_grad():
         e, terms = energy(conv(eu), conv(go), conv(tr))
     params = make_params(euler_to_hand_pose(rig, eu), go, tr)
     history = np.concatenate([result.history, e.numpy().astype(np.float64)[None]])
-    return OptResult(params, eu, result.templates, history, {k: v.numpy().astype(np.float64) for k, v in terms.items()})
+    return OptResult(params, eu, result.templates, history, {k: v.numpy().astype(np.float64) for k, v in terms.items()},
+                     result.targets)
 
 
 def grasp_figures(rig, problem: GraspProblem, params: HandParams, sdf: SDFGrid | None = None,

@@ -29,7 +29,7 @@ from photohoi_bench.geometry import rotations as rot
 from photohoi_bench.hand.constants import FINGER_JOINTS, NUM_JOINTS
 from photohoi_bench.hand.grasping import _radii, close_fingers, posed_capsules
 
-__all__ = ["TOP_NORMAL_Z", "WrapConfig", "WrapCandidates", "support_plane", "wrap_candidates"]
+__all__ = ["TOP_NORMAL_Z", "WrapConfig", "WrapCandidates", "lowest_points", "support_plane", "wrap_candidates"]
 
 #: target points with n_z above this are grasped from the top
 TOP_NORMAL_Z = 0.7
@@ -110,8 +110,14 @@ def _hand_geometry(rig) -> tuple[float, float, float, float]:
 
 
 def _lowest_point(rig, euler: np.ndarray, wrist_r: np.ndarray, wrist_t: np.ndarray) -> float:
-    pts = posed_capsules(rig, euler[None])[0] @ wrist_r.T + wrist_t  # (C, S, 3)
-    return float((pts[..., 2] - _radii(rig)[:, None]).min())
+    return float(lowest_points(rig, euler[None], wrist_r[None], wrist_t[None])[0])
+
+
+def lowest_points(rig, euler: np.ndarray, wrist_r: np.ndarray, wrist_t: np.ndarray) -> np.ndarray:
+    """(n,) the lowest point (z) of the collision capsules of n posed hands: euler (n, 15, 3),
+    wrist rotations (n, 3, 3), wrist translations (n, 3)."""
+    pts = np.einsum("nij,ncsj->ncsi", wrist_r, posed_capsules(rig, euler)) + wrist_t[:, None, None]  # (n, C, S, 3)
+    return (pts[..., 2] - _radii(rig)[None, :, None]).min(axis=(1, 2))
 
 
 def wrap_candidates(rig, hull_vertices: np.ndarray, planes, points: np.ndarray, normals: np.ndarray,

@@ -335,7 +335,7 @@ def _restore(mujoco, m, d, state: dict) -> None:
 
 
 def hold_test(rig, params, object_geometry, object_pose, *, backend: str = "mujoco", config: SimConfig | None = None,
-              friction: float = 1.0, hulls=None) -> HoldTestResult:
+              friction: float = 1.0, hulls=None, fail_fast: bool = False) -> HoldTestResult:
     """The six-direction hold test of one grasp (see the module docstring).
 
     Args:
@@ -347,6 +347,9 @@ def hold_test(rig, params, object_geometry, object_pose, *, backend: str = "mujo
         config: physics settings (default ``SimConfig()``).
         friction: sliding friction of every geom.
         hulls: optional convex pieces (trimesh) overriding the object's CoACD hulls.
+        fail_fast: stop at the first direction that fails (the data engine only needs the
+            verdict of a failing grasp); the directions not run keep displacement NaN and no
+            contact. ``passed`` and a passing grasp's figures are the same either way.
     """
     config = config or SimConfig()
     wall0 = _time.perf_counter()
@@ -374,6 +377,9 @@ def hold_test(rig, params, object_geometry, object_pose, *, backend: str = "mujo
                     break
                 disp[k] = float(np.linalg.norm(r.com_in_wrist() - p_start))
                 contact[k] = r.contacts() > 0
+                if fail_fast and not (contact[k] and disp[k] < HOLD_TOLERANCE_M):
+                    disp[k + 1:] = np.nan
+                    break
         sim_s = _time.perf_counter() - wall0 - build_s
         per = contact & (disp < HOLD_TOLERANCE_M)
         return HoldTestResult(
