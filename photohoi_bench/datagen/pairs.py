@@ -22,7 +22,10 @@ al., RSS 2017; GPD, ten Pas et al., IJRR 2017):
 3. the optimiser then pulls ``thumb_tip`` onto p1 and ``index_tip`` onto p2 (assigned targets in
    E_dis, :func:`~photohoi_bench.datagen.energy.contact_distance_energy`); the other active
    anchors of the template (``tripod_pair``: the middle tip) go to the nearest target surface as
-   before. Closing, pre-filter and physics are those of every candidate.
+   before. Closing, pre-filter and physics are those of every candidate. The optimiser only gets
+   the tips closer (on a 5 x 7 cm box from 15 to 11 mm on average; the thumb stays 1.3-2 cm off,
+   its capsules touch first, and neither standing its target off by the pad's depth in its
+   capsule nor more steps changed the kept count): the closing onto the hulls makes the contact.
 
 Everything here is numpy and draws only from the shape's generator.
 """
