@@ -255,3 +255,18 @@ def test_rejections_account_for_every_candidate_that_reached_physics(tmp_path):
     for k in out:
         nan_ok = out[k].dtype.kind == "f"  # the wraps' energy terms are NaN (not optimised)
         assert np.array_equal(out[k], again[k], equal_nan=nan_ok), k
+
+
+def test_benchmark_slice_accounts_for_its_candidates_by_source(tmp_path):
+    from photohoi_bench.datagen.benchmark import run_slice
+
+    cfg = replace(_config(tmp_path), object_filter=("primitive:sphere",), grasps_per_shape=2, pairs_per_shape=6,
+                  wraps_per_shape=4)
+    res = run_slice(cfg, 0, 1)
+    (row,) = res["rows"]
+    assert row["attempted"] == res["attempted"] == 2 + 6 + 4
+    assert res["kept"] == row["kept"] == sum(row["kept_by_action"].values())
+    assert 0 <= res["kept_pairs"] + res["kept_wraps"] <= res["kept"] <= res["held"] <= res["prefiltered"]
+    assert res["kept_pairs"] > 0  # a sphere within the hand's span: its antipodal pinches hold
+    assert set(res["rejections"]) == {"optimised", "pair", "wrap"}
+    assert res["wall_s"] > 0 and res["stages"]["pairs"] > 0
