@@ -185,3 +185,28 @@ def test_synthesize_command_end_to_end_is_judged_a_success(tmp_path, capsys):
     for f in ("sequence.npz", "scene.yaml", "result.json", "recording.rrd"):
         assert (out / f).stat().st_size > 0
     assert doc["measures"]["id_mm"] < 5.0
+
+
+def test_model_card_limits_follow_the_data():
+    from photohoi_bench.methods.photohoi.training import _limits, model_card_path
+
+    text = _limits({"tableware": {"attempted": 40, "kept": 0}, "tool": {"attempted": 100, "kept": 2},
+                    "food": {"attempted": 100, "kept": 30}})
+    assert "no valid grasp of tableware" in text and "few of tool" in text and "food" not in text
+    assert "rely on the optimisation" not in _limits({"food": {"attempted": 100, "kept": 30}})
+    assert model_card_path("weights/photohoi-v2.npz").as_posix() == "weights/photohoi-v2.md"
+
+
+@pytest.mark.parametrize("method_id", ["photohoi-v1", "photohoi-v2"])
+def test_each_registered_photohoi_version_ships_its_weights_and_their_card(method_id):
+    from photohoi_bench.methods.photohoi.training import model_card, model_card_path
+    from photohoi_bench.methods.registry import METHODS
+
+    method = METHODS.get(method_id)()
+    path = method.weights
+    assert method.name == method_id and path.endswith(f"{method_id}.npz")
+    _, _, meta = load_weights(path)
+    card = model_card_path(path).read_text()
+    assert meta["command"] in card and f"{meta['data']['grasps']} physics-validated grasps" in card
+    if method_id == "photohoi-v2":  # v2's card is what model_card writes from its weights' meta
+        assert card == model_card(meta, path, meta["command"])

@@ -33,7 +33,8 @@ def cmd_train(args) -> int:
     if args.quick:
         config = replace(config, contact_pretrain_steps=50, contact_finetune_steps=50, grasp_steps=100)
     out = Path(args.out or DEFAULT_WEIGHTS)
-    command = f"photohoi-bench train --data {args.data} --seed {args.seed}" + (" --quick" if args.quick else "")
+    command = (f"photohoi-bench train --data {args.data} --seed {args.seed}" + (f" --out {args.out}" if args.out else "")
+               + (" --no-baselines" if args.no_baselines else "") + (" --quick" if args.quick else ""))
     t0 = time.perf_counter()
     report = train_and_save(args.data, out, config, command=command)
     doc = {"photohoi": {"weights": str(out), "seconds": report["train_seconds"], "data": {k: report["data"][k] for k in

@@ -38,9 +38,10 @@ METHODS.register("openhoi-ref", "baselines.reference.openhoi:OpenHOIRef", kind="
                              "affordance-grounded grasp diffusion + physical refinement; planner trajectory")
 for _name, _cls, _desc in (
     ("photohoi-v1", "PhotoHOIMethod", "PhotoHOI: contact prior -> grasp prior -> latent optimisation -> approach and manipulation"),
+    ("photohoi-v2", "PhotoHOIV2", "photohoi-v1's method with priors trained on the larger out/grasps-v2 data set"),
     ("photohoi-no-contact-prior", "PhotoHOINoContactPrior", "ablation: a uniform contact map in place of the contact prior"),
     ("photohoi-no-hand-prior", "PhotoHOINoHandPrior", "ablation: no grasp prior (mean articulation, geometric wrist, direct optimisation)"),
     ("photohoi-no-latent-opt", "PhotoHOINoLatentOpt", "ablation: direct articulation optimisation in place of latent optimisation"),
 ):
-    METHODS.register(_name, f"photohoi_bench.methods.photohoi.method:{_cls}", kind="photohoi" if _name == "photohoi-v1" else "ablation",
+    METHODS.register(_name, f"photohoi_bench.methods.photohoi.method:{_cls}", kind="ablation" if "-no-" in _name else "photohoi",
                      published=False, description=_desc)

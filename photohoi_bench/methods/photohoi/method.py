@@ -28,8 +28,12 @@ Ablations (registered ids; everything else as in ``photohoi-v1``):
 - ``photohoi-no-latent-opt``: the grasp prior's decoded grasp, then direct optimisation of the
   45-D articulation (no E_prior) in place of the latent optimisation.
 
-The method imports neither ``sim/`` nor ``metrics/``; the trained weights
-(``weights/photohoi-v1.npz``, see its model card) are all it knows of the data engine.
+``photohoi-v2`` is the same method with priors trained on the data engine's larger
+``out/grasps-v2`` (antipodal-pair candidates; ``weights/photohoi-v2.npz``); ``photohoi-v1`` and its
+ablations keep the weights their reports were made with (``weights/photohoi-v1.npz``).
+
+The method imports neither ``sim/`` nor ``metrics/``; the trained weights (each with its model
+card, ``weights/<id>.md``) are all it knows of the data engine.
 """
 
 from __future__ import annotations
@@ -54,9 +58,10 @@ from photohoi_bench.methods.photohoi.optimize import OptimConfig, complete_conta
 logger = logging.getLogger(__name__)
 
 __all__ = ["DEFAULT_WEIGHTS", "PhotoHOIMethod", "PhotoHOINoContactPrior", "PhotoHOINoHandPrior", "PhotoHOINoLatentOpt",
-           "Variant", "object_inputs"]
+           "PhotoHOIV2", "V2_WEIGHTS", "Variant", "object_inputs"]
 
 DEFAULT_WEIGHTS = Path(__file__).parent / "weights" / "photohoi-v1.npz"
+V2_WEIGHTS = Path(__file__).parent / "weights" / "photohoi-v2.npz"
 NUM_POINTS = 256
 CANDIDATES = 6
 UNIFORM_CONTACT = 0.5
@@ -130,10 +135,11 @@ class PhotoHOIMethod(Method):
     version = "1.0"
     plans_own_trajectory = False
     variant = Variant()
+    default_weights = DEFAULT_WEIGHTS
 
     def __init__(self, weights: str | Path | None = None, candidates: int = CANDIDATES, optim: OptimConfig | None = None,
                  motion: MotionConfig | None = None, side: str = "right") -> None:
-        self.weights = str(weights or DEFAULT_WEIGHTS)
+        self.weights = str(weights or self.default_weights)
         self.candidates = int(candidates)
         self.optim = optim or OptimConfig()
         self.motion = motion or MotionConfig()
@@ -204,6 +210,14 @@ class PhotoHOIMethod(Method):
                                config=self.motion, metadata={"method_version": self.version, "seed": int(seed), **figures})
         seq.metadata["synthesis_seconds"] = time.perf_counter() - t0
         return seq
+
+
+class PhotoHOIV2(PhotoHOIMethod):
+    """PhotoHOI with priors trained on ``out/grasps-v2`` (module docstring)."""
+
+    name = "photohoi-v2"
+    version = "2.0"
+    default_weights = V2_WEIGHTS
 
 
 class PhotoHOINoContactPrior(PhotoHOIMethod):

@@ -36,7 +36,7 @@ from photohoi_bench.methods.photohoi.networks import ContactCVAE, GraspCVAE, Net
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["TrainConfig", "load_weights", "save_weights", "train_priors"]
+__all__ = ["TrainConfig", "load_weights", "model_card_path", "save_weights", "train_priors"]
 
 WEIGHTS_FORMAT = "photohoi-weights/v1"
 
@@ -261,8 +261,28 @@ def train_and_save(dataset_dir: str | Path, out_path: str | Path, config: TrainC
     meta = {"mean_theta": data.theta[train].mean(0).astype(float).tolist(), "command": command,
             **{k: report[k] for k in ("train_seconds", "data", "config", "validation", "training_fit")}}
     save_weights(out_path, contact, grasp, config.net, meta)
-    Path(out_path).with_name("MODEL_CARD.md").write_text(model_card(report, out_path, command))
+    model_card_path(out_path).write_text(model_card(report, out_path, command))
     return report
+
+
+def model_card_path(weights_path: str | Path) -> Path:
+    """Where the model card of a weights file lives: beside it, ``<stem>.md``."""
+    return Path(weights_path).with_suffix(".md")
+
+
+def _limits(by_category: dict) -> str:
+    """The model card's limits, from the data's yield per category."""
+    none = sorted(k for k, r in by_category.items() if r.get("kept", 0) == 0)
+    few = sorted(k for k, r in by_category.items() if 0 < r.get("kept", 0) < 0.05 * max(1, r.get("attempted", 0)))
+    parts = []
+    if none:
+        parts.append(f"The priors have seen no valid grasp of {', '.join(none)}")
+    if few:
+        parts.append(f"{'and' if none else 'The priors have seen'} few of {', '.join(few)} (under 5 % of the "
+                     "candidates kept)")
+    text = " ".join(parts) + ("; PhotoHOI's grasps of those rely on the optimisation alone. " if parts else "")
+    return text + ("The grasp types are those the data engine's candidate sources make and the hold test keeps "
+                   "(`photohoi-bench data stats DIR`: grasp types by action).")
 
 
 def model_card(report: dict, weights_path: str | Path, command: str) -> str:
@@ -318,9 +338,7 @@ def model_card(report: dict, weights_path: str | Path, command: str) -> str:
         "",
         "## Limits",
         "",
-        "The dataset is small and biased towards what a hand wraps in the hold test (cups, cans, bottles, "
-        "primitives); the priors have seen no valid grasp of several categories (see the table), and PhotoHOI's "
-        "grasps of those rely on the optimisation alone.",
+        _limits(by_cat),
         "",
     ]
     return "\n".join(lines)
