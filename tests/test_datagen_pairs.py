@@ -134,7 +134,7 @@ def test_pair_optimisation_brings_the_tips_to_their_points(rig):
         return res, made, dropped, np.linalg.norm(tips - res.targets[:, cols], axis=-1)  # (6, 2) thumb, index
 
     res, made, dropped, err = run(60)
-    assert [m[2] for m in made] == [6] and dropped["no_pair"] == 0
+    assert [m[2] for m in made] == [6, 0] and dropped["no_pair"] == 0  # one count per group, push groups 0
     assert res.history.shape == (61, 6) and set(res.templates) <= set(PAIR_TEMPLATES)
     assert np.all(res.history[-1] < res.history[0])
     assert not np.isnan(res.targets[:, cols]).any() and np.isnan(np.delete(res.targets, cols, axis=1)).all()

@@ -277,16 +277,15 @@ def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, valid
                 pair_action.append(ACTIONS.index(action))
         res, made, dropped = optimise_pair_groups(rig, problem, pair_groups, rng, config.opt, config.pair, hulls=hulls)
         # requested pairs without a partner point count as attempted (their action's), like dropped wraps
-        for g, a in zip(pair_groups, pair_action):
-            counts["attempted"][a] += g[2] - next((m[2] for m in made if m[0] is g[0]), 0)
+        for (_, _, asked, _), (_, _, k, _), a in zip(pair_groups, made, pair_action):
+            counts["attempted"][a] += asked - k
         if rejections is not None:
             # unplaced candidates are still optimised: they are counted, not dropped
             rejections.setdefault("pair", Counter()).update({"dropped:no_pair": dropped["no_pair"],
                                                              "unplaced": dropped["unplaced"]})
         if res is not None:
-            made_action = [a for g, a in zip(pair_groups, pair_action) if any(m[0] is g[0] for m in made)]
             res = close_grasps(rig, problem, res, made, hulls, config.opt)
-            batches.append((res, np.concatenate([np.full(m[2], a) for m, a in zip(made, made_action)]), config.opt, "pair"))
+            batches.append((res, np.concatenate([np.full(m[2], a) for m, a in zip(made, pair_action)]), config.opt, "pair"))
         clock.mark("pairs")
     if config.wraps_per_shape > 0 and actions:
         res = _wrap_batch(rig, spec, geom, problem, classes, actions, config, rng, counts, hulls,

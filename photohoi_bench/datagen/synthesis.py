@@ -387,9 +387,10 @@ def optimise_pair_groups(rig, problem: GraspProblem, groups: list[Group], rng: n
 
     ``lowest_point(euler, rots, transl) -> (n,)`` the hand's lowest capsule point (default:
     :func:`~photohoi_bench.datagen.wraps.lowest_points`). Returns (result or None when no pair
-    was found, the groups with the counts actually made, dropped reason -> count:
-    ``no_pair`` requested pairs without a partner point, ``unplaced`` placed without a roll that
-    clears the support or a pre-shape wide enough, which are still optimised)."""
+    was found; the groups in their order, push ones included, with the counts actually made;
+    dropped reason -> count: ``no_pair`` requested pairs without a partner point, ``unplaced``
+    placed without a roll that clears the support or a pre-shape wide enough, which are still
+    optimised)."""
     from photohoi_bench.datagen.wraps import lowest_points
 
     pair_config = pair_config or PairConfig()
@@ -397,12 +398,14 @@ def optimise_pair_groups(rig, problem: GraspProblem, groups: list[Group], rng: n
     anchor_cols = [ANCHOR_NAMES.index(a) for a in PAIR_ANCHORS]
     made, templates, actives, gof, inits, targets = [], [], [], [], [], []
     dropped = {"no_pair": 0, "unplaced": 0}
-    for target, avoid, n, push in groups:
+    for g, (target, avoid, n, push) in enumerate(groups):
         if push:
+            made.append((target, avoid, 0, push))
             continue
         i1, i2, missing = antipodal_pairs(problem.points, problem.normals, target, ~avoid, n, rng, pair_config)
         dropped["no_pair"] += missing
         k = len(i1)
+        made.append((target, avoid, k, push))
         if k == 0:
             continue
         euler0, _, _ = _initial(rig, problem, target, k, rng, config)
@@ -412,14 +415,13 @@ def optimise_pair_groups(rig, problem: GraspProblem, groups: list[Group], rng: n
         t, a = _templates_and_active(PAIR_TEMPLATES, k, rng)
         tg = np.full((k, len(ANCHOR_NAMES), 3), np.nan)
         tg[:, anchor_cols[0]], tg[:, anchor_cols[1]] = p1, p2
-        gof.append(np.full(k, len(made), dtype=np.int64))
-        made.append((target, avoid, k, push))
+        gof.append(np.full(k, g, dtype=np.int64))
         templates.extend(t)
         actives.append(a)
         inits.append((e, go, tr))
         targets.append(tg)
-    if not made:
-        return None, [], dropped
+    if not inits:
+        return None, made, dropped
     euler0, go0, tr0 = (np.concatenate([x[k] for x in inits]) for k in range(3))
     res = _descend(rig, problem, made, np.concatenate(gof), np.concatenate(actives), tuple(templates),
                    euler0, go0, tr0, replace(config, steps=pair_config.steps), dtype, hulls, np.concatenate(targets))
