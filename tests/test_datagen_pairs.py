@@ -82,7 +82,7 @@ def test_placement_puts_the_tips_across_the_pair(rig):
     euler[:, :, 2] = 0.5
     euler[:, 12] = [-0.3, -0.6, 0.3]  # an opposed thumb
     cfg = PairConfig()
-    e, go, tr, placed = pair_initial(rig, pts[i1], pts[i2], euler, lambda a, r, t: lowest_points(rig, a, r, t), rng, cfg)
+    e, go, tr, placed = pair_initial(rig, pts[i1], pts[i2], euler, rng, cfg)
     assert placed.sum() >= 10
     ids = [int(rig.anchors[a][0]) for a in PAIR_ANCHORS]
     tips = forward(rig, make_params(euler_to_hand_pose(rig, e), go, tr)).vertices[:, ids]  # (n, 2, 3)

@@ -224,11 +224,12 @@ def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, valid
     (hold_result, shake_result or None)`` replaces the MuJoCo tests (for tests of this module).
     ``timings``, when given, gains the seconds spent in each of :data:`STAGES` (never in the shard:
     the shard is byte-identical for a seed, the clock is not). ``rejections``, when given, gains
-    why candidates were not kept, per source (``"optimised"``, ``"wrap"``): a Counter of reason ->
+    why candidates were not kept, per source (``"optimised"``, ``"pair"``, ``"wrap"``): a Counter of reason ->
     candidates, the reasons being ``"prefilter_rejected"`` (distinct candidates the pre-filter
     rejected), each of its criteria (``synthesis.prefilter_failures``; one candidate may fail
-    several), ``"hold_test"``, ``"shake_test"`` and, for wraps, ``"dropped:<reason>"`` for the
-    draws dropped before physics (``wraps.WrapCandidates.dropped``)."""
+    several), ``"hold_test"``, ``"shake_test"``, ``"dropped:<reason>"`` for the draws dropped
+    before physics (wraps: ``wraps.WrapCandidates.dropped``; pairs: ``no_pair``) and, for pairs,
+    ``"unplaced"`` (placed without a clear roll, still optimised)."""
     import torch
 
     from photohoi_bench.hand import default_rig, forward, make_params

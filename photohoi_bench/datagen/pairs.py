@@ -36,6 +36,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from photohoi_bench.datagen.wraps import lowest_points
 from photohoi_bench.geometry import rotations as rot
 
 __all__ = ["PAIR_ANCHORS", "PairConfig", "antipodal_pairs", "pair_initial"]
@@ -120,13 +121,12 @@ def _rotation_between(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return rot.axis_angle_to_matrix(axis / s * np.arctan2(s, c))
 
 
-def pair_initial(rig, p1: np.ndarray, p2: np.ndarray, euler: np.ndarray, lowest_point, rng: np.random.Generator,
+def pair_initial(rig, p1: np.ndarray, p2: np.ndarray, euler: np.ndarray, rng: np.random.Generator,
                  config: PairConfig = PairConfig()) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Place the hand across each pair (module docstring, step 2).
 
-    p1, p2 (n, 3) thumb / finger points; euler (n, 15, 3) the sampled pinch poses;
-    ``lowest_point(euler (n, 15, 3), rots (n, 3, 3), transl (n, 3)) -> (n,)`` the open hand's
-    lowest point (for the support test). Returns (euler (n, 15, 3) opened as needed,
+    p1, p2 (n, 3) thumb / finger points; euler (n, 15, 3) the sampled pinch poses (the support
+    test uses the open hand's lowest capsule point, ``wraps.lowest_points``). Returns (euler (n, 15, 3) opened as needed,
     global_orient (n, 3), transl (n, 3), placed (n,) bool: False where no roll cleared the support
     or no pre-shape opened wide enough; those are placed anyway, at the widest pre-shape and the
     best roll, and the pre-filter decides).
@@ -166,7 +166,7 @@ def pair_initial(rig, p1: np.ndarray, p2: np.ndarray, euler: np.ndarray, lowest_
         ep = np.repeat(e_out[i][None], len(cands), 0)
         tips = forward(rig, make_params(euler_to_hand_pose(rig, ep), go, zeros)).vertices[:, ids]
         tr = 0.5 * (p1[i] + p2[i]) - tips.mean(axis=1)
-        low = lowest_point(ep, cands, tr)
+        low = lowest_points(rig, ep, cands, tr)
         ok = (palm_up <= config.max_palm_up) & (low >= 0.0)
         if ok.any():
             pick = int(rng.choice(np.flatnonzero(ok)))

@@ -379,22 +379,18 @@ def optimise_grasp_groups(rig, problem: GraspProblem, groups: list[Group], rng: 
 
 def optimise_pair_groups(rig, problem: GraspProblem, groups: list[Group], rng: np.random.Generator,
                          config: OptConfig = OptConfig(), pair_config: PairConfig | None = None,
-                         dtype: torch.dtype = torch.float32, hulls: HullSet | None = None,
-                         lowest_point=None) -> tuple[OptResult | None, list[Group], dict[str, int]]:
+                         dtype: torch.dtype = torch.float32, hulls: HullSet | None = None
+                         ) -> tuple[OptResult | None, list[Group], dict[str, int]]:
     """Candidates placed across antipodal pairs (:mod:`~photohoi_bench.datagen.pairs`), one group
     per action as :func:`optimise_grasp_groups` (the finger point avoids the group's avoid mask;
     push groups get none), optimised with the thumb and index tips assigned to the pair.
 
-    ``lowest_point(euler, rots, transl) -> (n,)`` the hand's lowest capsule point (default:
-    :func:`~photohoi_bench.datagen.wraps.lowest_points`). Returns (result or None when no pair
+    Returns (result or None when no pair
     was found; the groups in their order, push ones included, with the counts actually made;
     dropped reason -> count: ``no_pair`` requested pairs without a partner point, ``unplaced``
     placed without a roll that clears the support or a pre-shape wide enough, which are still
     optimised)."""
-    from photohoi_bench.datagen.wraps import lowest_points
-
     pair_config = pair_config or PairConfig()
-    lowest_point = lowest_point or (lambda e, r, t: lowest_points(rig, e, r, t))
     anchor_cols = [ANCHOR_NAMES.index(a) for a in PAIR_ANCHORS]
     made, templates, actives, gof, inits, targets = [], [], [], [], [], []
     dropped = {"no_pair": 0, "unplaced": 0}
@@ -408,9 +404,11 @@ def optimise_pair_groups(rig, problem: GraspProblem, groups: list[Group], rng: n
         made.append((target, avoid, k, push))
         if k == 0:
             continue
+        # the free candidates' initial pose (fingers half open, thumb opposed); its wrist draws are
+        # discarded but stay in the shape's random stream, which the shards are made from
         euler0, _, _ = _initial(rig, problem, target, k, rng, config)
         p1, p2 = problem.points[i1], problem.points[i2]
-        e, go, tr, placed = pair_initial(rig, p1, p2, euler0, lowest_point, rng, pair_config)
+        e, go, tr, placed = pair_initial(rig, p1, p2, euler0, rng, pair_config)
         dropped["unplaced"] += int((~placed).sum())
         t, a = _templates_and_active(PAIR_TEMPLATES, k, rng)
         tg = np.full((k, len(ANCHOR_NAMES), 3), np.nan)

@@ -36,12 +36,16 @@ METHODS.register("text2hoi-ref", "baselines.reference.text2hoi:Text2HOIRef", kin
 METHODS.register("openhoi-ref", "baselines.reference.openhoi:OpenHOIRef", kind="baseline-reference", published=False,
                  description="reference re-implementation of OpenHOI's core idea (not the published model): "
                              "affordance-grounded grasp diffusion + physical refinement; planner trajectory")
-for _name, _cls, _desc in (
-    ("photohoi-v1", "PhotoHOIMethod", "PhotoHOI: contact prior -> grasp prior -> latent optimisation -> approach and manipulation"),
-    ("photohoi-v2", "PhotoHOIV2", "photohoi-v1's method with priors trained on the larger out/grasps-v2 data set"),
-    ("photohoi-no-contact-prior", "PhotoHOINoContactPrior", "ablation: a uniform contact map in place of the contact prior"),
-    ("photohoi-no-hand-prior", "PhotoHOINoHandPrior", "ablation: no grasp prior (mean articulation, geometric wrist, direct optimisation)"),
-    ("photohoi-no-latent-opt", "PhotoHOINoLatentOpt", "ablation: direct articulation optimisation in place of latent optimisation"),
+for _name, _cls, _kind, _desc in (
+    ("photohoi-v1", "PhotoHOIMethod", "photohoi",
+     "PhotoHOI: contact prior -> grasp prior -> latent optimisation -> approach and manipulation"),
+    ("photohoi-v2", "PhotoHOIV2", "photohoi", "photohoi-v1's method with priors trained on the larger out/grasps-v2 data set"),
+    ("photohoi-no-contact-prior", "PhotoHOINoContactPrior", "ablation",
+     "ablation: a uniform contact map in place of the contact prior"),
+    ("photohoi-no-hand-prior", "PhotoHOINoHandPrior", "ablation",
+     "ablation: no grasp prior (mean articulation, geometric wrist, direct optimisation)"),
+    ("photohoi-no-latent-opt", "PhotoHOINoLatentOpt", "ablation",
+     "ablation: direct articulation optimisation in place of latent optimisation"),
 ):
-    METHODS.register(_name, f"photohoi_bench.methods.photohoi.method:{_cls}", kind="ablation" if "-no-" in _name else "photohoi",
+    METHODS.register(_name, f"photohoi_bench.methods.photohoi.method:{_cls}", kind=_kind,
                      published=False, description=_desc)
