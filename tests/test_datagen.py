@@ -135,6 +135,13 @@ def test_generation_is_deterministic_valid_and_resumable(tmp_path):
     generate_dataset(tmp_path / "a", shapes=4, grasps_per_shape=6, seed=3, progress=False, config=cfg,
                      validator=_fake_validator([]))
     assert len(list((tmp_path / "a" / "shards").glob("*.npz"))) == 4
+    # training on the extended dataset's first 3 shapes sees exactly the 3-shape dataset
+    from photohoi_bench.methods.photohoi.data import load_training_set
+
+    first = load_training_set(tmp_path / "a", max_shapes=3)
+    assert len(first.shape_ids) == 3 and first.num_grasps == a.counts["kept"]
+    assert first.manifest["counts"] == a.counts and first.manifest["shards"] == a.shards
+    assert load_training_set(tmp_path / "a").manifest["counts"]["shapes"] == 4
     with pytest.raises(DatasetError):
         generate_dataset(tmp_path / "a", shapes=4, grasps_per_shape=7, seed=3, progress=False, config=cfg)
     stats = dataset_stats(tmp_path / "a")

@@ -208,5 +208,25 @@ def test_each_registered_photohoi_version_ships_its_weights_and_their_card(metho
     _, _, meta = load_weights(path)
     card = model_card_path(path).read_text()
     assert meta["command"] in card and f"{meta['data']['grasps']} physics-validated grasps" in card
-    if method_id == "photohoi-v2":  # v2's card is what model_card writes from its weights' meta
+    if method_id != "photohoi-v1":  # later cards are what model_card writes from their weights' meta
         assert card == model_card(meta, path, meta["command"])
+
+
+def test_contact_ranking_scores_order_not_threshold():
+    from photohoi_bench.methods.photohoi.training import contact_ranking
+
+    target = torch.zeros(2, 100)
+    target[:, :10] = 1.0
+    # a perfect ranking whose probabilities never reach 0.5 (a prior averaging over grasps)
+    low = torch.linspace(0.3, 0.01, 100).repeat(2, 1)
+    perfect = contact_ranking(low, target)
+    assert perfect["ap"] == pytest.approx(1.0) and perfect["topk_iou"] == pytest.approx(1.0)
+    assert perfect["positive_rate"] == pytest.approx(0.1)
+    reversed_ = contact_ranking(low.flip(1), target)
+    assert reversed_["topk_iou"] == 0.0 and reversed_["ap"] < 0.15
+    rng = torch.Generator().manual_seed(0)
+    chance = contact_ranking(torch.rand(512, 100, generator=rng), target[:1].repeat(512, 1))
+    assert chance["ap"] == pytest.approx(0.1, abs=0.05)
+    # maps without any contact are left out, not counted as zeros
+    mixed = contact_ranking(low.clone(), torch.cat([target[:1], torch.zeros(1, 100)]))
+    assert mixed["ap"] == pytest.approx(1.0)

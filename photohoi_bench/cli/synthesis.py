@@ -33,10 +33,11 @@ def cmd_train(args) -> int:
     if args.quick:
         config = replace(config, contact_pretrain_steps=50, contact_finetune_steps=50, grasp_steps=100)
     out = Path(args.out or DEFAULT_WEIGHTS)
-    command = (f"photohoi-bench train --data {args.data} --seed {args.seed}" + (f" --out {args.out}" if args.out else "")
+    command = (f"photohoi-bench train --data {args.data} --seed {args.seed}"
+               + (f" --max-shapes {args.max_shapes}" if args.max_shapes else "") + (f" --out {args.out}" if args.out else "")
                + (" --no-baselines" if args.no_baselines else "") + (" --quick" if args.quick else ""))
     t0 = time.perf_counter()
-    report = train_and_save(args.data, out, config, command=command)
+    report = train_and_save(args.data, out, config, command=command, max_shapes=args.max_shapes)
     doc = {"photohoi": {"weights": str(out), "seconds": report["train_seconds"], "data": {k: report["data"][k] for k in
            ("shapes", "grasps", "train_grasps", "val_grasps")}, "validation": report["validation"]}}
     if not args.no_baselines:
@@ -55,7 +56,7 @@ def cmd_train(args) -> int:
     else:
         v = report["validation"]
         sys.stdout.write(f"weights {out} ({report['data']['grasps']} grasps, {report['train_seconds']:.0f} s); validation: "
-                         f"contact IoU {v.get('contact_iou', float('nan')):.2f}, keypoints {v.get('keypoint_error_mm', float('nan')):.1f} mm, "
+                         f"contact AP {v.get('contact_ap', float('nan')):.2f} (chance {v.get('contact_positive_rate', float('nan')):.2f}), keypoints {v.get('keypoint_error_mm', float('nan')):.1f} mm, "
                          f"wrist {v.get('wrist_translation_error_mm', float('nan')):.1f} mm\n")
     return 0
 
@@ -121,6 +122,9 @@ def add_synthesis_commands(sub) -> None:
     p.add_argument("--baselines-out", default=None, help="folder of the baselines' weights (default: the package's)")
     p.add_argument("--no-baselines", action="store_true", help="train PhotoHOI only")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--max-shapes", type=int, default=None,
+                   help="train on the dataset's first N shapes only (generation order: a dataset extended later "
+                        "still gives the weights made before)")
     p.add_argument("--quick", action="store_true", help="a few steps only (a smoke test, not the shipped weights)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=cmd_train)

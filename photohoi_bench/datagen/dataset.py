@@ -83,6 +83,7 @@ logger = logging.getLogger(__name__)
 __all__ = [
     "DATASET_FORMAT", "DATASET_VERSION", "DatasetError", "GENERATION_LOG", "GeneratorConfig", "Manifest", "STAGES",
     "dataset_stats", "generate_dataset", "generation_summary", "load_shard", "process_shape", "shape_order",
+    "shard_counts",
 ]
 
 DATASET_FORMAT = "photohoi-grasps"
@@ -472,7 +473,9 @@ def _summary(arrays: dict[str, np.ndarray], spec: ShapeSpec, file: str, sha: str
             "held": arrays["held"].tolist(), "kept": arrays["kept"].tolist()}
 
 
-def _counts(shards: list[dict]) -> dict:
+def shard_counts(shards: list[dict]) -> dict:
+    """Totals of per-shard summaries (as the manifest holds them): shapes, shapes with grasps,
+    attempted / pre-filtered / held / kept, and the same per category and per action."""
     def per(key: str, field_: str) -> dict:
         out: dict = {}
         for s in shards:
@@ -580,7 +583,7 @@ def generate_dataset(out_dir: str | os.PathLike, *, shapes: int, grasps_per_shap
 
     def write_manifest() -> Manifest:
         shards = [summaries[i] for i, _ in order if i in summaries]
-        man = Manifest(DATASET_FORMAT, DATASET_VERSION, config.to_dict(), shapes, _counts(shards), shards)
+        man = Manifest(DATASET_FORMAT, DATASET_VERSION, config.to_dict(), shapes, shard_counts(shards), shards)
         tmp = manifest_path.with_suffix(".tmp")
         tmp.write_text(json.dumps(man.to_dict(), indent=1, sort_keys=True))
         os.replace(tmp, manifest_path)

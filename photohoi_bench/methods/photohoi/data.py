@@ -58,9 +58,10 @@ def _is_val(shape_id: str, fraction: float) -> bool:
 
 
 def load_training_set(dataset_dir: str | Path, *, val_fraction: float = 0.1, max_shapes: int | None = None) -> TrainingSet:
-    """All shards of ``dataset_dir`` (in manifest order; ``max_shapes`` keeps the first ones)."""
+    """All shards of ``dataset_dir`` (in manifest order; ``max_shapes`` keeps the first ones, and
+    the returned manifest then lists and counts those only)."""
     from photohoi_bench.datagen import load_shard
-    from photohoi_bench.datagen.dataset import DatasetError
+    from photohoi_bench.datagen.dataset import DatasetError, shard_counts
     from photohoi_bench.geometry import rotations as rot
     from photohoi_bench.hand import default_rig, hand_pose_to_euler
 
@@ -72,6 +73,8 @@ def load_training_set(dataset_dir: str | Path, *, val_fraction: float = 0.1, max
     shards = manifest["shards"][:max_shapes] if max_shapes else manifest["shards"]
     if not shards:
         raise DatasetError(f"{d}: the dataset has no shards yet")
+    if len(shards) < len(manifest["shards"]):
+        manifest = {**manifest, "shards": shards, "counts": shard_counts(shards), "shapes_used": len(shards)}
     rig = default_rig()
     pts, nrm, aff, app, ids, val = [], [], [], [], [], []
     g_shape, g_action, g_contact, g_theta, g_r, g_t = [], [], [], [], [], []

@@ -36,7 +36,7 @@ from photohoi_bench.methods.photohoi.networks import ContactCVAE, GraspCVAE, Net
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["TrainConfig", "load_weights", "model_card_path", "save_weights", "train_priors"]
+__all__ = ["TrainConfig", "contact_ranking", "load_weights", "model_card_path", "save_weights", "train_priors"]
 
 WEIGHTS_FORMAT = "photohoi-weights/v1"
 
@@ -151,11 +151,41 @@ def _train_grasp(rig, net: GraspCVAE, data: TrainingSet, rng, config: TrainConfi
             logger.info("grasp step %d loss %.4f", step, float(loss.detach()))
 
 
+def contact_ranking(predicted: torch.Tensor, target: torch.Tensor) -> dict[str, float]:
+    """How well a predicted contact map ranks the true contacts, mean over the maps with any.
+
+    predicted, target: (B, M) in [0, 1]; a target point > 0.5 is a contact. PhotoHOI uses the
+    map only as relative weights (E_contact of Eq. latent_optimization_energy normalises it), so
+    its ranking is what matters, not a 0.5 threshold that a prior averaging over grasps never
+    reaches:
+
+    - ``ap``: average precision of the points sorted by predicted probability (chance: the
+      positive rate);
+    - ``topk_iou``: IoU of the k highest-ranked points with the k true contacts;
+    - ``positive_rate``: the share of contact points (what ``ap`` is by chance).
+    """
+    pos = target > 0.5
+    n_pos = pos.sum(1)
+    keep = n_pos > 0
+    if not bool(keep.any()):
+        return {"ap": float("nan"), "topk_iou": float("nan"), "positive_rate": 0.0}
+    pred, pos, n_pos = predicted[keep], pos[keep], n_pos[keep]
+    order = torch.argsort(pred, dim=1, descending=True, stable=True)
+    hits = pos.gather(1, order).to(pred.dtype)
+    rank = torch.arange(1, pred.shape[1] + 1, dtype=pred.dtype)
+    ap = ((hits.cumsum(1) / rank) * hits).sum(1) / n_pos
+    in_top = rank[None] <= n_pos[:, None]
+    inter = (hits * in_top).sum(1)
+    return {"ap": float(ap.mean()), "topk_iou": float((inter / (2 * n_pos - inter)).mean()),
+            "positive_rate": float((n_pos / pred.shape[1]).mean())}
+
+
 @torch.no_grad()
 def validation_figures(rig, contact: ContactCVAE, grasp: GraspCVAE, data: TrainingSet, config: TrainConfig,
                        split_val: bool = True) -> dict:
-    """Figures on the held-out shapes' grasps (or the training ones): contact BCE and IoU at 0.5
-    of the prior's mode (z = 0) against the validated map; from the true contact map, the grasp
+    """Figures on the held-out shapes' grasps (or the training ones): contact BCE, IoU at 0.5 and
+    the ranking figures (:func:`contact_ranking`) of the prior's mode (z = 0) against the validated
+    map; from the true contact map, the grasp
     prior's mode (z = mu_p): articulation error (deg), keypoint error (mm, hand frame), wrist
     translation (mm) and rotation (deg) errors."""
     g = data.grasp_split(split_val)
@@ -178,6 +208,7 @@ def validation_figures(rig, contact: ContactCVAE, grasp: GraspCVAE, data: Traini
     return {
         "grasps": int(len(g)),
         "contact_bce": float(bce), "contact_iou": float((inter / union).mean()),
+        **{f"contact_{k}": v for k, v in contact_ranking(c_hat, tgt).items()},
         "theta_error_deg": float(np.rad2deg((theta - b["theta"]).abs().mean())),
         "keypoint_error_mm": float(1e3 * (kp_hat - kp).norm(dim=-1).mean()),
         "wrist_translation_error_mm": float(1e3 * (t - b["wrist_t"]).norm(dim=-1).mean()),
@@ -214,7 +245,8 @@ def train_priors(dataset_dir: str | Path, config: TrainConfig = TrainConfig(), *
         "data": {"dataset": str(dataset_dir), "shapes": len(data.shape_ids), "val_shapes": int(data.val.sum()),
                  "grasps": data.num_grasps, "train_grasps": int(len(data.grasp_split(False))),
                  "val_grasps": int(len(data.grasp_split(True))),
-                 "generator_config": data.manifest.get("config", {}), "dataset_counts": data.manifest.get("counts", {})},
+                 "generator_config": data.manifest.get("config", {}), "dataset_counts": data.manifest.get("counts", {}),
+                 **({"first_shapes_only": True} if "shapes_used" in data.manifest else {})},
         "config": config.to_dict(),
         "log": log,
         "validation": validation_figures(rig, contact, grasp, data, config, True),
@@ -253,9 +285,10 @@ def load_weights(path: str | Path) -> tuple[ContactCVAE, GraspCVAE, dict]:
 
 
 def train_and_save(dataset_dir: str | Path, out_path: str | Path, config: TrainConfig = TrainConfig(), *,
-                   command: str = "") -> dict:
-    """Train both priors, write the weights NPZ and the model card beside it; returns the report."""
-    data = load_training_set(dataset_dir, val_fraction=config.val_fraction)
+                   command: str = "", max_shapes: int | None = None) -> dict:
+    """Train both priors, write the weights NPZ and the model card beside it; returns the report.
+    ``max_shapes`` keeps the dataset's first shapes only (``load_training_set``)."""
+    data = load_training_set(dataset_dir, val_fraction=config.val_fraction, max_shapes=max_shapes)
     contact, grasp, report = train_priors(dataset_dir, config, data=data)
     train = data.grasp_split(False)
     meta = {"mean_theta": data.theta[train].mean(0).astype(float).tolist(), "command": command,
@@ -302,7 +335,9 @@ def model_card(report: dict, weights_path: str | Path, command: str) -> str:
         "",
         "## Data",
         "",
-        f"The grasp data engine's dataset `{d['dataset']}`: {d['shapes']} shapes ({d['val_shapes']} held out for "
+        f"The grasp data engine's dataset `{d['dataset']}`"
+        f"{' (its first shapes in generation order)' if d.get('first_shapes_only') else ''}: {d['shapes']} shapes "
+        f"({d['val_shapes']} held out for "
         f"validation by a hash of the shape id), {d['grasps']} physics-validated grasps ({d['train_grasps']} train, "
         f"{d['val_grasps']} validation). The protocol's object instances are not in the corpus.",
         "",
@@ -330,11 +365,16 @@ def model_card(report: dict, weights_path: str | Path, command: str) -> str:
         "| figure | validation | training |",
         "| :--- | ---: | ---: |",
         *[f"| {k} | {v.get(k, float('nan')):.3f} | {f.get(k, float('nan')):.3f} |"
-          for k in ("contact_bce", "contact_iou", "theta_error_deg", "keypoint_error_mm", "wrist_translation_error_mm",
-                    "wrist_rotation_error_deg")],
+          for k in ("contact_bce", "contact_iou", "contact_ap", "contact_topk_iou", "contact_positive_rate",
+                    "theta_error_deg", "keypoint_error_mm", "wrist_translation_error_mm", "wrist_rotation_error_deg")
+          if k in v or k in f],  # weights trained before a figure existed have no row for it
         "",
-        "Contact figures are of the prior's mode (z = 0) against the validated map; grasp figures of the grasp "
-        "prior's mode (z = mu_p) from the true contact map.",
+        ("Contact figures are of the prior's mode (z = 0) against the validated map: IoU at 0.5, average precision "
+         "(AP; chance is the positive rate) and the IoU of its k top-ranked points with the k contacts. PhotoHOI uses "
+         "the map as relative weights, so AP and top-k IoU are the figures that matter. Grasp figures are of the grasp "
+         "prior's mode (z = mu_p) from the true contact map." if "contact_ap" in v else
+         "Contact figures are of the prior's mode (z = 0) against the validated map; grasp figures of the grasp "
+         "prior's mode (z = mu_p) from the true contact map."),
         "",
         "## Limits",
         "",
