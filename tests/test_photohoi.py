@@ -197,7 +197,7 @@ def test_model_card_limits_follow_the_data():
     assert model_card_path("weights/photohoi-v2.npz").as_posix() == "weights/photohoi-v2.md"
 
 
-@pytest.mark.parametrize("method_id", ["photohoi-v1", "photohoi-v2"])
+@pytest.mark.parametrize("method_id", ["photohoi-v1", "photohoi-v2", "photohoi-v3"])
 def test_each_registered_photohoi_version_ships_its_weights_and_their_card(method_id):
     from photohoi_bench.methods.photohoi.training import model_card, model_card_path
     from photohoi_bench.methods.registry import METHODS

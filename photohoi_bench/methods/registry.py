@@ -39,7 +39,10 @@ METHODS.register("openhoi-ref", "baselines.reference.openhoi:OpenHOIRef", kind="
 for _name, _cls, _kind, _desc in (
     ("photohoi-v1", "PhotoHOIMethod", "photohoi",
      "PhotoHOI: contact prior -> grasp prior -> latent optimisation -> approach and manipulation"),
-    ("photohoi-v2", "PhotoHOIV2", "photohoi", "photohoi-v1's method with priors trained on the larger out/grasps-v2 data set"),
+    ("photohoi-v2", "PhotoHOIV2", "photohoi",
+     "photohoi-v1's method with priors trained on the larger out/grasps-v2 data set (its first 500 shapes)"),
+    ("photohoi-v3", "PhotoHOIV3", "photohoi",
+     "photohoi-v1's method with priors trained on out/grasps-v2 extended to 800 shapes"),
     ("photohoi-no-contact-prior", "PhotoHOINoContactPrior", "ablation",
      "ablation: a uniform contact map in place of the contact prior"),
     ("photohoi-no-hand-prior", "PhotoHOINoHandPrior", "ablation",

@@ -28,9 +28,11 @@ Ablations (registered ids; everything else as in ``photohoi-v1``):
 - ``photohoi-no-latent-opt``: the grasp prior's decoded grasp, then direct optimisation of the
   45-D articulation (no E_prior) in place of the latent optimisation.
 
-``photohoi-v2`` is the same method with priors trained on the data engine's larger
-``out/grasps-v2`` (antipodal-pair candidates; ``weights/photohoi-v2.npz``); ``photohoi-v1`` and its
-ablations keep the weights their reports were made with (``weights/photohoi-v1.npz``).
+``photohoi-v2`` is the same method with priors trained on the first 500 shapes of the data
+engine's larger ``out/grasps-v2`` (antipodal-pair candidates; ``weights/photohoi-v2.npz``);
+``photohoi-v3`` on its first 800 (``weights/photohoi-v3.npz``, the dataset extended by 300
+shapes). ``photohoi-v1`` and its ablations keep the weights their reports were made with
+(``weights/photohoi-v1.npz``).
 
 The method imports neither ``sim/`` nor ``metrics/``; the trained weights (each with its model
 card, ``weights/<id>.md``) are all it knows of the data engine.
@@ -58,10 +60,11 @@ from photohoi_bench.methods.photohoi.optimize import OptimConfig, complete_conta
 logger = logging.getLogger(__name__)
 
 __all__ = ["DEFAULT_WEIGHTS", "PhotoHOIMethod", "PhotoHOINoContactPrior", "PhotoHOINoHandPrior", "PhotoHOINoLatentOpt",
-           "PhotoHOIV2", "V2_WEIGHTS", "Variant", "object_inputs"]
+           "PhotoHOIV2", "PhotoHOIV3", "V2_WEIGHTS", "V3_WEIGHTS", "Variant", "object_inputs"]
 
 DEFAULT_WEIGHTS = Path(__file__).parent / "weights" / "photohoi-v1.npz"
 V2_WEIGHTS = Path(__file__).parent / "weights" / "photohoi-v2.npz"
+V3_WEIGHTS = Path(__file__).parent / "weights" / "photohoi-v3.npz"
 NUM_POINTS = 256
 CANDIDATES = 6
 UNIFORM_CONTACT = 0.5
@@ -218,6 +221,14 @@ class PhotoHOIV2(PhotoHOIMethod):
     name = "photohoi-v2"
     version = "2.0"
     default_weights = V2_WEIGHTS
+
+
+class PhotoHOIV3(PhotoHOIMethod):
+    """PhotoHOI with priors trained on ``out/grasps-v2``'s first 800 shapes (module docstring)."""
+
+    name = "photohoi-v3"
+    version = "3.0"
+    default_weights = V3_WEIGHTS
 
 
 class PhotoHOINoContactPrior(PhotoHOIMethod):
