@@ -230,3 +230,25 @@ def test_contact_ranking_scores_order_not_threshold():
     # maps without any contact are left out, not counted as zeros
     mixed = contact_ranking(low.clone(), torch.cat([target[:1], torch.zeros(1, 100)]))
     assert mixed["ap"] == pytest.approx(1.0)
+
+
+def test_weights_compare_on_the_same_held_out_grasps(tmp_path):
+    from photohoi_bench.methods.photohoi.evaluate import compare_weights
+
+    data = _toy_set()
+    short = replace(TINY, grasp_steps=10, contact_pretrain_steps=10, contact_finetune_steps=10)
+    paths = {}
+    for name, cfg in (("short", short), ("tiny", TINY)):
+        c, g, _ = train_priors("toy", cfg, data=data)
+        paths[name] = tmp_path / f"{name}.npz"
+        save_weights(paths[name], c, g, SMALL, {"mean_theta": [0.0] * 45})
+    figures = compare_weights(data, paths, TINY)
+    assert set(figures) == {"short", "tiny"}
+    assert figures["short"]["grasps"] == figures["tiny"]["grasps"] == len(data.grasp_split(True))
+    # each is what validation_figures gives for those weights
+    c, g, _ = load_weights(paths["tiny"])
+    from photohoi_bench.hand import default_rig
+    from photohoi_bench.methods.photohoi.training import validation_figures
+
+    assert figures["tiny"] == validation_figures(default_rig(), c, g, data, TINY, True)
+    assert figures["tiny"]["theta_error_deg"] != figures["short"]["theta_error_deg"]
