@@ -142,6 +142,8 @@ def test_generation_is_deterministic_valid_and_resumable(tmp_path):
     assert len(first.shape_ids) == 3 and first.num_grasps == a.counts["kept"]
     assert first.manifest["counts"] == a.counts and first.manifest["shards"] == a.shards
     assert load_training_set(tmp_path / "a").manifest["counts"]["shapes"] == 4
+    with pytest.raises(DatasetError, match="fewer than the 5 asked"):
+        load_training_set(tmp_path / "a", max_shapes=5)
     with pytest.raises(DatasetError):
         generate_dataset(tmp_path / "a", shapes=4, grasps_per_shape=7, seed=3, progress=False, config=cfg)
     stats = dataset_stats(tmp_path / "a")

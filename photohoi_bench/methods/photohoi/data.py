@@ -73,6 +73,10 @@ def load_training_set(dataset_dir: str | Path, *, val_fraction: float = 0.1, max
     shards = manifest["shards"][:max_shapes] if max_shapes else manifest["shards"]
     if not shards:
         raise DatasetError(f"{d}: the dataset has no shards yet")
+    if max_shapes and len(shards) < max_shapes:
+        # fewer shapes than asked would silently give other weights than the command names
+        raise DatasetError(f"{d}: {len(shards)} shapes, fewer than the {max_shapes} asked (extend it with "
+                           "`photohoi-bench data generate --shapes N`)")
     if len(shards) < len(manifest["shards"]):
         manifest = {**manifest, "shards": shards, "counts": shard_counts(shards), "shapes_used": len(shards)}
     rig = default_rig()
