@@ -183,11 +183,10 @@ def contact_ranking(predicted: torch.Tensor, target: torch.Tensor) -> dict[str, 
 @torch.no_grad()
 def validation_figures(rig, contact: ContactCVAE, grasp: GraspCVAE, data: TrainingSet, config: TrainConfig,
                        split_val: bool = True) -> dict:
-    """Figures on the held-out shapes' grasps (or the training ones): contact BCE, IoU at 0.5 and
+    """Figures on the first 512 held-out grasps (or training ones): contact BCE, IoU at 0.5 and
     the ranking figures (:func:`contact_ranking`) of the prior's mode (z = 0) against the validated
-    map; from the true contact map, the grasp
-    prior's mode (z = mu_p): articulation error (deg), keypoint error (mm, hand frame), wrist
-    translation (mm) and rotation (deg) errors."""
+    map; from the true contact map, the grasp prior's mode (z = mu_p): articulation error (deg),
+    keypoint error (mm, hand frame), wrist translation (mm) and rotation (deg) errors."""
     g = data.grasp_split(split_val)
     if len(g) == 0:
         return {"grasps": 0}
