@@ -23,3 +23,12 @@ def ycb_dir() -> Path:
     if not YCB_DIR.is_dir():
         pytest.skip(f"YCB meshes not found at {YCB_DIR} (set PHOTOHOI_SHARED_DIR)")
     return YCB_DIR
+HUMAN_GRASPS_DIR = SHARED_DIR / "data" / "human-grasps"
+
+
+@pytest.fixture
+def human_grasps_dir() -> Path:
+    """The DexYCB human-grasp labels with their meshes; skips (path in the reason) when absent."""
+    if not (HUMAN_GRASPS_DIR / "dexycb-train.npz").is_file():
+        pytest.skip(f"human grasps not found at {HUMAN_GRASPS_DIR} (set PHOTOHOI_SHARED_DIR)")
+    return HUMAN_GRASPS_DIR
