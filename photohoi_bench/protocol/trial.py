@@ -56,13 +56,16 @@ import traceback
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
 
 from photohoi_bench.core.types import (
     HOISequence, ReplayResult, Scene, TaskSpec, TrialConditions, TrialResult, TrialSpec,
 )
+
+if TYPE_CHECKING:  # annotations only: the CLI imports this module to build its parser
+    import trimesh
 
 logger = logging.getLogger(__name__)
 
