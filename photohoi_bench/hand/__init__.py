@@ -5,40 +5,44 @@ user's own MANO model file.
 Naming: ``foo`` works on numpy arrays, ``foo_torch`` on torch tensors (batched, differentiable).
 Frame (right hand): wrist at the origin, fingers along +x, palm facing -y, thumb towards -z;
 the left hand is its mirror image across x = 0. SI units.
+
+The names below are imported on first use (PEP 562): ``hand info`` needs the rig and not torch,
+which the kinematics, IK and collision modules import (3.5 s of the command's 4.4 s).
 """
 
-from photohoi_bench.hand.collision import collision_pairs, self_penetration, self_penetration_torch
-from photohoi_bench.hand.constants import JOINT_NAMES, KEYPOINT_NAMES, PARENTS
-from photohoi_bench.hand.export import MjcfParts, euler_to_qpos, hinge_names, mjcf_parts, to_mjcf, to_urdf
-from photohoi_bench.hand.ik import FitResult, fit_to_keypoints
-from photohoi_bench.hand.info import rig_info
-from photohoi_bench.hand.kinematics import HandOutput, forward, forward_torch
-from photohoi_bench.hand.mano_loader import ManoModel, load_mano_model, mano_forward, mano_forward_torch
-from photohoi_bench.hand.params import (
-    HandParams,
-    clamp,
-    euler_to_hand_pose,
-    euler_to_hand_pose_torch,
-    hand_pose_to_euler,
-    hand_pose_to_euler_torch,
-    limit_penalty,
-    limit_penalty_torch,
-    make_params,
-    mirror_params,
-    params_to_rot6d,
-    params_to_rot6d_torch,
-    rot6d_to_params,
-    rot6d_to_params_torch,
-    sample_pose_within_limits,
-)
-from photohoi_bench.hand.rig import Capsule, HandRig, default_rig
+from __future__ import annotations
 
-__all__ = [
-    "Capsule", "FitResult", "HandOutput", "HandParams", "HandRig", "JOINT_NAMES", "KEYPOINT_NAMES",
-    "ManoModel", "MjcfParts", "PARENTS", "clamp", "collision_pairs", "default_rig", "euler_to_hand_pose",
-    "euler_to_hand_pose_torch", "euler_to_qpos", "fit_to_keypoints", "forward", "forward_torch",
-    "hand_pose_to_euler", "hand_pose_to_euler_torch", "hinge_names", "limit_penalty", "limit_penalty_torch",
-    "load_mano_model", "make_params", "mano_forward", "mano_forward_torch", "mirror_params", "mjcf_parts",
-    "params_to_rot6d", "params_to_rot6d_torch", "rig_info", "rot6d_to_params", "rot6d_to_params_torch",
-    "sample_pose_within_limits", "self_penetration", "self_penetration_torch", "to_mjcf", "to_urdf",
-]
+import importlib
+
+#: public name -> submodule that defines it
+_SOURCES = {
+    "collision_pairs": "collision", "self_penetration": "collision", "self_penetration_torch": "collision",
+    "JOINT_NAMES": "constants", "KEYPOINT_NAMES": "constants", "PARENTS": "constants",
+    "MjcfParts": "export", "euler_to_qpos": "export", "hinge_names": "export", "mjcf_parts": "export", "to_mjcf": "export",
+    "to_urdf": "export",
+    "FitResult": "ik", "fit_to_keypoints": "ik",
+    "rig_info": "info",
+    "HandOutput": "kinematics", "forward": "kinematics", "forward_torch": "kinematics",
+    "ManoModel": "mano_loader", "load_mano_model": "mano_loader", "mano_forward": "mano_loader",
+    "mano_forward_torch": "mano_loader",
+    **{n: "params" for n in ("HandParams", "clamp", "euler_to_hand_pose", "euler_to_hand_pose_torch", "hand_pose_to_euler",
+                             "hand_pose_to_euler_torch", "limit_penalty", "limit_penalty_torch", "make_params",
+                             "mirror_params", "params_to_rot6d", "params_to_rot6d_torch", "rot6d_to_params",
+                             "rot6d_to_params_torch", "sample_pose_within_limits")},
+    "Capsule": "rig", "HandRig": "rig", "default_rig": "rig",
+}
+
+__all__ = sorted(_SOURCES)
+
+
+def __getattr__(name: str):
+    module = _SOURCES.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value  # later look-ups skip this function
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

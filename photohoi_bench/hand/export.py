@@ -33,7 +33,6 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from photohoi_bench.geometry import rotations as rot
 from photohoi_bench.hand.constants import JOINT_NAMES, NUM_JOINTS, PARENTS
 from photohoi_bench.hand.anatomy import AXIS_NAMES
 
@@ -258,6 +257,8 @@ def _capsule_origin(p0: np.ndarray, p1: np.ndarray) -> tuple[np.ndarray, np.ndar
     x = np.cross(helper, z)
     x /= np.linalg.norm(x)
     y = np.cross(z, x)
+    from photohoi_bench.geometry import rotations as rot  # torch: not for `hand info`, which imports this module
+
     rpy = rot.matrix_to_euler(np.stack([x, y, z], -1), "xyz")  # R = Rz(yaw) Ry(pitch) Rx(roll)
     return 0.5 * (p0 + p1), rpy, length
 

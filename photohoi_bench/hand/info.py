@@ -9,6 +9,21 @@ from photohoi_bench.hand.constants import FINGER_JOINTS, JOINT_NAMES, KEYPOINT_N
 from photohoi_bench.hand.export import hinge_list
 
 
+def closed_surface_figures(vertices: np.ndarray, faces: np.ndarray) -> tuple[bool, bool, float]:
+    """(watertight, is_volume, volume m^3) of a triangle surface, with trimesh's meanings: every
+    edge shared by exactly two faces; also consistently wound with a positive enclosed volume.
+    Plain numpy, so that ``hand info`` does not import trimesh (~1 s)."""
+    faces = np.asarray(faces, dtype=np.int64)
+    directed = faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    _, counts = np.unique(np.sort(directed, axis=1), axis=0, return_counts=True)
+    watertight = bool(len(faces)) and bool(np.all(counts == 2))
+    consistent = watertight and len(np.unique(directed, axis=0)) == len(directed)
+    v = np.asarray(vertices, dtype=np.float64)
+    v = v - v.mean(axis=0)  # about the centroid: less cancellation (divergence theorem)
+    volume = float(np.einsum("ij,ij->i", v[faces[:, 0]], np.cross(v[faces[:, 1]], v[faces[:, 2]])).sum() / 6.0)
+    return watertight, bool(consistent and np.isfinite(volume) and volume > 0), volume
+
+
 def rig_info(rig) -> dict:
     """Vertex/face counts, watertightness, DoF, joint names, limits (degrees) and sizes (m).
 
@@ -16,9 +31,7 @@ def rig_info(rig) -> dict:
     surface across the palm 15 mm proximal of the mean MCP line (thumb excluded); thumb_pinky_span_m: thumb tip
     to little fingertip in the flat rest pose (not the maximal spread span).
     """
-    import trimesh
-
-    mesh = trimesh.Trimesh(np.array(rig.vertices), np.array(rig.faces), process=False)
+    watertight, is_volume, volume = closed_surface_figures(rig.vertices, rig.faces)
     middle_tip = rig.tips[TIP_NAMES.index("middle_tip")]
     # palm breadth: z-extent of non-thumb vertices in a thin slab 15 mm proximal of the MCP line
     x_mcp = rig.joints[[1, 4, 7, 10], 0].mean() - 0.015 * rig.scale * rig.mirror_sign
@@ -34,9 +47,9 @@ def rig_info(rig) -> dict:
         "scale": rig.scale,
         "n_vertices": int(len(rig.vertices)),
         "n_faces": int(len(rig.faces)),
-        "watertight": bool(mesh.is_watertight),
-        "is_volume": bool(mesh.is_volume),
-        "volume_m3": float(mesh.volume),
+        "watertight": watertight,
+        "is_volume": is_volume,
+        "volume_m3": volume,
         "dof_finger": len(hinges),
         "dof_total": len(hinges) + 6,
         "dof_axis_angle": 3 * NUM_JOINTS + 3,
