@@ -110,3 +110,55 @@ def test_jitter_widens_the_start_tolerance(scene, seq):
 def test_bad_trial_conditions(scene, seq):
     with pytest.raises(SequenceError, match="mass_factor"):
         check_replay_inputs(scene, seq, _swap(TrialConditions(), mass_factor=-1.0))
+
+
+def _turned_start(scene, seq, rotation):
+    """``seq`` with its object held at the scene object's orientation turned by ``rotation`` (3, 3)
+    in the object frame."""
+    r = scene.object("obj").pose.rotation_matrix @ rotation
+    traj = _swap(seq.object_trajectory, rotation_matrices=np.tile(r, (seq.num_frames, 1, 1)))
+    return _swap(seq, object_trajectory=traj)
+
+
+def _rz(deg):
+    a = np.radians(deg)
+    return np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])
+
+
+def _rx(deg):
+    a = np.radians(deg)
+    return np.array([[1.0, 0.0, 0.0], [0.0, np.cos(a), -np.sin(a)], [0.0, np.sin(a), np.cos(a)]])
+
+
+@pytest.mark.parametrize(
+    "object_id, accepted, rejected",
+    [
+        ("block", (90.0, 180.0, -90.0), (45.0, 30.0)),  # square footprint: 4-fold
+        ("can", (73.0, 180.0, -121.0), ()),  # body of revolution: any turn
+        ("mug", (), (90.0, 180.0)),  # the handle breaks the symmetry
+    ],
+)
+def test_start_orientation_up_to_symmetry(object_id, accepted, rejected):
+    scene = tabletop_scene(object_id, object_yaw=0.4, scene_id="checks")
+    seq = static_hand_sequence(scene)
+    for deg in accepted:
+        check_replay_inputs(scene, _turned_start(scene, seq, _rz(deg)), TrialConditions())
+    for deg in rejected:
+        with pytest.raises(SequenceError, match=r"rotation_matrices\[0\].*equivalent"):
+            check_replay_inputs(scene, _turned_start(scene, seq, _rz(deg)), TrialConditions())
+
+
+def test_tilt_of_a_symmetric_object_is_rejected():
+    scene = tabletop_scene("can", scene_id="checks")
+    with pytest.raises(SequenceError, match=r"any turn about its axis"):
+        check_replay_inputs(scene, _turned_start(scene, static_hand_sequence(scene), _rx(30.0) @ _rz(60.0)),
+                            TrialConditions())
+
+
+def test_symmetry_is_measured_on_the_mesh(tmp_path):
+    from photohoi_bench.objects.symmetry import object_yaw_symmetry
+    from photohoi_bench.sim.controls import write_box_mesh
+
+    assert object_yaw_symmetry("mesh:" + write_box_mesh(tmp_path, (0.05, 0.05, 0.10))) == 4
+    assert object_yaw_symmetry("mesh:" + write_box_mesh(tmp_path, (0.04, 0.06, 0.10))) == 2
+    assert object_yaw_symmetry("can") == 0 and object_yaw_symmetry("mug") == 1

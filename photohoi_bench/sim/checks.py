@@ -4,7 +4,8 @@ Every failure raises :class:`SequenceError` (a :class:`~photohoi_bench.core.erro
 whose message names the field at fault and what was expected. The records validate shapes on
 construction already; these checks do not trust that (arrays can be swapped in after the fact,
 or come from ``object.__setattr__``/``from_dict`` bypasses) and add the checks that need the
-scene: units by magnitude and agreement of the sequence with its scene.
+scene: units by magnitude and agreement of the sequence with its scene. The start orientation is compared up to the
+object's rotational symmetry about its vertical axis (:mod:`photohoi_bench.objects.symmetry`).
 """
 
 from __future__ import annotations
@@ -114,9 +115,21 @@ def check_against_scene(scene: Scene, sequence: HOISequence, conditions: TrialCo
             f"{(FRAME0_POSITION_TOLERANCE_M + slack) * 100:.1f} cm): the sequence does not start from this scene")
     rel = pose.rotation_matrix.T @ np.asarray(traj.rotation_matrices[0])
     ang = float(np.arccos(np.clip((np.trace(rel) - 1) / 2, -1.0, 1.0)))
-    if ang > FRAME0_ROTATION_TOLERANCE_RAD + abs(conditions.object_yaw_jitter):
-        raise SequenceError(f"HOISequence.object_trajectory.rotation_matrices[0]: {np.degrees(ang):.1f} deg from {oid}'s "
-                            f"scene orientation (tolerance {np.degrees(FRAME0_ROTATION_TOLERANCE_RAD):.0f} deg)")
+    tol = FRAME0_ROTATION_TOLERANCE_RAD + abs(conditions.object_yaw_jitter)
+    if ang > tol:
+        # a turn of a symmetric object about its vertical axis is the same start (photo
+        # recovery of a box or a can returns any of them): measure against the nearest one
+        from photohoi_bench.objects.symmetry import equivalent_yaw_error, object_yaw_symmetry
+
+        obj = scene.object(oid)
+        order = object_yaw_symmetry(obj.object_id, obj.params, obj.pose.scale)
+        sym = equivalent_yaw_error(rel, order) if order != 1 else ang
+        if sym > tol:
+            what = ("no rotational symmetry" if order == 1 else "symmetric under any turn about its axis" if order == 0
+                    else f"{order}-fold symmetric about its axis")
+            raise SequenceError(f"HOISequence.object_trajectory.rotation_matrices[0]: {np.degrees(sym):.1f} deg from {oid}'s "
+                                f"scene orientation or any equivalent one ({what}; tolerance "
+                                f"{np.degrees(FRAME0_ROTATION_TOLERANCE_RAD):.0f} deg)")
     centre = scene.support.plane_point
     for name, arr in (("hand.transl", sequence.hand.transl), ("object_trajectory.positions", traj.positions)):
         d = float(np.linalg.norm(np.asarray(arr) - centre, axis=1).max())
