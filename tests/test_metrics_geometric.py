@@ -21,6 +21,7 @@ from photohoi_bench.metrics.geometric import (
     points_inside_closed_mesh,
     prepare_object,
     self_penetration_mm,
+    shell_voxel_points,
 )
 from photohoi_bench.objects import build_object
 
@@ -54,6 +55,25 @@ def test_half_sunk_sphere_volume(cube):
     assert iv5 == pytest.approx(true, rel=0.10)
     assert iv1 == pytest.approx(true, rel=0.03)
     assert interpenetration_depth(v, cube)[0] == pytest.approx(r, abs=1e-3)
+
+
+@pytest.mark.parametrize("depth, filled_layers", [(0.01, 2), (0.03, 6)])
+def test_shell_iv_against_filled(cube, depth, filled_layers):
+    """GraspTTA's shell (trimesh ``voxelized(5 mm).points``, no ``.fill()``) against our filled
+    voxels, on a 4.3 x 4.3 cm box sunk ``depth`` into the cube's top face. Shell points lie on the
+    5 mm lattice through the origin on the cube's faces (21^3 - 19^3 of them): the box holds the
+    9 x 9 of the top face whatever its depth. Filled centres lie at +-2.5, +-7.5, ... mm: 8 x 8 per
+    5 mm layer of depth."""
+    side = 0.043
+    box = trimesh.creation.box((side, side, side))
+    v, f = _hand(box, [0.0, 0.0, HALF - depth + side / 2])
+    pitch3_cm3 = 0.005**3 * 1e6
+    assert len(shell_voxel_points(cube)) == 21**3 - 19**3
+    shell = interpenetration_volume(v, f, cube, method="shell5mm")[0] * 1e6
+    filled = interpenetration_volume(v, f, cube, method="voxel5mm")[0] * 1e6
+    assert shell == pytest.approx(81 * pitch3_cm3)
+    assert filled == pytest.approx(filled_layers * 64 * pitch3_cm3)
+    assert filled == pytest.approx(side * side * depth * 1e6, rel=0.15)  # the true overlap
 
 
 def test_sunk_box_depth_and_volume(cube):

@@ -14,9 +14,16 @@ Definitions (literature in ``reference/peers.md``, "Metric definitions in the li
   the object is voxelised once at ``IV_VOXEL_PITCH_M = 5 mm`` in its own frame (cell centres on
   the lattice ``bbox_min + pitch * (i + 1/2)`` that lie inside the object mesh); per frame, the
   centres inside the hand mesh are counted and multiplied by pitch^3 (so the smallest non-zero
-  value is 0.125 cm^3). ``method="grid1mm"`` (HALO / ContactGen): a ``IV_FINE_PITCH_M = 1 mm``
+  value is 0.125 cm^3). This counts the object's FILLED volume (registry id ``iv_cm3``).
+  ``method="shell5mm"`` is the definition GraspTTA's ``intersect_vox`` published (and the code
+  copied from it, DiffH2O's among them): the points of trimesh's ``obj_mesh.voxelized(pitch)``
+  WITHOUT ``.fill()``, i.e. the centres of the cells the object's SURFACE passes through
+  (lattice at integer multiples of the pitch in the object frame), counted inside the hand
+  mesh x pitch^3 (registry id ``iv_shell_cm3``). A hand that sinks deeper than one pitch into
+  the object adds filled voxels but no shell ones, so the two differ most for deep penetration.
+  ``method="grid1mm"`` (HALO / ContactGen): a ``IV_FINE_PITCH_M = 1 mm``
   lattice over the intersection of the two bounding boxes (object frame), counting points inside
-  both meshes. Mean over frames.
+  both meshes. Mean over frames. ``IV_METHODS`` names each with its source.
 - **ID** (interpenetration depth, mm): per frame the largest depth of a hand vertex inside the
   object, read from the object's cached SDF grid (``SDF_PITCH_M = 2 mm``; exact distances within
   6 mm of the surface, see :mod:`photohoi_bench.geometry.sdf`), 0 without penetration (DiffH2O,
@@ -58,7 +65,9 @@ __all__ = [
     "CONTACT_FRAMES_K",
     "CONTACT_THRESHOLD_M",
     "GeometricMeasures",
+    "DEFAULT_IV_METHOD",
     "IV_FINE_PITCH_M",
+    "IV_METHODS",
     "IV_VOXEL_PITCH_M",
     "IVMethod",
     "MeasureObject",
@@ -73,6 +82,7 @@ __all__ = [
     "interpenetration_depth_mm",
     "interpenetration_volume",
     "interpenetration_volume_cm3",
+    "interpenetration_volume_shell_cm3",
     "measure_frames",
     "measure_sequence",
     "points_inside_closed_mesh",
@@ -102,7 +112,15 @@ SDF_PADDING_M = 0.01
 #: the 1 mm lattice may not exceed this many points per frame (memory guard)
 MAX_FINE_POINTS = 4_000_000
 
-IVMethod = Literal["voxel5mm", "grid1mm"]
+IVMethod = Literal["voxel5mm", "shell5mm", "grid1mm"]
+#: every IV method with what it counts and whose published numbers use it
+IV_METHODS: dict[str, str] = {
+    "voxel5mm": "filled 5 mm object voxels (cell centres inside the object) inside the hand; ours (the protocol's iv_cm3)",
+    "shell5mm": "GraspTTA's published intersect_vox: trimesh voxelized(5 mm).points without .fill() (the object's "
+                "surface shell) inside the hand",
+    "grid1mm": "HALO / ContactGen: 1 mm lattice over the bounding-box intersection, points inside both meshes",
+}
+DEFAULT_IV_METHOD = "voxel5mm"
 
 # Ray directions for the hand inside test: generic (no lattice alignment), the third is spare.
 _RAYS = np.array(
@@ -220,6 +238,24 @@ def prepare_scene_object(obj: SceneObject, **kwargs) -> MeasureObject:
     if obj.pose.scale != 1.0:
         mesh.apply_scale(obj.pose.scale)
     return prepare_object(mesh, name=kwargs.pop("name", obj.instance_id), **kwargs)
+
+
+_SHELL: dict[tuple, np.ndarray] = {}
+
+
+def shell_voxel_points(obj: MeasureObject) -> np.ndarray:
+    """(S, 3) the points of trimesh's ``obj.mesh.voxelized(obj.voxel_pitch)`` (no ``.fill()``):
+    the centres of the surface-shell cells, GraspTTA's IV points (memoised per mesh and pitch;
+    trimesh's subdivision voxeliser takes a few tenths of a second per object)."""
+    key = (mesh_digest(obj.mesh), float(obj.voxel_pitch))
+    pts = _SHELL.get(key)
+    if pts is None:
+        pts = np.asarray(obj.mesh.voxelized(pitch=obj.voxel_pitch).points, dtype=np.float64)
+        pts.setflags(write=False)
+        if len(_SHELL) >= _PREPARED_MAX:
+            _SHELL.pop(next(iter(_SHELL)))
+        _SHELL[key] = pts
+    return pts
 
 
 # ----------------------------------------------------------------------------------------------
@@ -371,7 +407,8 @@ def interpenetration_volume(
         hand_faces: (F, 3) triangles shared by all frames, outward winding.
         obj: the prepared object.
         object_poses: (K, 4, 4) object-to-world rigid transforms; None = identity.
-        method: ``"voxel5mm"`` (object voxel centres inside the hand x pitch^3) or
+        method: ``"voxel5mm"`` (filled object voxel centres inside the hand x pitch^3),
+            ``"shell5mm"`` (GraspTTA: surface-shell voxel points inside the hand x pitch^3) or
             ``"grid1mm"`` (a 1 mm lattice over the bbox intersection, points inside both).
     """
     v_obj = _to_object_frame(hand_vertices, object_poses)
@@ -401,8 +438,8 @@ def _surfaces_apart(v_obj: np.ndarray, faces: np.ndarray, d: np.ndarray, obj: Me
 
 def _iv_frames(v_obj: np.ndarray, faces: np.ndarray, obj: MeasureObject, d: np.ndarray, method: str) -> np.ndarray:
     """IV (K,) m^3 from object-frame hand vertices (K, V, 3) and their object SDF (K, V)."""
-    if method not in ("voxel5mm", "grid1mm"):
-        raise ValueError(f"method: expected 'voxel5mm' or 'grid1mm', got {method!r}")
+    if method not in IV_METHODS:
+        raise ValueError(f"method: expected one of {sorted(IV_METHODS)}, got {method!r}")
     out = np.zeros(len(v_obj))
     lo_o, hi_o = obj.bounds
     for k, vk in enumerate(v_obj):
@@ -417,8 +454,8 @@ def _iv_frames(v_obj: np.ndarray, faces: np.ndarray, obj: MeasureObject, d: np.n
             )
             if not enclosed:
                 continue
-        if method == "voxel5mm":
-            centres = obj.voxel_centres
+        if method in ("voxel5mm", "shell5mm"):
+            centres = obj.voxel_centres if method == "voxel5mm" else shell_voxel_points(obj)
             idx = _hand_candidates(centres, vk)
             if len(idx):
                 out[k] = np.count_nonzero(points_inside_closed_mesh(vk, faces, centres[idx])) * obj.voxel_pitch**3
@@ -468,6 +505,11 @@ def interpenetration_volume_cm3(hand_vertices, hand_faces, obj: MeasureObject, o
     return float(interpenetration_volume(hand_vertices, hand_faces, obj, object_poses, method=method).mean() * 1e6)
 
 
+def interpenetration_volume_shell_cm3(hand_vertices, hand_faces, obj: MeasureObject, object_poses=None) -> float:
+    """Mean IV over the given frames, cm^3, by GraspTTA's published definition (``shell5mm``)."""
+    return interpenetration_volume_cm3(hand_vertices, hand_faces, obj, object_poses, method="shell5mm")
+
+
 def interpenetration_depth_mm(hand_vertices, obj: MeasureObject, object_poses=None) -> float:
     """Mean ID over the given frames, mm."""
     return float(interpenetration_depth(hand_vertices, obj, object_poses).mean() * 1e3)
@@ -505,7 +547,7 @@ class GeometricMeasures:
         contact_share: (K,) share of hand vertices within the contact threshold.
         penetrating: (K,) bool, some hand vertex deeper than ``PENETRATION_EPS_M``.
         sp_m: (K,) self-penetration per frame, m (NaN if not computed).
-        iv_method: "voxel5mm" or "grid1mm".
+        iv_method: a key of ``IV_METHODS`` ("voxel5mm", "shell5mm" or "grid1mm").
         iv_pitch_m: the pitch IV used.
     """
 
@@ -590,7 +632,7 @@ def measure_frames(
         penetrating=-d.min(axis=1) > PENETRATION_EPS_M,
         sp_m=sp,
         iv_method=iv_method,
-        iv_pitch_m=obj.voxel_pitch if iv_method == "voxel5mm" else IV_FINE_PITCH_M,
+        iv_pitch_m=IV_FINE_PITCH_M if iv_method == "grid1mm" else obj.voxel_pitch,
     )
 
 

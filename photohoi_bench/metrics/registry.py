@@ -15,7 +15,10 @@ METRICS: Registry = Registry("metric")
 
 _G = "photohoi_bench.metrics.geometric"
 METRICS.register("iv_cm3", f"{_G}:interpenetration_volume_cm3", unit="cm^3", higher_is_better=False, kind="geometric",
-                 description="interpenetration volume: 5 mm object voxels inside the hand mesh (DiffH2O/GraspTTA), mean over 15 contact frames")
+                 description="interpenetration volume: FILLED 5 mm object voxels (centres inside the object) inside the hand mesh, mean over 15 contact frames (ours; the protocol's IV)")
+METRICS.register("iv_shell_cm3", f"{_G}:interpenetration_volume_shell_cm3", unit="cm^3", higher_is_better=False, kind="geometric",
+                 description="interpenetration volume as GraspTTA's intersect_vox published it: trimesh voxelized(5 mm).points "
+                             "without .fill() (the object's surface shell) inside the hand mesh, mean over 15 contact frames")
 METRICS.register("id_mm", f"{_G}:interpenetration_depth_mm", unit="mm", higher_is_better=False, kind="geometric",
                  description="interpenetration depth: deepest hand vertex inside the object per frame, mean over 15 contact frames")
 METRICS.register("cr_percent", f"{_G}:contact_ratio_percent", unit="%", higher_is_better=True, kind="geometric",

@@ -248,7 +248,16 @@ def _meta_rows(df: pd.DataFrame, meta: dict) -> list[tuple[str, str]]:
                                    f"commit {_commit_text(m.get('git_commit'), m.get('resumed_at_commits'))}; "
                                    f"{m.get('started_at')} to {m.get('finished_at')}; {m.get('status')}")
         for m in (meta or {}).get("runs", ())] + (
-        [("trials compared", str(meta["common_trials"]))] if (meta or {}).get("common_trials") else [])
+        [("trials compared", str(meta["common_trials"]))] if (meta or {}).get("common_trials") else []) + [
+        ("IV definition", _iv_text(meta))]
+
+
+def _iv_text(meta: dict) -> str:
+    """Which IV the run's iv_cm3 column holds (the protocol measures the default unless told)."""
+    from photohoi_bench.metrics.geometric import DEFAULT_IV_METHOD, IV_METHODS
+
+    method = str(_meta_get(meta or {}, "iv_method", default=None) or DEFAULT_IV_METHOD)
+    return f"{method}: {IV_METHODS.get(method, 'unknown method')}"
 
 
 def _markdown(df, meta, tables, plots, out_dir: Path, examples, resamples, seed) -> str:
