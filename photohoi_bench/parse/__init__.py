@@ -5,9 +5,20 @@
 TaskSpec(action='place', interaction_object='banana-1', relation='on', goal_object='plate-1', ...)
 """
 
-from photohoi_bench.parse.contract import DEFAULT_PARSER, PARSERS, TaskParser, get_parser, parse_instruction
+from photohoi_bench.parse.contract import (
+    DEFAULT_PARSER,
+    PARSERS,
+    UNSURE_BELOW,
+    ParseResult,
+    Reading,
+    TaskParser,
+    analyse_instruction,
+    get_parser,
+    parse_instruction,
+)
 
-__all__ = ["DEFAULT_PARSER", "PARSERS", "TaskParser", "get_parser", "parse_instruction", "RuleBasedParser"]
+__all__ = ["DEFAULT_PARSER", "PARSERS", "UNSURE_BELOW", "ParseResult", "Reading", "TaskParser", "analyse_instruction",
+           "get_parser", "parse_instruction", "RuleBasedParser"]
 
 
 def __getattr__(name):

@@ -11,11 +11,64 @@ scene instance ids, so downstream stages never see free text.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from dataclasses import dataclass
 
 import numpy as np
 
 from photohoi_bench.core.registry import Registry
 from photohoi_bench.core.types import Scene, TaskSpec
+
+
+#: a parse whose confidence is below this is reported as unsure (its explanation and alternatives shown)
+UNSURE_BELOW = 0.8
+
+
+@dataclass(frozen=True)
+class Reading:
+    """One reading of an instruction: the task it would mean, its score in (0, 1], and why."""
+
+    task: TaskSpec
+    score: float
+    explanation: str
+
+    def to_dict(self) -> dict:
+        return {"task": self.task.to_dict(), "score": round(self.score, 4), "explanation": self.explanation}
+
+
+@dataclass(frozen=True)
+class ParseResult:
+    """What a parser understood: the task, how sure it is, why, and the readings it set aside.
+
+    ``task`` is None where two or more readings tie (then they are all in ``alternatives`` and
+    :meth:`TaskParser.parse` raises :class:`~photohoi_bench.core.errors.ParseError` naming them).
+    ``confidence`` is in [0, 1] (None for a parser that does not score its output); a result is
+    :attr:`unsure` below :data:`UNSURE_BELOW`, at a tie, or when it lists alternatives.
+    """
+
+    task: TaskSpec | None
+    confidence: float | None
+    explanation: str
+    alternatives: tuple[Reading, ...] = ()
+    parser: str = ""
+
+    @property
+    def ambiguous(self) -> bool:
+        return self.task is None
+
+    @property
+    def unsure(self) -> bool:
+        low = self.confidence is not None and self.confidence < UNSURE_BELOW
+        return self.task is None or low or bool(self.alternatives)
+
+    def to_dict(self) -> dict:
+        return {
+            "task": None if self.task is None else self.task.to_dict(),
+            "confidence": None if self.confidence is None else round(self.confidence, 4),
+            "unsure": self.unsure,
+            "explanation": self.explanation,
+            "alternatives": [a.to_dict() for a in self.alternatives],
+            "parser": self.parser,
+        }
 
 
 class TaskParser(ABC):
@@ -39,6 +92,15 @@ class TaskParser(ABC):
             image: optional (H, W, 3) uint8 photo (used by VLM parsers, ignored offline).
         """
 
+    def analyse(self, instruction: str, scene: Scene, image: np.ndarray | None = None) -> ParseResult:
+        """The parse with its confidence, explanation and alternatives.
+
+        Parsers that score their readings override this; the default wraps :meth:`parse`
+        (confidence None: not scored). Raises ParseError where nothing can be grounded.
+        """
+        task = self.parse(instruction, scene, image)
+        return ParseResult(task, None, f"parsed by {self.name} (it reports no confidence)", (), self.name)
+
 
 #: parser id -> TaskParser subclass (lazy "module:attr" entries)
 PARSERS: Registry[type[TaskParser]] = Registry("parser")
@@ -56,3 +118,8 @@ def get_parser(name: str = DEFAULT_PARSER, **kwargs) -> TaskParser:
 def parse_instruction(instruction: str, scene: Scene, *, parser: str = DEFAULT_PARSER) -> TaskSpec:
     """Parse ``instruction`` against ``scene`` with the registered parser ``parser``."""
     return get_parser(parser).parse(instruction, scene)
+
+
+def analyse_instruction(instruction: str, scene: Scene, *, parser: str = DEFAULT_PARSER) -> ParseResult:
+    """:meth:`TaskParser.analyse` of the registered parser ``parser``: task, confidence, explanation, alternatives."""
+    return get_parser(parser).analyse(instruction, scene)
