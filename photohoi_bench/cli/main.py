@@ -865,6 +865,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_photo_commands(sub)
 
+    from photohoi_bench.cli.parsing import add_parse_command  # parse (issue 20, part 7)
+
+    add_parse_command(sub)
+
     from photohoi_bench.cli.synthesis import add_synthesis_commands  # train, synthesize (issue #6)
 
     add_synthesis_commands(sub)

@@ -108,15 +108,19 @@ DESIRE_WORDS = frozenset({"like", "want", "need", "prefer", "love", "wanna"})
 GO_VERBS = frozenset({"go", "goes", "belong", "belongs"})
 #: words between the object phrase and the relation of a verbless request ("the cup should go on",
 #: "needs to be put in", "ought to go before"): a run of these after the object phrase is dropped
+#: ("left" is not one: it opens "left of")
 AUX_WORDS = frozenset({"should", "must", "ought", "needs", "need", "has", "have", "could", "would", "will", "shall",
                        "might", "may", "go", "goes", "going", "belong", "belongs", "sit", "sits", "stay", "stays", "be",
                        "get", "gets", "end", "ends", "up", "live", "lives", "wants", "want", "put", "placed", "moved",
-                       "set", "kept", "left", "stored", "stacked", "returned", "also", "really", "probably"})
+                       "set", "kept", "stored", "stacked", "returned", "also", "really", "probably"})
 #: the words that may open that run (not "up", "set", ... which also start object phrases)
 AUX_START = frozenset({"should", "must", "ought", "needs", "need", "has", "have", "could", "would", "will", "shall",
                        "might", "may", "go", "goes", "belong", "belongs", "wants"})
 #: a copula right before the relation makes a statement ("the banana is on the plate"), not a request
 COPULAS = frozenset({"is", "are", "was", "were", "'s", "sits", "lies", "stands"})
+#: a clause opening with these is a question or a statement about the scene, not a request
+QUESTION_OPENERS = frozenset({"is", "are", "was", "were", "does", "do", "did", "has", "have", "where", "what", "which",
+                              "why", "how", "who"})
 #: words that open a clause and are not part of its object phrase
 CLAUSE_OPENERS = frozenset({"please", "ok", "okay", "now", "so", "and", "hey", "then", "also", "right", "alright"})
 #: words that end an object or goal phrase (a trailing reason or clause: "... so I can wash it")
@@ -470,6 +474,8 @@ class RuleBasedParser(TaskParser):
             words = list(clause)
             while words and words[0] in CLAUSE_OPENERS:
                 words = words[1:]
+            if words and words[0] in QUESTION_OPENERS:
+                continue  # "is the banana on the plate?" asks, it does not request
             structure, how = VERBLESS_BARE, "no action verb: the clause 'X <relation> Y' read as a placement"
             desire = next((k for k, t in enumerate(words[:3]) if t in DESIRE_WORDS), None)
             if desire is not None:

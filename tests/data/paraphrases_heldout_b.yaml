@@ -1,0 +1,74 @@
+# Second held-out paraphrase set (issue 20, part 7), "set B". Unlike paraphrases_heldout.yaml
+# (written before the parser changed), this one was written AFTER the parser for issue 20 existed,
+# by the same author, and was then run once and never used to tune the parser: its misses stay
+# misses. It leans on constructions the first set has few of (fronted relations without a verb,
+# pronouns with a noun phrase in another clause, "should be", "ought to be", "X of Y" names).
+# Same format and kinds as paraphrases_heldout.yaml.
+- {scene: bin-20, kind: verbless, text: "Could the sponge go into the rubbish please", task: {action: place, interaction: sponge-1, relation: in, goal: bin-1}}
+- {scene: bin-20, kind: verbless, text: "Tidy the desk: the remote belongs in front of the storage container", task: {action: place, interaction: remote-1, relation: in_front_of, goal: bin-1}}
+- {scene: bin-20, kind: attribute, text: "the pink one, chuck it in the bin", task: {action: place, interaction: sponge-1, relation: in, goal: bin-1}}
+- {scene: bin-21, kind: verbless, text: "Yellow block into the tub", task: {action: place, interaction: block-1, relation: in, goal: bin-1}}
+- {scene: bin-21, kind: synonym, text: "The green beaker should be left of the jar", task: {action: place, interaction: cup-1, relation: left_of, goal: jar-1}}
+- {scene: bin-21, kind: verbless, text: "shift the bin so it ends up behind the red jar", task: {action: push, interaction: bin-1, relation: behind, goal: jar-1}}
+- {scene: blocks-29, kind: attribute, text: "Green one: push it left of the tray", task: {action: push, interaction: block-3, relation: left_of, goal: tray-1}}
+- {scene: blocks-29, kind: synonym, text: "Red brick onto the brown tray", task: {action: place, interaction: block-1, relation: "on", goal: tray-1}}
+- {scene: blocks-29, kind: verbless, text: "In the bowl, the blue cube please", task: {action: place, interaction: block-2, relation: in, goal: bowl-1}}
+- {scene: bottles-23, kind: attribute, text: "The larger bottle ought to be on the tray", task: {action: place, interaction: bottle-2, relation: "on", goal: tray-1}}
+- {scene: bottles-23, kind: verbless, text: "Could you hand me the cup", task: {action: pick_up, interaction: cup-1, relation: lifted, goal: null}}
+- {scene: bottles-23, kind: verbless, text: "Green bottle next to the white cup, thanks", task: {action: place, interaction: bottle-1, relation: next_to, goal: cup-1}}
+- {scene: box-22, kind: synonym, text: "Nudge the cereal to the left of the dinner plate", task: {action: push, interaction: cereal_box-1, relation: left_of, goal: plate-1}}
+- {scene: box-22, kind: verbless, text: "The apple belongs on the plate", task: {action: place, interaction: apple-1, relation: "on", goal: plate-1}}
+- {scene: box-22, kind: synonym, text: "the white bowl, move it in front of the box", task: {action: place, interaction: bowl-1, relation: in_front_of, goal: cereal_box-1}}
+- {scene: breakfast-06, kind: verbless, text: "Spoon goes in the bowl", task: {action: place, interaction: spoon-1, relation: in, goal: bowl-1}}
+- {scene: breakfast-06, kind: category, text: "The yellow fruit should be beside the cereal box", task: {action: place, interaction: banana-1, relation: next_to, goal: cereal_box-1}}
+- {scene: breakfast-06, kind: synonym, text: "Lift the mug of coffee", task: {action: pick_up, interaction: mug-1, relation: lifted, goal: null}}
+- {scene: cans-25, kind: verbless, text: "The red soda can should end up on the tray", task: {action: place, interaction: can-1, relation: "on", goal: tray-1}}
+- {scene: cans-25, kind: verbless, text: "Sponge in the bowl", task: {action: place, interaction: sponge-1, relation: in, goal: bowl-1}}
+- {scene: cans-25, kind: synonym, text: "The silver tin beside the bowl", task: {action: place, interaction: can-2, relation: next_to, goal: bowl-1}}
+- {scene: cutlery-14, kind: verbless, text: "The knife ought to be on the plate", task: {action: place, interaction: knife-1, relation: "on", goal: plate-1}}
+- {scene: cutlery-14, kind: synonym, text: "Spoon into the red glass", task: {action: place, interaction: spoon-1, relation: in, goal: cup-1}}
+- {scene: cutlery-14, kind: verbless, text: "Move the blue bowl so it's behind the plate", task: {action: place, interaction: bowl-1, relation: behind, goal: plate-1}}
+- {scene: cutlery-15, kind: synonym, text: "Spatula into the waste bin", task: {action: place, interaction: spatula-1, relation: in, goal: bin-1}}
+- {scene: cutlery-15, kind: verbless, text: "Could the spoon sit on the tray?", task: {action: place, interaction: spoon-1, relation: "on", goal: tray-1}}
+- {scene: desk-07, kind: synonym, text: "The felt pen should go in the mug", task: {action: place, interaction: marker-1, relation: in, goal: mug-1}}
+- {scene: desk-07, kind: synonym, text: "Remote in front of the coffee cup", task: {action: place, interaction: remote-1, relation: in_front_of, goal: mug-1}}
+- {scene: desk-07, kind: category, text: "Could you grab the red toy?", task: {action: pick_up, interaction: block-1, relation: lifted, goal: null}}
+- {scene: desk-08, kind: verbless, text: "TV remote onto the tray", task: {action: place, interaction: remote-1, relation: "on", goal: tray-1}}
+- {scene: desk-08, kind: verbless, text: "The sponge belongs next to the remote control", task: {action: place, interaction: sponge-1, relation: next_to, goal: remote-1}}
+- {scene: dish-16, kind: verbless, text: "The plate should be on top of the tray", task: {action: place, interaction: plate-1, relation: "on", goal: tray-1}}
+- {scene: dish-16, kind: verbless, text: "Sponge before the cup", task: {action: place, interaction: sponge-1, relation: in_front_of, goal: cup-1}}
+- {scene: dish-17, kind: synonym, text: "The red mug needs to go in the trash", task: {action: place, interaction: mug-1, relation: in, goal: bin-1}}
+- {scene: dish-17, kind: verbless, text: "Blue dish next to the bin", task: {action: place, interaction: plate-1, relation: next_to, goal: bin-1}}
+- {scene: fruit-12, kind: attribute, text: "The orange one in the bowl please", task: {action: place, interaction: orange-1, relation: in, goal: bowl-1}}
+- {scene: fruit-12, kind: verbless, text: "Banana, on the plate", task: {action: place, interaction: banana-1, relation: "on", goal: plate-1}}
+- {scene: fruit-12, kind: verbless, text: "the apple should go on the right side of the bowl", task: {action: place, interaction: apple-1, relation: right_of, goal: bowl-1}}
+- {scene: fruit-13, kind: verbless, text: "Orange onto the black tray", task: {action: place, interaction: orange-1, relation: "on", goal: tray-1}}
+- {scene: fruit-13, kind: verbless, text: "The knife should be next to the mug", task: {action: place, interaction: knife-1, relation: next_to, goal: mug-1}}
+- {scene: jar-26, kind: verbless, text: "The jar should go to the right of the white mug", task: {action: place, interaction: jar-1, relation: right_of, goal: mug-1}}
+- {scene: jar-26, kind: control, text: "Pick up the blue cup", task: {action: pick_up, interaction: cup-1, relation: lifted, goal: null}}
+- {scene: kitchen-01, kind: verbless, text: "The banana belongs on the plate, I'm hungry", task: {action: place, interaction: banana-1, relation: "on", goal: plate-1}}
+- {scene: kitchen-01, kind: category, text: "red fruit next to the mug", task: {action: place, interaction: apple-1, relation: next_to, goal: mug-1}}
+- {scene: kitchen-02, kind: verbless, text: "The apple needs to be in the bowl", task: {action: place, interaction: apple-1, relation: in, goal: bowl-1}}
+- {scene: kitchen-02, kind: verbless, text: "Could you get me the knife", task: {action: pick_up, interaction: knife-1, relation: lifted, goal: null}}
+- {scene: kitchen-03, kind: verbless, text: "The spoon should go into the mug", task: {action: place, interaction: spoon-1, relation: in, goal: mug-1}}
+- {scene: kitchen-03, kind: verbless, text: "Cup on the plate", task: {action: place, interaction: cup-1, relation: "on", goal: plate-1}}
+- {scene: kitchen-04, kind: synonym, text: "The bottle of water on the tray", task: {action: place, interaction: bottle-1, relation: "on", goal: tray-1}}
+- {scene: kitchen-04, kind: verbless, text: "Can next to the blue cup", task: {action: place, interaction: can-1, relation: next_to, goal: cup-1}}
+- {scene: kitchen-05, kind: verbless, text: "The can should go in front of the bowl", task: {action: place, interaction: can-1, relation: in_front_of, goal: bowl-1}}
+- {scene: kitchen-05, kind: verbless, text: "Spatula on the plate", task: {action: place, interaction: spatula-1, relation: "on", goal: plate-1}}
+- {scene: living-30, kind: verbless, text: "the remote should go beside the bottle", task: {action: place, interaction: remote-1, relation: next_to, goal: bottle-1}}
+- {scene: living-30, kind: verbless, text: "The banana on the black tray", task: {action: place, interaction: banana-1, relation: "on", goal: tray-1}}
+- {scene: mugs-24, kind: verbless, text: "The blue mug should be on the plate", task: {action: place, interaction: mug-2, relation: "on", goal: plate-1}}
+- {scene: mugs-24, kind: synonym, text: "Pen behind the big cup", task: {action: place, interaction: marker-1, relation: behind, goal: mug-2}}
+- {scene: pantry-10, kind: verbless, text: "The jar ought to go on the tray", task: {action: place, interaction: jar-1, relation: "on", goal: tray-1}}
+- {scene: pantry-10, kind: verbless, text: "Soda can left of the jar", task: {action: place, interaction: can-1, relation: left_of, goal: jar-1}}
+- {scene: pantry-11, kind: verbless, text: "The red apple behind the white bottle", task: {action: place, interaction: apple-1, relation: behind, goal: bottle-1}}
+- {scene: pantry-11, kind: verbless, text: "Jar into the blue bin", task: {action: place, interaction: jar-1, relation: in, goal: bin-1}}
+- {scene: sink-09, kind: synonym, text: "Sponge into the garbage", task: {action: place, interaction: sponge-1, relation: in, goal: bin-1}}
+- {scene: sink-09, kind: verbless, text: "Bowl should go on the plate", task: {action: place, interaction: bowl-1, relation: "on", goal: plate-1}}
+- {scene: sink-28, kind: verbless, text: "Green sponge onto the plate", task: {action: place, interaction: sponge-1, relation: "on", goal: plate-1}}
+- {scene: sink-28, kind: verbless, text: "Spatula to the right of the bowl", task: {action: place, interaction: spatula-1, relation: right_of, goal: bowl-1}}
+- {scene: tray-18, kind: verbless, text: "The blue block belongs on the tray", task: {action: place, interaction: block-1, relation: "on", goal: tray-1}}
+- {scene: tray-18, kind: verbless, text: "bottle behind the tray", task: {action: place, interaction: bottle-1, relation: behind, goal: tray-1}}
+- {scene: tray-19, kind: verbless, text: "The marker on the plate please", task: {action: place, interaction: marker-1, relation: "on", goal: plate-1}}
+- {scene: tray-19, kind: synonym, text: "the red pen goes into the blue bin", task: {action: place, interaction: marker-1, relation: in, goal: bin-1}}
