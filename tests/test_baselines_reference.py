@@ -46,7 +46,7 @@ def tiny_dataset(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def tiny_weights(tiny_dataset, tmp_path_factory) -> str:
     """Weights of a tiny training run (the tests do not depend on the shipped weights)."""
-    from baselines.reference.train import TrainConfig, train_baselines
+    from photohoi_bench.training.baselines import TrainConfig, train_baselines
 
     out = tmp_path_factory.mktemp("weights")
     summary = train_baselines(tiny_dataset, out, seed=0, config=TrainConfig(diffusion_steps=20, contact_steps=10,
@@ -141,7 +141,7 @@ def test_naive_path_starts_at_object_ends_at_goal_and_lifts(scenes_and_plans):
 
 
 def test_diffusion_loss_falls_on_a_tiny_run(tiny_dataset):
-    from baselines.reference.train import load_grasp_data, train_diffusion
+    from photohoi_bench.training.baselines import load_grasp_data, train_diffusion
 
     data = load_grasp_data(tiny_dataset)
     _, info = train_diffusion(data, extra=None, steps=120, batch=16, lr=2e-3, seed=0)
@@ -150,7 +150,7 @@ def test_diffusion_loss_falls_on_a_tiny_run(tiny_dataset):
 
 
 def test_training_is_deterministic(tiny_dataset):
-    from baselines.reference.train import load_grasp_data, train_diffusion
+    from photohoi_bench.training.baselines import load_grasp_data, train_diffusion
 
     data = load_grasp_data(tiny_dataset)
     a, _ = train_diffusion(data, extra="affordance", steps=5, batch=8, lr=1e-3, seed=3)

@@ -136,7 +136,7 @@ def test_generation_is_deterministic_valid_and_resumable(tmp_path):
                      validator=_fake_validator([]))
     assert len(list((tmp_path / "a" / "shards").glob("*.npz"))) == 4
     # training on the extended dataset's first 3 shapes sees exactly the 3-shape dataset
-    from photohoi_bench.methods.photohoi.data import load_training_set
+    from photohoi_bench.training.photohoi_data import load_training_set
 
     first = load_training_set(tmp_path / "a", max_shapes=3)
     assert len(first.shape_ids) == 3 and first.num_grasps == a.counts["kept"]

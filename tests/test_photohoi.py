@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 import torch
 
-from photohoi_bench.methods.photohoi.data import TrainingSet
+from photohoi_bench.training.photohoi_data import TrainingSet
 from photohoi_bench.methods.photohoi.method import DEFAULT_WEIGHTS, object_inputs
 from photohoi_bench.methods.photohoi.networks import ContactCVAE, GraspCVAE, NetConfig, rot6d_to_matrix
-from photohoi_bench.methods.photohoi.training import TrainConfig, load_weights, save_weights, train_priors
+from photohoi_bench.training.photohoi import TrainConfig, load_weights, save_weights, train_priors
 
 SMALL = NetConfig(point_width=16, feature=32, contact_latent=4, grasp_latent=6, hidden=32)
 needs_weights = pytest.mark.skipif(not DEFAULT_WEIGHTS.exists(), reason="no shipped weights (run `photohoi-bench train`)")
@@ -188,7 +188,7 @@ def test_synthesize_command_end_to_end_is_judged_a_success(tmp_path, capsys):
 
 
 def test_model_card_limits_follow_the_data():
-    from photohoi_bench.methods.photohoi.training import _limits, model_card_path
+    from photohoi_bench.training.photohoi import _limits, model_card_path
 
     text = _limits({"tableware": {"attempted": 40, "kept": 0}, "tool": {"attempted": 100, "kept": 2},
                     "food": {"attempted": 100, "kept": 30}})
@@ -199,7 +199,7 @@ def test_model_card_limits_follow_the_data():
 
 @pytest.mark.parametrize("method_id", ["photohoi-v1", "photohoi-v2", "photohoi-v3"])
 def test_each_registered_photohoi_version_ships_its_weights_and_their_card(method_id):
-    from photohoi_bench.methods.photohoi.training import model_card, model_card_path
+    from photohoi_bench.training.photohoi import model_card, model_card_path
     from photohoi_bench.methods.registry import METHODS
 
     method = METHODS.get(method_id)()
@@ -213,7 +213,7 @@ def test_each_registered_photohoi_version_ships_its_weights_and_their_card(metho
 
 
 def test_contact_ranking_scores_order_not_threshold():
-    from photohoi_bench.methods.photohoi.training import contact_ranking
+    from photohoi_bench.training.photohoi import contact_ranking
 
     target = torch.zeros(2, 100)
     target[:, :10] = 1.0
@@ -233,7 +233,7 @@ def test_contact_ranking_scores_order_not_threshold():
 
 
 def test_weights_compare_on_the_same_held_out_grasps(tmp_path):
-    from photohoi_bench.methods.photohoi.evaluate import compare_weights
+    from photohoi_bench.training.photohoi_evaluate import compare_weights
 
     data = _toy_set()
     short = replace(TINY, grasp_steps=10, contact_pretrain_steps=10, contact_finetune_steps=10)
@@ -248,7 +248,7 @@ def test_weights_compare_on_the_same_held_out_grasps(tmp_path):
     # each is what validation_figures gives for those weights
     c, g, _ = load_weights(paths["tiny"])
     from photohoi_bench.hand import default_rig
-    from photohoi_bench.methods.photohoi.training import validation_figures
+    from photohoi_bench.training.photohoi import validation_figures
 
     assert figures["tiny"] == validation_figures(default_rig(), c, g, data, TINY, True)
     assert figures["tiny"]["theta_error_deg"] != figures["short"]["theta_error_deg"]

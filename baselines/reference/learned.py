@@ -18,7 +18,7 @@ __all__ = ["load_diffusion", "load_text2hoi"]
 def _path(name: str, weights_dir: str | None) -> Path:
     p = Path(weights_dir or WEIGHTS_DIR) / f"{name}.npz"
     if not p.exists():
-        raise SynthesisError(f"{p}: no trained weights (train them with baselines.reference.train.train_baselines "
+        raise SynthesisError(f"{p}: no trained weights (train them with photohoi_bench.training.baselines.train_baselines "
                              f"or `photohoi-bench train`)")
     return p
 

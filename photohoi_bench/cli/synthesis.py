@@ -27,7 +27,7 @@ def cmd_train(args) -> int:
     from dataclasses import replace
 
     from photohoi_bench.methods.photohoi.method import DEFAULT_WEIGHTS
-    from photohoi_bench.methods.photohoi.training import TrainConfig, train_and_save
+    from photohoi_bench.training.photohoi import TrainConfig, train_and_save
 
     config = replace(TrainConfig(), seed=args.seed)
     if args.quick:
@@ -41,7 +41,7 @@ def cmd_train(args) -> int:
     doc = {"photohoi": {"weights": str(out), "seconds": report["train_seconds"], "data": {k: report["data"][k] for k in
            ("shapes", "grasps", "train_grasps", "val_grasps")}, "validation": report["validation"]}}
     if not args.no_baselines:
-        from baselines.reference.train import WEIGHTS_DIR, TrainConfig as BaselineTrainConfig, train_baselines
+        from photohoi_bench.training.baselines import WEIGHTS_DIR, TrainConfig as BaselineTrainConfig, train_baselines
 
         bcfg = BaselineTrainConfig()
         if args.quick:

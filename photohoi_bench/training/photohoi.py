@@ -1,5 +1,8 @@
 """Training of PhotoHOI's priors from a grasp dataset (``photohoi-bench train``).
 
+It lives in the training stage, not in ``methods/``: it reads the data engine's datasets, and a
+method sees only the weights (``methods.photohoi.weights_io``, re-exported here).
+
 Schedule (paper Sec. "Task-conditioned Contact Prior": coarse-to-fine):
 
 1. **contact pre-training** on the coarse affordance labels of every training shape and every
@@ -31,15 +34,13 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from photohoi_bench.methods.photohoi.data import TrainingSet, batch, load_training_set
 from photohoi_bench.methods.photohoi.networks import ContactCVAE, GraspCVAE, NetConfig
+from photohoi_bench.methods.photohoi.weights_io import WEIGHTS_FORMAT, load_weights, model_card_path, save_weights
+from photohoi_bench.training.photohoi_data import TrainingSet, batch, load_training_set
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["TrainConfig", "contact_ranking", "load_weights", "model_card_path", "save_weights", "train_priors"]
-
-WEIGHTS_FORMAT = "photohoi-weights/v1"
-
+__all__ = ["WEIGHTS_FORMAT", "TrainConfig", "contact_ranking", "load_weights", "model_card_path", "save_weights", "train_priors"]
 
 @dataclass(frozen=True)
 class TrainConfig:
@@ -254,35 +255,6 @@ def train_priors(dataset_dir: str | Path, config: TrainConfig = TrainConfig(), *
     return contact, grasp, report
 
 
-def save_weights(path: str | Path, contact: ContactCVAE, grasp: GraspCVAE, net_config: NetConfig, meta: dict) -> None:
-    """One NPZ (float32 arrays, no pickles): ``contact/<param>``, ``grasp/<param>``, ``meta`` JSON."""
-    arrays = {f"contact/{k}": v.detach().cpu().numpy().astype(np.float32) for k, v in contact.state_dict().items()}
-    arrays.update({f"grasp/{k}": v.detach().cpu().numpy().astype(np.float32) for k, v in grasp.state_dict().items()})
-    arrays["meta"] = np.array(json.dumps({"format": WEIGHTS_FORMAT, "net": net_config.to_dict(), **meta}, sort_keys=True))
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp.npz")
-    np.savez_compressed(tmp, **arrays)
-    tmp.replace(path)
-
-
-def load_weights(path: str | Path) -> tuple[ContactCVAE, GraspCVAE, dict]:
-    """The networks (eval mode) and the meta of a weights file written by :func:`save_weights`."""
-    from photohoi_bench.core.errors import SchemaError
-
-    with np.load(path, allow_pickle=False) as z:
-        meta = json.loads(str(z["meta"]))
-        if meta.get("format") != WEIGHTS_FORMAT:
-            raise SchemaError(f"{path}: not a {WEIGHTS_FORMAT} file (format {meta.get('format')!r})")
-        net = NetConfig(**meta["net"])
-        contact, grasp = ContactCVAE(net), GraspCVAE(net)
-        for prefix, model in (("contact/", contact), ("grasp/", grasp)):
-            state = {k[len(prefix):]: torch.from_numpy(np.array(z[k])) for k in z.files if k.startswith(prefix)}
-            model.load_state_dict(state)
-            model.eval()
-    return contact, grasp, meta
-
-
 def train_and_save(dataset_dir: str | Path, out_path: str | Path, config: TrainConfig = TrainConfig(), *,
                    command: str = "", max_shapes: int | None = None) -> dict:
     """Train both priors, write the weights NPZ and the model card beside it; returns the report.
@@ -295,11 +267,6 @@ def train_and_save(dataset_dir: str | Path, out_path: str | Path, config: TrainC
     save_weights(out_path, contact, grasp, config.net, meta)
     model_card_path(out_path).write_text(model_card(report, out_path, command))
     return report
-
-
-def model_card_path(weights_path: str | Path) -> Path:
-    """Where the model card of a weights file lives: beside it, ``<stem>.md``."""
-    return Path(weights_path).with_suffix(".md")
 
 
 def _limits(by_category: dict) -> str:

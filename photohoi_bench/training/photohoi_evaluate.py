@@ -3,7 +3,7 @@
 Each model card reports its weights on the validation grasps of its own training set; to compare
 versions trained on different sets, this scores them all on the same held-out grasps::
 
-    python -m photohoi_bench.methods.photohoi.evaluate --data out/grasps-v2 photohoi-v1 photohoi-v2 photohoi-v3
+    python -m photohoi_bench.training.photohoi_evaluate --data out/grasps-v2 photohoi-v1 photohoi-v2 photohoi-v3
 
 A weights argument is a registered method id (its shipped weights) or a path to an NPZ. The
 figures are :func:`training.validation_figures` (contact BCE / AP / top-k IoU of the contact
@@ -18,8 +18,8 @@ import json
 import sys
 from pathlib import Path
 
-from photohoi_bench.methods.photohoi.data import TrainingSet, load_training_set
-from photohoi_bench.methods.photohoi.training import TrainConfig, load_weights, validation_figures
+from photohoi_bench.training.photohoi_data import TrainingSet, load_training_set
+from photohoi_bench.training.photohoi import TrainConfig, load_weights, validation_figures
 
 __all__ = ["compare_weights", "main"]
 

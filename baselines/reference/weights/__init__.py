@@ -1,3 +1,3 @@
 """Shipped weights (float32 NPZ state dicts) and JSON model cards of the learned reference
-baselines, written by :func:`baselines.reference.train.train_baselines` (a package so that
+baselines, written by :func:`photohoi_bench.training.baselines.train_baselines` (a package so that
 setuptools ships the files)."""

@@ -83,7 +83,7 @@ class Variant:
 
 @functools.lru_cache(maxsize=4)
 def _load(path: str):
-    from photohoi_bench.methods.photohoi.training import load_weights
+    from photohoi_bench.methods.photohoi.weights_io import load_weights
 
     if not Path(path).exists():
         raise SynthesisError(f"PhotoHOI weights not found at {path}: run `photohoi-bench train` (see the model card)")
