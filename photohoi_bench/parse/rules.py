@@ -59,7 +59,7 @@ from photohoi_bench.core.colors import NAMED_COLORS
 from photohoi_bench.core.errors import ParseError
 from photohoi_bench.core.types import GOAL_FREE_RELATIONS, Scene, SceneObject, TaskSpec
 from photohoi_bench.parse.contract import ParseResult, Reading, TaskParser
-from photohoi_bench.parse.lexicon import EXACT, GENERIC, GENERIC_HEADS, NEAR, NameMatch, library_names, name_match
+from photohoi_bench.parse.lexicon import GENERIC, GENERIC_HEADS, NEAR, NameMatch, library_names, name_match
 
 logger = logging.getLogger(__name__)
 
@@ -104,8 +104,6 @@ ACTION_VERBS: dict[tuple[str, ...], str] = {
 FETCH_VERBS = frozenset({"bring", "get"})
 #: with no action verb, "I'd like / I want / I need THE X REL THE Y" asks for a placement
 DESIRE_WORDS = frozenset({"like", "want", "need", "prefer", "love", "wanna"})
-#: "THE X goes / should go / belongs REL THE Y": the object phrase comes before the verb
-GO_VERBS = frozenset({"go", "goes", "belong", "belongs"})
 #: words between the object phrase and the relation of a verbless request ("the cup should go on",
 #: "needs to be put in", "ought to go before"): a run of these after the object phrase is dropped
 #: ("left" is not one: it opens "left of")
@@ -616,7 +614,7 @@ class RuleBasedParser(TaskParser):
                 continue  # names nothing here, or narrows nothing
             used.append(" ".join(clause))
             if current is None:
-                current = [replace(h, reason=f"'it' -> " + h.reason.split(" -> ", 1)[1]) for h in hits]
+                current = [replace(h, reason="the pronoun -> " + h.reason.split(" -> ", 1)[1]) for h in hits]
             else:
                 ids = {h.obj.instance_id for h in hits}
                 current = [c for c in current if c.obj.instance_id in ids]
