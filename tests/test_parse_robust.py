@@ -183,3 +183,38 @@ def test_cli_parse_json(capsys):
     doc = json.loads(capsys.readouterr().out)
     assert doc["task"]["goal_object"] == "bin-1" and doc["unsure"] is True and doc["scene"] == "bin-20"
     assert "trash can" in doc["explanation"]
+
+
+# --- negation, self-corrections, typos -----------------------------------------------------------
+@pytest.mark.parametrize("text", ["Don't put the sponge in the bin", "never lift the can", "please do not push the mug next to the bin"])
+def test_a_negated_command_is_refused_not_obeyed(text):
+    with pytest.raises(ParseError, match="negated"):
+        parse_instruction(text, KITCHEN)
+
+
+def test_after_a_negated_command_the_positive_one_is_read_and_it_names_the_object():
+    task = parse_instruction("Don't put the sponge in the bin, put it next to the mug", KITCHEN)
+    assert _t(task) == ("place", "sponge-1", "next_to", "mug-1")
+
+
+@pytest.mark.parametrize(
+    "text,expected",
+    [
+        ("put the sponge on the plate, I mean next to the mug", ("place", "sponge-1", "next_to", "mug-1")),
+        ("put the sponge in the bin... no wait, on the plate", ("place", "sponge-1", "on", "plate-1")),
+        ("push the can next to the plate, sorry, the bin", ("push", "can-1", "next_to", "bin-1")),
+    ],
+)
+def test_a_self_correction_replaces_what_it_corrects(text, expected):
+    result = analyse_instruction(text, KITCHEN)
+    assert _t(result.task) == expected and "corrected by" in result.explanation
+
+
+def test_a_one_letter_typo_in_a_long_name_is_read_with_lower_confidence():
+    result = analyse_instruction("put the spnoge in the bin", KITCHEN)
+    assert _t(result.task) == ("place", "sponge-1", "in", "bin-1")
+    assert result.unsure and "'spnoge' read as 'sponge'" in result.explanation
+    with pytest.raises(ParseError):
+        parse_instruction("put the sponge in the bun", KITCHEN)  # short names are never matched with a typo
+    with pytest.raises(ParseError):
+        parse_instruction("put the sausage in the bin", KITCHEN)  # two letters off

@@ -59,7 +59,7 @@ from photohoi_bench.core.colors import NAMED_COLORS
 from photohoi_bench.core.errors import ParseError
 from photohoi_bench.core.types import GOAL_FREE_RELATIONS, Scene, SceneObject, TaskSpec
 from photohoi_bench.parse.contract import ParseResult, Reading, TaskParser
-from photohoi_bench.parse.lexicon import GENERIC, GENERIC_HEADS, NEAR, NameMatch, library_names, name_match
+from photohoi_bench.parse.lexicon import GENERIC, GENERIC_HEADS, NEAR, NameMatch, kind_names, library_names, name_match
 
 logger = logging.getLogger(__name__)
 
@@ -119,6 +119,11 @@ COPULAS = frozenset({"is", "are", "was", "were", "'s", "sits", "lies", "stands"}
 #: a clause opening with these is a question or a statement about the scene, not a request
 QUESTION_OPENERS = frozenset({"is", "are", "was", "were", "does", "do", "did", "has", "have", "where", "what", "which",
                               "why", "how", "who"})
+#: a verb right after one of these (in the same clause) is negated: it says what not to do
+NEGATIONS = frozenset({"don't", "dont", "do't", "not", "never", "nor"})
+#: markers of a self-correction ("onto the... no wait, next to the block"; "on the plate, I mean the tray")
+CORRECTION_MARKERS: tuple[tuple[str, ...], ...] = (("no", "wait"), ("or", "rather"), ("make", "that"), ("i", "mean"),
+                                                   ("wait",), ("sorry",), ("actually",), ("rather",), ("oops",), ("no",))
 #: words that open a clause and are not part of its object phrase
 CLAUSE_OPENERS = frozenset({"please", "ok", "okay", "now", "so", "and", "hey", "then", "also", "right", "alright"})
 #: words that end an object or goal phrase (a trailing reason or clause: "... so I can wash it")
@@ -240,6 +245,35 @@ def _phrase(tokens: list[str]) -> list[str]:
     return tokens
 
 
+@functools.lru_cache(maxsize=1)
+def _known_words() -> frozenset[str]:
+    """Every word of the parser's own vocabulary (verbs, relations, modifiers, function words)."""
+    words = {w for key in list(ACTION_VERBS) + list(RELATION_PHRASES) for w in key}
+    words |= FILLER | AUX_WORDS | DESIRE_WORDS | CLAUSE_OPENERS | QUESTION_OPENERS | PHRASE_END | NEGATIONS | COPULAS
+    return frozenset(words | set(COLOR_WORDS) | set(SIZE_WORDS) | set(POSITION_WORDS))
+
+
+def _negated(tokens: list[str], i: int) -> bool:
+    """True where a negation precedes tokens[i] within two words of the same clause ("don't put", "never ever lift")."""
+    for t in reversed(tokens[max(0, i - 2) : i]):
+        if t == ",":
+            return False
+        if t in NEGATIONS:
+            return True
+    return False
+
+
+def _damerau1(a: str, b: str) -> bool:
+    """True where ``a`` and ``b`` differ by exactly one substitution, insertion, deletion or swap of neighbours."""
+    if a == b or abs(len(a) - len(b)) > 1:
+        return False
+    if len(a) == len(b):
+        diff = [k for k in range(len(a)) if a[k] != b[k]]
+        return len(diff) == 1 or (len(diff) == 2 and diff[1] == diff[0] + 1 and a[diff[0]] == b[diff[1]] and a[diff[1]] == b[diff[0]])
+    short, long_ = (a, b) if len(a) < len(b) else (b, a)
+    return any(long_[:k] + long_[k + 1 :] == short for k in range(len(long_)))
+
+
 def _clauses(tokens: list[str]) -> list[list[str]]:
     """``tokens`` split at clause breaks (","), empty clauses dropped."""
     out, cur = [], []
@@ -265,6 +299,12 @@ VERBLESS_BARE = 0.85
 HEAD_FALLBACK = NEAR
 #: readings scoring at least this fraction of the best are listed as alternatives (and lower its confidence)
 ALTERNATIVE_RATIO = 0.8
+#: factor on a reading whose relation, goal or object was replaced by a self-correction
+CORRECTED = 0.9
+#: factor on a name matched with one typo (one letter wrong, missing, extra or two swapped)
+TYPO_FACTOR = 0.7
+#: names shorter than this are never matched with a typo ("fork" is not "cork")
+TYPO_MIN_LEN = 5
 #: relative score margin within which two readings tie
 TIE_TOLERANCE = 1e-6
 #: at most this many alternatives are listed
@@ -356,6 +396,10 @@ class RuleBasedParser(TaskParser):
                 return self._decide(options, instruction, scene)
         if errors:
             raise errors[0]
+        negated = next((i for i in range(len(tokens)) if _match_phrase(tokens, i, ACTION_VERBS) and _negated(tokens, i)), None)
+        if negated is not None:
+            raise ParseError(f"{instruction!r}: the command {' '.join(tokens[max(0, negated - 2) : negated + 1])!r} is negated:"
+                             " it says what not to do; say what to do instead")
         raise ParseError(f"{instruction!r}: no action verb (expected one of put/place/move/pick up/lift/push/...)"
                          " and no 'X on/in/next to Y' request")
 
@@ -366,7 +410,7 @@ class RuleBasedParser(TaskParser):
         for table in (_BASE_VERBS, ACTION_VERBS):
             for i in range(start, len(tokens)):
                 m = _match_phrase(tokens, i, table)
-                if m is not None:
+                if m is not None and not _negated(tokens, i):
                     return i, table[m[0]], m[1]
         return None
 
@@ -392,13 +436,14 @@ class RuleBasedParser(TaskParser):
         lead = rest
         while lead and lead[0] == ",":
             lead = lead[1:]
-        extras = [tuple(c) for c in _clauses(tokens[:i])]
-        if "," in lead:
-            extras += [tuple(c) for c in _clauses(lead[lead.index(",") :])]
+        before = [tuple(c) for c in _clauses(tokens[:i])]
+        after = [tuple(c) for c in _clauses(lead[lead.index(",") :])] if "," in lead else []
         cmd = self._command(action, rest)
         if cmd is None:
             return []
-        cmd = replace(cmd, how=f"the command verb {verb!r}", verb=tokens[i], extras=tuple(extras))
+        cmd = replace(cmd, how=f"the command verb {verb!r}", verb=tokens[i], extras=tuple(after))
+        cmd = self._corrected(cmd)
+        cmd = replace(cmd, extras=tuple(before) + cmd.extras)
         if cmd.relation is None:
             # "Onto the tray, put the can": a relation phrase fronted before the verb
             fronted = self._fronted_goal(tokens[:i])
@@ -406,6 +451,31 @@ class RuleBasedParser(TaskParser):
                 cmd = replace(cmd, relation=fronted[0], goal_tokens=fronted[1], how=cmd.how + " after a fronted goal",
                               extras=tuple(c for c in cmd.extras if list(c) != fronted[2]))
         return [cmd]
+
+    def _corrected(self, cmd: _Command) -> _Command:
+        """Apply a self-correction among the clauses after the command (``cmd.extras`` here): "onto the...
+        no wait, next to the block" replaces the relation and goal; "on the plate, I mean the tray" the goal."""
+        extras = [list(c) for c in cmd.extras]
+        for k, clause in enumerate(extras):
+            marker = next((m for m in CORRECTION_MARKERS if tuple(clause[: len(m)]) == m), None)
+            if marker is None:
+                continue
+            content, used = clause[len(marker) :], [k]
+            if not content and k + 1 < len(extras):
+                content, used = extras[k + 1], [k, k + 1]
+            if not content:
+                continue
+            rest = [c for j, c in enumerate(cmd.extras) if j not in used]
+            m = _match_phrase(content, 0, RELATION_PHRASES)
+            how = f"{cmd.how}, corrected by {' '.join(content)!r}"
+            if m is not None and content[m[1] :]:
+                return replace(cmd, relation=RELATION_PHRASES[m[0]], goal_tokens=_phrase(content[m[1] :]), how=how,
+                               structure=cmd.structure * CORRECTED, extras=tuple(rest))
+            if m is None and cmd.relation is not None:
+                return replace(cmd, goal_tokens=_phrase(content), how=how, structure=cmd.structure * CORRECTED, extras=tuple(rest))
+            if m is None:
+                return replace(cmd, object_tokens=_phrase(content), how=how, structure=cmd.structure * CORRECTED, extras=tuple(rest))
+        return cmd
 
     def _command(self, action: str, rest: list[str]) -> _Command | None:
         """Split ``OBJECT-PHRASE [RELATION GOAL-PHRASE]`` (the tokens after the verb); None where
@@ -474,6 +544,11 @@ class RuleBasedParser(TaskParser):
                 words = words[1:]
             if words and words[0] in QUESTION_OPENERS:
                 continue  # "is the banana on the plate?" asks, it does not request
+            if any(t in NEGATIONS for t in words):
+                continue  # "not the mug on the plate" says what not to do
+            verb = self._find_verb(words)
+            if verb is not None and self._command(verb[1], words[verb[0] + verb[2] :]) is not None:
+                continue  # a command verb with an object: the verb reading has read this clause
             structure, how = VERBLESS_BARE, "no action verb: the clause 'X <relation> Y' read as a placement"
             desire = next((k for k, t in enumerate(words[:3]) if t in DESIRE_WORDS), None)
             if desire is not None:
@@ -606,8 +681,11 @@ class RuleBasedParser(TaskParser):
         used = []
         for clause in extras:
             within = [c.obj for c in current] if current else pool
+            phrase = self._noun_phrase(list(clause), pronoun=current is None)
+            if not phrase:
+                continue
             try:
-                hits = top_of(self._ground(list(clause), within, role=role, text=text, scene=scene))
+                hits = top_of(self._ground(phrase, within, role=role, text=text, scene=scene))
             except ParseError:
                 continue
             if not hits or (current and len(hits) >= len(current)):
@@ -631,6 +709,23 @@ class RuleBasedParser(TaskParser):
             note = f", named by {used[0]!r}" + (", narrowed by " + " and ".join(repr(u) for u in used[1:]) if used[1:] else "")
         return [replace(c, reason=c.reason + note) for c in current]
 
+    def _noun_phrase(self, clause: list[str], *, pronoun: bool) -> list[str]:
+        """The noun phrase another clause offers: the clause itself if it has no verb and no relation
+        ("the yellow one"); for a pronoun, also a command's object ("don't put the banana on the plate,
+        put it next to the mug"); else nothing."""
+        found = next((i for i in range(len(clause)) if _match_phrase(clause, i, ACTION_VERBS)), None)
+        if found is not None:
+            if not pronoun:
+                return []
+            n = _match_phrase(clause, found, ACTION_VERBS)[1]
+            cmd = self._command("place", clause[found + n :])
+            return cmd.object_tokens if cmd is not None else []
+        if any(_match_phrase(clause, i, RELATION_PHRASES) for i in range(len(clause))):
+            return []
+        if any(tuple(clause[: len(m)]) == m for m in CORRECTION_MARKERS):
+            return []
+        return clause
+
     def _ground(self, tokens: list[str], pool: list[SceneObject], *, role: str, text: str, scene: Scene) -> list[_Candidate]:
         """The scene objects ``tokens`` may mean, best first ([] for a bare pronoun); ParseError if none."""
         # "back" is filler ("put the cup back on ...") except after "the" ("the back mug", "at the back")
@@ -651,6 +746,13 @@ class RuleBasedParser(TaskParser):
                     words = words[: end - n] + trailing + words[end - n : end]
                     head_len, matched, form, factor, note = n, hits, f, fac, nt
                     break
+        if head_len == 0:
+            typo = self._typo_head(words, pool)
+            if typo is not None:
+                k, hits, form = typo
+                words = words[:k] + [w for w in words[k + 1 :] if w in COLOR_WORDS or w in SIZE_WORDS or w in POSITION_WORDS] + [words[k]]
+                head_len, matched, factor = 1, hits, TYPO_FACTOR
+                note = f"{words[-1]!r} read as {form!r}, one letter off"
         modifiers = words[: len(words) - head_len]
         if head_len == 0:
             if not any(w in COLOR_WORDS or w in SIZE_WORDS or w in POSITION_WORDS for w in modifiers):
@@ -703,6 +805,21 @@ class RuleBasedParser(TaskParser):
                 why += f"; ignored {' '.join(ignored)!r}"
             out.append(_Candidate(o, s, f"{phrase!r} -> {_describe(o)}: {why}"))
         return out
+
+    @staticmethod
+    def _typo_head(words: list[str], pool: list[SceneObject]) -> tuple[int, list[tuple[SceneObject, NameMatch]], str] | None:
+        """The last word that is one letter off a one-word name of a ``pool`` object: (its index, hits, the name)."""
+        for k in range(len(words) - 1, -1, -1):
+            w = words[k]
+            if len(w) < TYPO_MIN_LEN or w in _known_words():
+                continue  # the parser's own words are never typos ("place" is not "plate")
+            for form in dict.fromkeys((w, _singular(w))):
+                names = {n for o in pool for n in kind_names(o.object_id) if " " not in n and len(n) >= TYPO_MIN_LEN and _damerau1(form, n)}
+                for name in sorted(names):
+                    hits = [(o, m) for o in pool if (m := name_match(o.object_id, name)) is not None]
+                    if hits:
+                        return k, hits, name
+        return None
 
     @staticmethod
     def _match_head(words: list[str], pool: list[SceneObject]) -> tuple[int, list[tuple[SceneObject, NameMatch]], str, float, str]:
