@@ -218,3 +218,22 @@ def test_a_one_letter_typo_in_a_long_name_is_read_with_lower_confidence():
         parse_instruction("put the sponge in the bun", KITCHEN)  # short names are never matched with a typo
     with pytest.raises(ParseError):
         parse_instruction("put the sausage in the bin", KITCHEN)  # two letters off
+
+
+# --- the VLM parser's analysis ---------------------------------------------------------------------
+def test_vlm_analyse_reports_the_vlm_task_or_the_fallback_and_why(monkeypatch):
+    from photohoi_bench.parse import vlm
+
+    reply = json.dumps({"action": "pick_up", "interaction_object": "can-1", "goal_object": None, "relation": "lifted", "task_objects": ["can-1"]})
+    parser = vlm.VLMTaskParser(vlm.VLMConfig(endpoint="http://127.0.0.1:9/v1", model="m", max_attempts=1, fallback="rules-v1"))
+    monkeypatch.setattr(parser, "_complete", lambda messages, ids: reply)
+    res = parser.analyse("bring me the can", KITCHEN)
+    assert _t(res.task) == ("pick_up", "can-1", "lifted", None) and res.confidence is None and "VLM" in res.explanation
+
+    def down(messages, ids):
+        raise vlm._Transient("connection refused")
+
+    monkeypatch.setattr(parser, "_complete", down)
+    res = parser.analyse("put the sponge in the cup", KITCHEN)  # the rules parser: the only mug, unsure
+    assert _t(res.task) == ("place", "sponge-1", "in", "mug-1") and res.unsure
+    assert "connection refused" in res.explanation and "rules-v1" in res.explanation

@@ -40,13 +40,13 @@ import time
 import urllib.error
 import urllib.request
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from photohoi_bench.core.errors import ParseError, SchemaError
 from photohoi_bench.core.types import ACTIONS, GOAL_FREE_RELATIONS, RELATIONS, Scene, TaskSpec
-from photohoi_bench.parse.contract import TaskParser, get_parser
+from photohoi_bench.parse.contract import ParseResult, TaskParser, get_parser
 
 logger = logging.getLogger(__name__)
 
@@ -270,6 +270,29 @@ class VLMTaskParser(TaskParser):
     # -- public ---------------------------------------------------------------------------
     def parse(self, instruction: str, scene: Scene, image: np.ndarray | None = None) -> TaskSpec:
         """Eq. vlm_parse through the VLM; see the module docstring for validation and retries."""
+        spec, message = self._ask(instruction, scene, image)
+        if spec is not None:
+            return spec
+        if self.config.fallback:
+            logger.warning("%s; falling back to the %s parser", message, self.config.fallback)
+            return get_parser(self.config.fallback).parse(instruction, scene, image)
+        raise VLMError(message, candidates=tuple(o.instance_id for o in scene.objects))
+
+    def analyse(self, instruction: str, scene: Scene, image: np.ndarray | None = None) -> ParseResult:
+        """The VLM's task (it reports no confidence), or the fallback parser's analysis with the reason it was used."""
+        spec, message = self._ask(instruction, scene, image)
+        if spec is not None:
+            goal = f" {spec.goal_object}" if spec.goal_object else ""
+            why = f"{spec.action} {spec.interaction_object} {spec.relation}{goal}: read by the VLM {self.config.model!r} at {self.config.endpoint}"
+            return ParseResult(spec, None, why + " (it reports no confidence)", (), self.name)
+        if self.config.fallback:
+            logger.warning("%s; falling back to the %s parser", message, self.config.fallback)
+            result = get_parser(self.config.fallback).analyse(instruction, scene, image)
+            return replace(result, explanation=f"{message}; read by {self.config.fallback} instead: {result.explanation}")
+        raise VLMError(message, candidates=tuple(o.instance_id for o in scene.objects))
+
+    def _ask(self, instruction: str, scene: Scene, image: np.ndarray | None) -> tuple[TaskSpec | None, str]:
+        """(the VLM's validated task, "") or (None, why it gave none) after the configured attempts."""
         if not scene.objects:
             raise ParseError(f"{instruction!r}: the scene has no objects to ground the task in")
         image_url = encode_image_data_url(image, self.config.max_image_side) if image is not None else None
@@ -297,12 +320,8 @@ class VLMTaskParser(TaskParser):
                 ]
                 continue
             logger.info("vlm-v1: parsed %r -> %s", instruction, spec)
-            return spec
-        message = f"{instruction!r}: the VLM at {self.config.endpoint} gave no valid task in {self.config.max_attempts} attempt(s): {last_problem}"
-        if self.config.fallback:
-            logger.warning("%s; falling back to the %s parser", message, self.config.fallback)
-            return get_parser(self.config.fallback).parse(instruction, scene, image)
-        raise VLMError(message, candidates=tuple(o.instance_id for o in scene.objects))
+            return spec, ""
+        return None, f"{instruction!r}: the VLM at {self.config.endpoint} gave no valid task in {self.config.max_attempts} attempt(s): {last_problem}"
 
     # -- internals ------------------------------------------------------------------------
     def _wait(self, attempt: int, retry_after: float | None) -> None:
