@@ -14,12 +14,14 @@ recovered scene only (no photo). The grammar it understands::
 - **Actions** (:data:`ACTION_VERBS`): place / put / move / set / drop / stick / pop / toss / ...
   -> ``place``; pick up / lift / grab / raise / take -> ``pick_up`` (relation ``lifted``, no goal,
   unless a relation follows, which makes it a ``place``); fetch / retrieve, and bring / get with
-  no relation -> ``pick_up``; push / slide / shove / nudge / drag -> ``push``. Each verb also matches its -s and -ing forms ("would you mind placing ..."); an
-  imperative (base form) anywhere wins over an inflected one ("I'm setting the table, lay ...").
+  no relation -> ``pick_up``; push / slide / shove / nudge / drag -> ``push``. Each verb also
+  matches its -s and -ing forms ("would you mind placing ..."); an imperative (base form)
+  anywhere wins over an inflected one ("I'm setting the table, lay ..."). A verb after "don't" /
+  "not" / "never" (:data:`NEGATIONS`) is never obeyed.
 - **Relations** (:data:`RELATION_PHRASES`, longest phrase wins): on / onto / on top of / across
   -> on; in / into / inside -> in; next to / beside / by / near -> next_to; (to the) left of,
-  (to the) right of, in front of / before / ahead of, behind / beyond -> the camera-frame relations; a possessive side
-  ("to the plate's left") -> left_of the plate. A bare "to" takes the goal's placement relation
+  (to the) right of, in front of / before / ahead of, behind / beyond -> the camera-frame
+  relations; a possessive side ("to the plate's left") -> left_of the plate. A bare "to" takes the goal's placement relation
   (``in`` for a cavity, ``on`` for a plate/tray) or ``next_to``. A goal phrase ends at a
   trailing clause ("... the bowl so I can wash it", "... for me": :data:`PHRASE_END`).
 - **Object phrases** resolve to scene instances through the lexicon of
@@ -27,15 +29,16 @@ recovered scene only (no photo). The grammar it understands::
   name (id, display name, synonym), else an everyday or neighbouring kind's name ("the cup" for
   the only mug, "the trash can" for the bin), a category word ("my fruit"), or nothing but
   attributes ("the yellow one"); a weaker name counts only where no stronger one fits. Plurals
-  fold to the singular. Modifiers
-  filter: a colour word (the instance's ``color`` or an attribute value), a size word ("bigger",
+  fold to the singular; a long name one letter off reads at :data:`TYPO_FACTOR`. Modifiers filter: a colour word (the instance's ``color`` or an attribute value), a size word ("bigger",
   "smallest": volume x scale^3), a position word in the camera frame ("left" = smallest image
   x, "front"/"nearest" = smallest camera depth, "middle" = median image x). Unknown modifiers
   ("ripe", "coffee") are ignored unless they form a name with the head. Words after the head
   are dropped except colour/size/position words, which qualify it ("the block at the back",
   "the can on the right behind the bowl", "the mug for me").
 - A clause that is only a noun phrase ("put my fruit on the plate, the yellow one") narrows an
-  ambiguous reference, or names what a pronoun ("it") stands for.
+  ambiguous reference, or names what a pronoun ("it") stands for; a self-correction after the
+  command ("onto the... no wait, next to the block", :data:`CORRECTION_MARKERS`) replaces what it
+  corrects.
 - **Scoring.** Every reading (a verb command, else each verbless clause) is grounded for every
   candidate referent; its score is the product of its structure's score (:data:`VERB_READING`,
   :data:`VERBLESS_REQUEST`, :data:`VERBLESS_BARE`) and its references' name strengths
