@@ -29,7 +29,8 @@ recovered scene only (no photo). The grammar it understands::
   name (id, display name, synonym), else an everyday or neighbouring kind's name ("the cup" for
   the only mug, "the trash can" for the bin), a category word ("my fruit"), or nothing but
   attributes ("the yellow one"); a weaker name counts only where no stronger one fits. Plurals
-  fold to the singular; a long name one letter off reads at :data:`TYPO_FACTOR`. Modifiers filter: a colour word (the instance's ``color`` or an attribute value), a size word ("bigger",
+  fold to the singular; a long name one letter off reads at :data:`TYPO_FACTOR`. Modifiers
+  filter: a colour word (the instance's ``color`` or an attribute value), a size word ("bigger",
   "smallest": volume x scale^3), a position word in the camera frame ("left" = smallest image
   x, "front"/"nearest" = smallest camera depth, "middle" = median image x). Unknown modifiers
   ("ripe", "coffee") are ignored unless they form a name with the head. Words after the head
