@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from photohoi_bench.hand import (
-    JOINT_NAMES, default_rig, euler_to_qpos, forward, hand_pose_to_euler, make_params, mjcf_parts,
+    JOINT_NAMES, attach_rig, default_rig, euler_to_qpos, forward, hand_pose_to_euler, make_params, rig_body_name, rig_model,
     sample_pose_within_limits, to_mjcf, to_urdf,
 )
 
@@ -42,25 +42,32 @@ def test_mjcf_kinematics_match_rig(rig):
     data.qpos[:] = euler_to_qpos(rig, hand_pose_to_euler(rig, hp))[0]
     mujoco.mj_kinematics(model, data)
     out = forward(rig, make_params(hp))
-    ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"hand_{rig.side}_{n}") for n in JOINT_NAMES]
+    ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, rig_body_name(j, f"hand_{rig.side}")) for j in range(len(JOINT_NAMES))]
+    assert min(ids) > 0
     assert np.abs(data.xpos[ids] - out.joints[0]).max() < 1e-6
     assert np.abs(data.xmat[ids].reshape(-1, 3, 3) - out.joint_transforms[0, :, :3, :3]).max() < 1e-5
 
 
-def test_mjcf_parts_embed_with_free_joint():
+def test_rig_model_attaches_with_free_joint():
+    from dm_control import mjcf
+
     rig = default_rig()
-    p = mjcf_parts(rig, prefix="rh_", free_joint=True, wrist_pos=(0, 0, 0.3))
-    xml = f"""<mujoco><compiler angle="radian" autolimits="true"/><option integrator="implicitfast"/>
-    <default>{p.default}</default><asset>{p.asset}</asset>
-    <worldbody><geom type="plane" size="1 1 0.1"/>{p.body}</worldbody>
-    <contact>{p.contact}</contact><actuator>{p.actuator}</actuator></mujoco>"""
-    model = mujoco.MjModel.from_xml_string(xml, p.assets)
+    root = mjcf.RootElement()
+    root.compiler.angle, root.compiler.autolimits, root.option.integrator = "radian", True, "implicitfast"
+    root.worldbody.add("geom", type="plane", size=[1, 1, 0.1])
+    wrist = attach_rig(root, rig, rig_model(rig, name="rh"), free_joint=True, wrist_pos=(0, 0, 0.3))
+    model = mujoco.MjModel.from_xml_string(root.to_xml_string(), root.get_assets())
     data = mujoco.MjData(model)
     for _ in range(200):
         mujoco.mj_step(model, data)
     assert all(w.number == 0 for w in data.warning)
     assert data.qpos[2] < 0.3  # the free hand falls
-    assert p.wrist_body == "rh_wrist"
+    assert wrist.full_identifier == "rh/" == rig_body_name(0, "rh")
+    assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, "rh/index1_bend_servo") >= 0
+    # every capsule is a collision geom of the model, every skin piece a visual one
+    names = {model.geom(i).name for i in range(model.ngeom)}
+    assert {f"rh/{c.name}_col" for c in rig.capsules} <= names
+    assert sum(n.endswith("_vis") for n in names) == 16
 
 
 def test_urdf_loads_and_steps_in_pybullet(tmp_path):

@@ -44,7 +44,7 @@ GRIP_BIAS_RAD = 0.12  # flexion added to the bend hinges in grasp/manipulation (
 SETTLE_S = 0.5
 RECORD_EVERY = 17  # physics steps between samples (34 ms)
 # Tolerances of the equivalence: the same model gives the same numbers up to float round-off of
-# the attribute text; 1 mm / 1e-3 rad on a 3-4 s replay with contacts is far below what any change
+# the attribute text (measured: at most 27 um on the can, < 1 um on the others); 1 mm / 1e-3 rad on a 3-4 s replay with contacts is far below what any change
 # of mass, friction, geometry or servo gain produces (those move the object by centimetres).
 POSITION_TOL_M = 1e-3
 QUAT_TOL = 1e-3
@@ -141,8 +141,8 @@ def test_replay_scenes_are_the_physics_of_the_template_models(name, baseline, bo
     targets as the f-string models of b15b0ff (tolerances above)."""
     before = baseline["cases"][name]
     now = drive(*case_inputs(name, box_dir))
-    # the attachment frames add bodies; joints, geoms, actuators and the weld are the same
-    for key in ("njnt", "ngeom", "nu", "neq", "diverged"):
+    # the attachment frames are the bodies themselves: the same bodies, joints, geoms, servos, weld
+    for key in ("nbody", "njnt", "ngeom", "nu", "neq", "diverged"):
         assert now[key] == before[key], key
     assert now["total_mass"] == pytest.approx(before["total_mass"], rel=MASS_REL_TOL)
     assert len(now["object_pos"]) == len(before["object_pos"])

@@ -7,7 +7,7 @@ import pytest
 
 from photohoi_bench.core.errors import RegistryError
 from photohoi_bench.core.types import TrialConditions
-from photohoi_bench.hand import JOINT_NAMES, default_rig, forward, make_params, sample_pose_within_limits
+from photohoi_bench.hand import JOINT_NAMES, default_rig, forward, make_params, rig_body_name, sample_pose_within_limits
 from photohoi_bench.objects import build_object
 from photohoi_bench.sim import BACKENDS, SimConfig, get_backend, replay
 from photohoi_bench.sim.controls import scripted_grasp_and_carry
@@ -156,7 +156,8 @@ def test_wrist_weld_reproduces_forward_kinematics(can_scene):
     seq = static_hand_sequence(can_scene, transl=(0.25, 0.1, 1.0), global_orient=go, hand_pose=hp)
     sim = MujocoBackend.build(can_scene, seq, TrialConditions(), SimConfig())
     out = forward(rig, make_params(hp[None], go[None], np.array([[0.25, 0.1, 1.0]])))
-    ids = [mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_BODY, f"hand_{n}") for n in JOINT_NAMES]
+    ids = [mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_BODY, rig_body_name(j)) for j in range(len(JOINT_NAMES))]
+    assert min(ids) > 0
     assert np.abs(sim.data.xpos[ids] - out.joints[0]).max() < 1e-6
     assert np.abs(sim.data.xmat[ids].reshape(-1, 3, 3) - out.joint_transforms[0, :, :3, :3]).max() < 1e-5
     # held under gravity for 1 s: the weld keeps the wrist within 0.1 mm, the servos the fingers within 1 cm

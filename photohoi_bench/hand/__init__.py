@@ -18,8 +18,8 @@ import importlib
 _SOURCES = {
     "collision_pairs": "collision", "self_penetration": "collision", "self_penetration_torch": "collision",
     "JOINT_NAMES": "constants", "KEYPOINT_NAMES": "constants", "PARENTS": "constants",
-    "MjcfParts": "export", "euler_to_qpos": "export", "hinge_names": "export", "mjcf_parts": "export", "to_mjcf": "export",
-    "to_urdf": "export",
+    "RIG_MODEL_NAME": "export", "attach_rig": "export", "euler_to_qpos": "export", "hinge_names": "export",
+    "rig_body_name": "export", "rig_model": "export", "to_mjcf": "export", "to_urdf": "export",
     "FitResult": "ik", "fit_to_keypoints": "ik",
     "rig_info": "info",
     "HandOutput": "kinematics", "forward": "kinematics", "forward_torch": "kinematics",

@@ -28,8 +28,6 @@ from __future__ import annotations
 
 import io
 import os
-from dataclasses import dataclass
-from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
@@ -43,6 +41,8 @@ KV_OVER_KP = 0.1
 SATURATION_ERROR = 0.5  # rad at which a servo reaches its force cap
 _MAX_TORQUE = {"mcp": 1.5, "pip": 0.8, "dip": 0.4, "spread": 0.5, "cmc": 2.0, "thumb_mcp": 1.0, "ip": 0.6}
 _LOCKED = 1e-9
+STANDALONE_TIMESTEP = 0.002  # s, the standalone model of to_mjcf
+STANDARD_GRAVITY = 9.81
 
 
 def _torque_cap(jid: int, axis: int) -> float:
@@ -116,126 +116,117 @@ def _vec(v) -> str:
     return " ".join(f"{float(x):.6g}" for x in v)
 
 
-@dataclass(frozen=True)
-class MjcfParts:
-    """Pieces of MJCF to embed the hand in a larger model.
+#: name of the rig's MJCF model, i.e. the namescope of its elements once attached ("hand/...")
+RIG_MODEL_NAME = "hand"
+VISUAL_GROUP = 1  # MuJoCo geom group of the skin pieces (collision capsules are group 0)
+SKIN_RGBA = (0.85, 0.7, 0.6, 1.0)
+CAPSULE_RGBA = (0.85, 0.7, 0.6, 0.3)
+DEFAULT_FRICTION = (1.0, 0.02, 0.001)  # sliding, torsional (m), rolling (m); a scene overrides it
 
-    default (``<default>`` children), asset (``<asset>`` children), body (the wrist ``<body>``
-    subtree, to put under ``<worldbody>`` or under a mocap-welded / free-jointed parent),
-    actuator (``<actuator>`` children), contact (``<contact>`` children: an ``<exclude>`` per
-    parent/child body pair, needed because MuJoCo's own parent filter is off for bodies welded
-    to the world, e.g. a fixed or mocap-welded wrist), assets (file name -> bytes, for
-    ``mujoco.MjModel.from_xml_string(xml, assets)``), hinge_names, wrist_body (its name).
+
+def rig_body_name(jid: int, model_name: str = RIG_MODEL_NAME) -> str:
+    """Full name of the body of joint ``jid`` once the rig model is attached: the wrist is the
+    attachment frame itself (``"hand/"``), a finger segment ``"hand/index1"``."""
+    return f"{model_name}/" if jid == 0 else f"{model_name}/{JOINT_NAMES[jid]}"
+
+
+def rig_model(rig, name: str = RIG_MODEL_NAME, visual_meshes: bool = True, friction=DEFAULT_FRICTION):
+    """The rig as an attachable ``dm_control.mjcf`` model (attach it with :func:`attach_rig`).
+
+    Its worldbody IS the wrist segment (the palm capsules and skin piece sit on it; MuJoCo
+    allows free joints on top-level bodies only, so the wrist must be the attachment frame, which
+    takes the free joint or the world weld); the 15 phalanges are nested bodies with their
+    hinges (``hinge_list`` order, names ``<joint>_<axis>``), the collision capsules
+    (``<capsule>_col``), the skin pieces as STL mesh assets (``<joint>_vis``, group 1, no
+    contact), a position servo per hinge (``<hinge>_servo``, kp / kv / torque cap of the module
+    docstring) and a contact exclude per parent/child capsule pair below the wrist (those of
+    the wrist are added by :func:`attach_rig`, which knows the frame).
     """
+    from dm_control import mjcf
 
-    default: str
-    asset: str
-    body: str
-    actuator: str
-    contact: str
-    assets: dict[str, bytes]
-    hinge_names: list[str]
-    wrist_body: str
-
-
-def mjcf_parts(rig, prefix: str | None = None, wrist_pos=(0.0, 0.0, 0.0), wrist_quat=(1.0, 0.0, 0.0, 0.0),
-               free_joint: bool = False, visual_meshes: bool = True) -> MjcfParts:
-    """Build the MJCF pieces of the hand. prefix defaults to ``hand_<side>_``; wrist_pos (3,)
-    and wrist_quat (wxyz) place the wrist body in its parent; free_joint adds a
-    ``<freejoint/>`` to the wrist body."""
-    prefix = f"hand_{rig.side}_" if prefix is None else prefix
-    cls = f"{prefix}class"
-    default = (
-        f'<default class="{cls}">'
-        f'<joint type="hinge" damping="{JOINT_DAMPING}" armature="{ARMATURE}" limited="true"/>'
-        f'<geom type="capsule" density="{DENSITY}" condim="4" friction="1.0 0.02 0.001" rgba="0.85 0.7 0.6 0.3"/>'
-        f'<position/>'
-        f"</default>"
-    )
-    assets: dict[str, bytes] = {}
-    asset_xml = []
+    root = mjcf.RootElement(model=name)
+    root.compiler.angle = "radian"
+    root.compiler.autolimits = True
+    root.default.joint.set_attributes(type="hinge", damping=JOINT_DAMPING, armature=ARMATURE, limited=True)
+    root.default.geom.set_attributes(type="capsule", density=DENSITY, condim=4, friction=list(friction),
+                                     rgba=list(CAPSULE_RGBA))
     pieces = bone_mesh_pieces(rig) if visual_meshes else {}
-    for jid, (v, f) in pieces.items():
-        fname = f"{prefix}{JOINT_NAMES[jid]}.stl"
-        assets[fname] = _stl_bytes(v, f)
-        asset_xml.append(f'<mesh name="{prefix}{JOINT_NAMES[jid]}_mesh" file="{fname}" inertia="shell"/>')
-
     hinges = hinge_list(rig)
-    names = hinge_names(rig, prefix)
-    by_joint: dict[int, list[int]] = {}
-    for k, (j, _, _, _) in enumerate(hinges):
-        by_joint.setdefault(j, []).append(k)
-    children = {j: [c for c in range(NUM_JOINTS) if PARENTS[c] == j] for j in range(NUM_JOINTS)}
-
-    def body_xml(jid: int, depth: int) -> str:
-        ind = "  " * depth
-        name = f"{prefix}{JOINT_NAMES[jid]}"
-        if jid == 0:
-            head = f'{ind}<body name="{name}" pos="{_vec(wrist_pos)}" quat="{_vec(wrist_quat)}" childclass="{cls}">'
-        else:
-            head = f'{ind}<body name="{name}" pos="{_vec(rig.joints[jid] - rig.joints[PARENTS[jid]])}">'
-        lines = [head]
-        if jid == 0 and free_joint:
-            lines.append(f'{ind}  <freejoint name="{prefix}root"/>')
-        for k in by_joint.get(jid, []):
-            _, a, axis, (lo, hi) = hinges[k]
-            lines.append(f'{ind}  <joint name="{names[k]}" axis="{_vec(axis)}" range="{lo:.6g} {hi:.6g}"/>')
-        for c_id, cap in enumerate(rig.capsules):
+    names = hinge_names(rig, prefix="")
+    bodies = {0: root.worldbody}
+    joints = {}
+    for jid in range(NUM_JOINTS):  # PARENTS[j] < j: parents first
+        if jid > 0:
+            bodies[jid] = bodies[PARENTS[jid]].add("body", name=JOINT_NAMES[jid],
+                                                   pos=rig.joints[jid] - rig.joints[PARENTS[jid]])
+        body = bodies[jid]
+        for k, (j, _, axis, (lo, hi)) in enumerate(hinges):
+            if j == jid:
+                joints[k] = body.add("joint", name=names[k], axis=axis, range=[lo, hi])
+        for cap in rig.capsules:
             if cap.joint == jid:
-                p0, p1 = cap.start - rig.joints[jid], cap.end - rig.joints[jid]
-                lines.append(f'{ind}  <geom name="{prefix}{cap.name}_col" fromto="{_vec(p0)} {_vec(p1)}" size="{cap.radius:.6g}"/>')
+                body.add("geom", name=f"{cap.name}_col",
+                         fromto=np.concatenate([cap.start - rig.joints[jid], cap.end - rig.joints[jid]]), size=[cap.radius])
         if jid in pieces:
-            lines.append(
-                f'{ind}  <geom name="{name}_vis" type="mesh" mesh="{name}_mesh" contype="0" conaffinity="0" '
-                f'group="1" mass="0" density="0" rgba="0.85 0.7 0.6 1"/>'
-            )
-        for c in children[jid]:
-            lines.append(body_xml(c, depth + 1))
-        lines.append(f"{ind}</body>")
-        return "\n".join(lines)
-
-    actuators = []
+            v, f = pieces[jid]
+            mesh = root.asset.add("mesh", name=f"{JOINT_NAMES[jid]}_mesh", inertia="shell",
+                                  file=mjcf.Asset(_stl_bytes(v, f), ".stl", prefix=f"{JOINT_NAMES[jid]}-"))
+            body.add("geom", name=f"{JOINT_NAMES[jid]}_vis", type="mesh", mesh=mesh, contype=0, conaffinity=0,
+                     group=VISUAL_GROUP, mass=0, density=0, rgba=list(SKIN_RGBA))
     for k, (j, a, _, (lo, hi)) in enumerate(hinges):
         cap = _torque_cap(j, a)
         kp = cap / SATURATION_ERROR
-        actuators.append(
-            f'<position name="{names[k]}_servo" joint="{names[k]}" class="{cls}" kp="{kp:.6g}" kv="{KV_OVER_KP * kp:.6g}" '
-            f'ctrlrange="{lo:.6g} {hi:.6g}" forcerange="{-cap:.6g} {cap:.6g}"/>'
-        )
-    excludes = sorted({(rig.capsules[i].joint, rig.capsules[k].joint) for i, k in rig.ignore_pairs
-                       if rig.capsules[i].joint != rig.capsules[k].joint})
-    contact = "\n".join(f'<exclude body1="{prefix}{JOINT_NAMES[a]}" body2="{prefix}{JOINT_NAMES[b]}"/>' for a, b in excludes)
-    return MjcfParts(default, "\n".join(asset_xml), body_xml(0, 2), "\n".join(actuators), contact, assets, names,
-                     f"{prefix}{JOINT_NAMES[0]}")
+        root.actuator.add("position", name=f"{names[k]}_servo", joint=joints[k], kp=kp, kv=KV_OVER_KP * kp,
+                          ctrlrange=[lo, hi], forcerange=[-cap, cap])
+    for a, b in _excluded_body_pairs(rig):
+        if a != 0 and b != 0:
+            root.contact.add("exclude", body1=bodies[a], body2=bodies[b])
+    return root
 
 
-def to_mjcf(rig, prefix: str | None = None, gravity: bool = True, **kwargs) -> tuple[str, dict[str, bytes]]:
+def _excluded_body_pairs(rig) -> list[tuple[int, int]]:
+    """Joint-id pairs of bodies whose capsules never collide (``rig.ignore_pairs`` across bodies):
+    needed besides MuJoCo's own parent filter, which is off for bodies welded to the world."""
+    return sorted({(rig.capsules[i].joint, rig.capsules[k].joint) for i, k in rig.ignore_pairs
+                   if rig.capsules[i].joint != rig.capsules[k].joint})
+
+
+def attach_rig(parent, rig, model=None, wrist_pos=(0.0, 0.0, 0.0), wrist_quat=(1.0, 0.0, 0.0, 0.0),
+               free_joint: bool = False, **kwargs):
+    """Attach the rig (``model``, else ``rig_model(rig, **kwargs)``) to the ``dm_control.mjcf``
+    model ``parent`` at the wrist pose (pos (3,), quat wxyz); with ``free_joint`` the wrist frame
+    gets a free joint (``<name>/root``), else it is fixed in the world. Adds the wrist's contact
+    excludes to ``parent``. Returns the attachment frame (= the wrist body)."""
+    model = rig_model(rig, **kwargs) if model is None else model
+    frame = parent.attach(model)
+    frame.pos, frame.quat = np.asarray(wrist_pos, np.float64), np.asarray(wrist_quat, np.float64)
+    if free_joint:
+        frame.add("freejoint", name="root")
+    for a, b in _excluded_body_pairs(rig):
+        if 0 in (a, b):
+            other = JOINT_NAMES[b if a == 0 else a]
+            parent.contact.add("exclude", body1=frame, body2=model.find("body", other))
+    return frame
+
+
+def to_mjcf(rig, name: str | None = None, gravity: bool = True, **kwargs) -> tuple[str, dict[str, bytes]]:
     """Standalone MJCF model: the hand with its wrist fixed in the world at the origin
-    (pass ``free_joint=True`` for a free-floating hand). Returns (xml text, assets)."""
-    parts = mjcf_parts(rig, prefix, **kwargs)
-    g = "0 0 -9.81" if gravity else "0 0 0"
-    xml = f"""<mujoco model={quoteattr(f"photohoi_hand_{rig.side}")}>
-  <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.002" integrator="implicitfast" gravity="{g}"/>
-  <default>
-    {parts.default}
-  </default>
-  <asset>
-    {parts.asset}
-  </asset>
-  <worldbody>
-    <light pos="0 0 1" dir="0 0 -1"/>
-{parts.body}
-  </worldbody>
-  <contact>
-    {parts.contact}
-  </contact>
-  <actuator>
-    {parts.actuator}
-  </actuator>
-</mujoco>
-"""
-    return xml, parts.assets
+    (pass ``free_joint=True`` for a free-floating hand; ``wrist_pos`` / ``wrist_quat`` place it).
+    The rig model is named ``name`` (default ``hand_<side>``), so its bodies are
+    ``hand_right/index1`` etc. Returns (xml text, assets for ``MjModel.from_xml_string``)."""
+    from dm_control import mjcf
+
+    name = f"hand_{rig.side}" if name is None else name
+    attach_kw = {k: kwargs.pop(k) for k in ("wrist_pos", "wrist_quat", "free_joint") if k in kwargs}
+    root = mjcf.RootElement(model=f"photohoi_hand_{rig.side}")
+    root.compiler.angle = "radian"
+    root.compiler.autolimits = True
+    root.option.timestep = STANDALONE_TIMESTEP
+    root.option.integrator = "implicitfast"
+    root.option.gravity = [0.0, 0.0, -STANDARD_GRAVITY if gravity else 0.0]
+    root.worldbody.add("light", pos=[0, 0, 1], dir=[0, 0, -1])
+    attach_rig(root, rig, rig_model(rig, name=name, **kwargs), **attach_kw)
+    return root.to_xml_string(), root.get_assets()
 
 
 def _inertia_capsule(radius: float, length: float) -> tuple[float, np.ndarray]:

@@ -1,14 +1,16 @@
 """The MuJoCo backend (primary).
 
-Model (MJCF text, compiled once per replay; the hulls come from the CoACD cache):
+Model (composed with ``dm_control.mjcf`` by :mod:`photohoi_bench.sim.mjcf_models`, compiled once
+per replay; the hulls come from the CoACD cache):
 
 - floor plane at z = 0 and the support as a static box whose top face is the table top (neither
   when ``PhysicsScene.support`` is None: the grasp tests of :mod:`photohoi_bench.sim.grasp_tests`);
-- every scene object a free body made of its convex hulls (mesh geoms) with the mass, centre of
-  mass and inertia of its solid mesh (``<inertial>``), condim 4 (sliding + torsional friction);
-- the rig of :mod:`photohoi_bench.hand` (``mjcf_parts``: 22 hinges with position servos and
-  human-hand torque caps, capsule collision) on a free joint, its wrist pulled to a mocap body
-  by a soft weld (``solref = (weld_timeconst, weld_dampratio)``); the mocap body follows the
+- every scene object an attached model on a free joint made of its convex hulls (mesh geoms)
+  with the mass, centre of mass and inertia of its solid mesh (``<inertial>``), condim 4
+  (sliding + torsional friction);
+- the rig of :mod:`photohoi_bench.hand` (``rig_model``: 22 hinges with position servos and
+  human-hand torque caps, capsule collision) attached on a free joint, its wrist pulled to a mocap
+  body by a soft weld (``solref = (weld_timeconst, weld_dampratio)``); the mocap body follows the
   sequence. Nothing ties the object to the hand: it moves only through contacts.
 - every geom gets the trial's sliding friction (MuJoCo combines a pair by the max, so hand and
   object must carry the same value for the trial's coefficient to be the one in effect).
@@ -22,14 +24,12 @@ import numpy as np
 
 from photohoi_bench.core.errors import OptionalDependencyError, PhotoHOIError
 from photohoi_bench.core.types import HOISequence, Scene, TrialConditions
-from photohoi_bench.hand import mjcf_parts
 from photohoi_bench.sim.contract import Backend, ContactSummary, SimConfig, SimState, StepTargets
-from photohoi_bench.sim.scene_model import BodySpec, PhysicsScene, physics_scene
+from photohoi_bench.sim.mjcf_models import MOCAP_BODY, SceneNames, scene_model
+from photohoi_bench.sim.scene_model import PhysicsScene, physics_scene
 
 logger = logging.getLogger(__name__)
 
-HAND_PREFIX = "hand_"
-MOCAP_BODY = "wrist_target"
 # geom categories used to classify contacts
 _HAND, _OBJECT, _SUPPORT, _FLOOR, _OTHER0 = 0, 1, 2, 3, 4
 
@@ -46,76 +46,15 @@ def _import_mujoco():
     return mujoco
 
 
-def _vec(v) -> str:
-    return " ".join(f"{float(x):.9g}" for x in np.ravel(v))
-
-
-def _body_xml(prefix: str, body: BodySpec, friction: str) -> tuple[str, str]:
-    """(asset xml, body xml) of a free body made of hulls."""
-    assets, geoms = [], []
-    for i, (v, f) in enumerate(zip(body.hull_vertices, body.hull_faces)):
-        mesh = f"{prefix}{body.instance_id}_hull{i}"
-        assets.append(f'<mesh name="{mesh}" vertex="{_vec(v)}" face="{_vec(f)}" inertia="convex"/>')
-        geoms.append(f'<geom name="{mesh}" type="mesh" mesh="{mesh}" class="photohoi_obj" friction="{friction}"/>')
-    i = body.inertia
-    full = _vec([i[0, 0], i[1, 1], i[2, 2], i[0, 1], i[0, 2], i[1, 2]])
-    xml = (f'<body name="{prefix}{body.instance_id}" pos="{_vec(body.pos)}" quat="{_vec(body.quat)}">'
-           f'<freejoint name="{prefix}{body.instance_id}_free"/>'
-           f'<inertial pos="{_vec(body.com)}" mass="{body.mass:.9g}" fullinertia="{full}"/>'
-           + "".join(geoms) + "</body>")
-    return "\n".join(assets), xml
-
-
-def scene_xml(ps: PhysicsScene, config: SimConfig) -> tuple[str, dict[str, bytes], list[str]]:
-    """MJCF text, assets and hinge names of a physics scene."""
-    parts = mjcf_parts(ps.rig, prefix=HAND_PREFIX, wrist_pos=ps.wrist_pos0, wrist_quat=ps.wrist_quat0,
-                       free_joint=True, visual_meshes=False)
-    friction = f"{ps.friction:.9g} {config.torsional_friction:.9g} {config.rolling_friction:.9g}"
-    assets, bodies = [], []
-    for prefix, body in [("obj_", ps.target)] + [("other_", b) for b in ps.others]:
-        a, b = _body_xml(prefix, body, friction)
-        assets.append(a)
-        bodies.append(b)
-    sup = ps.support
-    statics = ""
-    if sup is not None:
-        half = [sup.size[0] / 2, sup.size[1] / 2, sup.thickness / 2]
-        centre = [sup.center_xy[0], sup.center_xy[1], sup.top_height - sup.thickness / 2]
-        statics = (f'<geom name="floor" type="plane" size="0 0 1" friction="{friction}"/>\n    '
-                   f'<geom name="support" type="box" pos="{_vec(centre)}" size="{_vec(half)}" friction="{friction}" condim="4"/>')
-    wt, wd = config.weld_timeconst, config.weld_dampratio
-    xml = f"""<mujoco model="photohoi_replay">
-  <compiler angle="radian" autolimits="true"/>
-  <option timestep="{config.timestep:.9g}" integrator="{config.integrator}" solver="{config.solver.capitalize() if config.solver.lower() != 'cg' else 'CG'}"
-          cone="{config.cone}" iterations="{config.iterations}" ls_iterations="{config.ls_iterations}"
-          impratio="{config.impratio:.9g}" gravity="0 0 {-config.gravity:.9g}"/>
-  <default>
-    {parts.default}
-    <default class="photohoi_obj"><geom condim="4" density="0" rgba="0.3 0.5 0.8 1"/></default>
-  </default>
-  <asset>
-    {parts.asset}
-    {"".join(assets)}
-  </asset>
-  <worldbody>
-    {statics}
-    {"".join(bodies)}
-    <body name="{MOCAP_BODY}" mocap="true" pos="{_vec(ps.wrist_pos0)}" quat="{_vec(ps.wrist_quat0)}"/>
-{parts.body}
-  </worldbody>
-  <equality>
-    <weld name="wrist_weld" body1="{MOCAP_BODY}" body2="{parts.wrist_body}" relpose="0 0 0 1 0 0 0"
-          solref="{wt:.9g} {wd:.9g}" solimp="{_vec(config.weld_solimp)}"/>
-  </equality>
-  <contact>
-    {parts.contact}
-  </contact>
-  <actuator>
-    {parts.actuator}
-  </actuator>
-</mujoco>
-"""
-    return xml, parts.assets, list(parts.hinge_names)
+def compile_scene(ps: PhysicsScene, config: SimConfig, visual_meshes: bool = False):
+    """(MjModel, SceneNames, mjcf RootElement) of a physics scene."""
+    mujoco = _import_mujoco()
+    root, names = scene_model(ps, config, visual_meshes=visual_meshes)
+    try:
+        model = mujoco.MjModel.from_xml_string(root.to_xml_string(), root.get_assets())
+    except ValueError as exc:
+        raise SimulationBuildError(f"MuJoCo could not compile the replay scene: {exc}") from exc
+    return model, names, root
 
 
 class MujocoBackend(Backend):
@@ -128,35 +67,26 @@ class MujocoBackend(Backend):
         self._mj = mujoco
         self.config = config
         self.physics_scene = ps
-        xml, assets, hinges = scene_xml(ps, config)
-        try:
-            self.model = mujoco.MjModel.from_xml_string(xml, assets)
-        except ValueError as exc:
-            raise SimulationBuildError(f"MuJoCo could not compile the replay scene: {exc}") from exc
+        self.model, self.names, self.mjcf_model = compile_scene(ps, config)
         m = self.model
-        # every geom carries the trial's sliding friction (the hand's default class has its own)
-        m.geom_friction[:] = [ps.friction, config.torsional_friction, config.rolling_friction]
-        # servo gains / caps of the rig, scaled as configured (position actuator: bias = -kp q - kv qdot)
-        m.actuator_gainprm[:, 0] *= config.finger_gain_scale
-        m.actuator_biasprm[:, 1] *= config.finger_gain_scale
-        m.actuator_biasprm[:, 2] *= config.finger_gain_scale
-        m.actuator_forcerange[:] *= config.finger_force_scale
+        names: SceneNames = self.names
+        hinges = names.hinges
         self.data = mujoco.MjData(m)
         self.object_id = ps.target.instance_id
         self.other_ids = tuple(b.instance_id for b in ps.others)
         self.hinge_names = tuple(hinges)
         name2id = lambda kind, n: mujoco.mj_name2id(m, kind, n)
         body = mujoco.mjtObj.mjOBJ_BODY
-        self._obj_body = name2id(body, f"obj_{self.object_id}")
-        self._other_bodies = np.array([name2id(body, f"other_{o}") for o in self.other_ids], dtype=np.int64)
-        self._wrist_body = name2id(body, f"{HAND_PREFIX}wrist")
-        self._mocap = int(m.body_mocapid[name2id(body, MOCAP_BODY)])
+        self._obj_body = name2id(body, names.target)
+        self._other_bodies = np.array([name2id(body, n) for n in names.others], dtype=np.int64)
+        self._wrist_body = name2id(body, names.wrist)
+        self._mocap = int(m.body_mocapid[name2id(body, names.mocap)])
         jnt = mujoco.mjtObj.mjOBJ_JOINT
         self._hinge_qadr = np.array([m.jnt_qposadr[name2id(jnt, h)] for h in hinges], dtype=np.int64)
-        self._obj_dof = int(m.jnt_dofadr[name2id(jnt, f"obj_{self.object_id}_free")])
-        self._other_dof = np.array([m.jnt_dofadr[name2id(jnt, f"other_{o}_free")] for o in self.other_ids], dtype=np.int64)
+        self._obj_dof = int(m.jnt_dofadr[name2id(jnt, names.target_joint)])
+        self._other_dof = np.array([m.jnt_dofadr[name2id(jnt, n)] for n in names.other_joints], dtype=np.int64)
         self._free_dofs = np.array([m.jnt_dofadr[j] for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE])
-        # actuator k drives hinge k (mjcf_parts writes them in the same order)
+        # actuator k drives hinge k (rig_model writes them in the same order)
         act_joint = m.actuator_trnid[:, 0]
         if not np.array_equal(m.jnt_qposadr[act_joint], self._hinge_qadr):
             raise SimulationBuildError("finger actuators are not in hinge order")
@@ -167,10 +97,9 @@ class MujocoBackend(Backend):
         cat[m.geom_bodyid == self._obj_body] = _OBJECT
         for k, b in enumerate(self._other_bodies):
             cat[m.geom_bodyid == b] = _OTHER0 + k
-        for geom_name, kind in (("support", _SUPPORT), ("floor", _FLOOR)):
-            gid = name2id(mujoco.mjtObj.mjOBJ_GEOM, geom_name)
-            if gid >= 0:  # absent in a scene without support
-                cat[gid] = kind
+        for geom_name, kind in ((names.support, _SUPPORT), (names.floor, _FLOOR)):
+            if geom_name is not None:  # absent in a scene without support
+                cat[name2id(mujoco.mjtObj.mjOBJ_GEOM, geom_name)] = kind
         self._geom_cat = cat
         self._ncat = _OTHER0 + len(self.other_ids)
         self._bad_warnings = [mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
