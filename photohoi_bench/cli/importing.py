@@ -1,6 +1,6 @@
 """``photohoi-bench import``: read a baseline's native output into an HOISequence.
 
-``photohoi-bench import FORMAT PATH --scene ID [--object INSTANCE] [--instruction TEXT]
+``photohoi-bench import FORMAT PATH --scene ID [--instance INSTANCE] [--instruction TEXT]
 [--mano-model FILE] [--mano-model-left FILE] [--option KEY=VALUE ...] --out SEQ.npz [--json]``;
 ``photohoi-bench import --list [--json]`` lists the formats (also ``ls importers``). The
 formats live in ``baselines.importers`` (``IMPORTERS``).
@@ -16,6 +16,8 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
+
+from photohoi_bench.cli.vocabulary import JSON_HELP, add_deprecated_alias
 
 from photohoi_bench.core.errors import PhotoHOIError
 
@@ -57,7 +59,7 @@ def cmd_import(args) -> int:
 
     scene = _scene_arg(args.scene)
     mano = {"right": args.mano_model, "left": args.mano_model_left} if args.mano_model_left else args.mano_model
-    result = import_sequence(args.format, args.path, scene=scene, object_instance=args.object, instruction=args.instruction,
+    result = import_sequence(args.format, args.path, scene=scene, object_instance=args.instance, instruction=args.instruction,
                              mano_model=mano, options=_options(args.option))
     seq = result.sequence
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -86,11 +88,12 @@ def add_import_parser(sub) -> None:
     p.add_argument("path", nargs="?", help="the peer's output file or folder")
     p.add_argument("--list", action="store_true", help="list the import formats")
     p.add_argument("--scene", help="protocol scene id (or control:<object id>) to place the interaction in")
-    p.add_argument("--object", help="scene instance that is the interaction object (default: inferred)")
+    p.add_argument("--instance", help="scene instance that is the interaction object (default: inferred)")
+    add_deprecated_alias(p, "--object", "--instance", "instance")
     p.add_argument("--instruction", help="instruction text parsed against the scene (default: the scene's instruction on the object)")
     p.add_argument("--mano-model", help="your own MANO pickle (MANO_RIGHT.pkl; MANO_LEFT.pkl for a left hand): decodes PCA poses")
     p.add_argument("--mano-model-left", help="MANO_LEFT.pkl when both sides may be needed (then --mano-model is the right one)")
     p.add_argument("--option", action="append", metavar="KEY=VALUE", help="format option (repeatable; see the format's docs)")
     p.add_argument("--out", help="output HOISequence (.npz or .json)")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help=JSON_HELP)
     p.set_defaults(func=cmd_import)

@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 from photohoi_bench import __version__
+from photohoi_bench.cli.vocabulary import DB_HELP, JSON_HELP, add_deprecated_alias
 from photohoi_bench.core.errors import PhotoHOIError
 
 logger = logging.getLogger("photohoi_bench.cli")
@@ -121,14 +122,42 @@ def cmd_ls(args) -> int:
 
 
 # --- validate ------------------------------------------------------------------------------------
+#: ``validate --json`` mesh items: stable key -> field of geometry.mesh_io.RepairReport (docs/cli.md
+#: lists these keys; tests/test_cli_bad_inputs.py holds the two together)
+MESH_ITEM_KEYS = {
+    "name": "name", "input_vertices": "input_vertices", "input_faces": "input_faces", "output_vertices": "output_vertices",
+    "output_faces": "output_faces", "watertight_before": "watertight_before", "watertight": "watertight",
+    "merge_tolerance_m": "merge_tolerance", "merged_vertices": "merged_vertices",
+    "degenerate_faces_removed": "removed_degenerate_faces", "duplicate_faces_removed": "removed_duplicate_faces",
+    "unreferenced_vertices_removed": "removed_unreferenced_vertices", "components_removed": "removed_components",
+    "components": "components", "winding_fixed": "flipped_faces", "inverted_components": "inverted_components",
+    "holes_filled": "holes_filled", "hole_faces_added": "hole_faces_added", "unfilled_holes": "unfilled_holes",
+    "largest_unfilled_hole_edges": "largest_unfilled_hole_edges", "non_manifold_edges": "non_manifold_edges",
+    "volume_m3": "volume",
+}
+
+
 def _validate_mesh(path: Path) -> dict:
+    import math
+
+    from photohoi_bench.cli.inputs import check_object_extent
     from photohoi_bench.geometry.mesh_io import load_mesh_with_report
 
     try:
         mesh, report = load_mesh_with_report(path)
     except PhotoHOIError as exc:
         return {"path": str(path), "kind": "mesh", "ok": False, "errors": [str(exc)]}
-    return {"path": str(path), "kind": "mesh", "ok": bool(report.watertight), "errors": [] if report.watertight else [f"{path}: not watertight after repair"], **report.to_dict()}
+    rep = report.to_dict()
+    item = {key: rep[field] for key, field in MESH_ITEM_KEYS.items()}
+    if isinstance(item["volume_m3"], float) and not math.isfinite(item["volume_m3"]):
+        item["volume_m3"] = None  # JSON has no NaN: null when not watertight
+    item["extents_m"] = [float(x) for x in mesh.extents]
+    errors = [] if report.watertight else [f"{path}: not watertight after repair"]
+    try:
+        check_object_extent(mesh.extents, str(path))
+    except PhotoHOIError as exc:
+        errors.append(str(exc))
+    return {"path": str(path), "kind": "mesh", "ok": not errors, "errors": errors, **item}
 
 
 def _validation_targets(path: Path) -> list[Path]:
@@ -181,31 +210,11 @@ def cmd_hand_info(args) -> int:
 
 
 def _read_keypoints(path: Path):
-    import numpy as np
+    """(21, 3) keypoints in metres, checked (file, fields, unit, a hand's size) before any fitting:
+    :func:`photohoi_bench.cli.inputs.read_keypoints`."""
+    from photohoi_bench.cli.inputs import read_keypoints
 
-    if not path.is_file():
-        raise PhotoHOIError(f"{path}: keypoints file not found")
-    if path.suffix == ".npy":
-        kp = np.load(path, allow_pickle=False)
-        unit = "m"
-    elif path.suffix == ".json":
-        try:
-            doc = json.loads(path.read_text())
-        except json.JSONDecodeError as exc:
-            raise PhotoHOIError(f"{path}: not valid JSON ({exc})") from exc
-        if "keypoints" not in doc:
-            raise PhotoHOIError(f"{path}: missing field 'keypoints' (a 21 x 3 list)")
-        kp = np.asarray(doc["keypoints"], dtype=float)
-        unit = doc.get("unit", "m")
-    else:
-        raise PhotoHOIError(f"{path}: expected a .json ({{'keypoints': 21x3, 'unit': 'm'|'mm'}}) or .npy (21x3, metres) file")
-    scale = {"m": 1.0, "mm": 1e-3, "cm": 1e-2}.get(unit)
-    if scale is None:
-        raise PhotoHOIError(f"{path}: field 'unit' must be m, cm or mm, got {unit!r}")
-    kp = np.asarray(kp, dtype=float) * scale
-    if kp.shape != (21, 3) or not np.all(np.isfinite(kp)):
-        raise PhotoHOIError(f"{path}: field 'keypoints' must be 21 x 3 finite numbers (21-keypoint order), got shape {kp.shape}")
-    return kp
+    return read_keypoints(path)
 
 
 def cmd_hand_fit(args) -> int:
@@ -323,7 +332,7 @@ def cmd_plan(args) -> int:
     from photohoi_bench.viz.plan_log import write_plan_recording
 
     summary = run_plan_command(
-        args.scene, args.instruction, json_output=args.json, out_dir=args.out, recorder=None if args.no_recording else write_plan_recording
+        args.scene, args.instruction, json_output=args.json, out_dir=args.out, recorder=None if args.no_record else write_plan_recording
     )
     if args.json:
         _emit_json(summary)
@@ -368,9 +377,14 @@ def _load_object_arg(spec: str):
     else:
         object_id = spec
     try:
-        return object_id, build_object(object_id)
+        geometry = build_object(object_id)
     except PhotoHOIError as exc:
         raise PhotoHOIError(f"--object {spec}: {exc}") from exc
+    if object_id.startswith(USER_MESH_PREFIX):  # a user's mesh: in metres? (library objects are)
+        from photohoi_bench.cli.inputs import check_object_extent
+
+        check_object_extent(geometry.mesh.extents, f"--object {path}")
+    return object_id, geometry
 
 
 def evaluate_grasp(state, object_id: str, geometry, object_pose, *, backend: str = "mujoco", friction: float = 1.0) -> dict:
@@ -418,22 +432,36 @@ def evaluate_grasp(state, object_id: str, geometry, object_pose, *, backend: str
     })
 
 
+def _world_bounds(local_bounds, pose):
+    """(2, 3) axis-aligned bounds of a (2, 3) local box under a 4 x 4 pose."""
+    import itertools
+
+    import numpy as np
+
+    corners = np.array([[local_bounds[i][0], local_bounds[j][1], local_bounds[k][2]] for i, j, k in itertools.product((0, 1), repeat=3)])
+    world = corners @ np.asarray(pose)[:3, :3].T + np.asarray(pose)[:3, 3]
+    return np.stack([world.min(0), world.max(0)])
+
+
 def cmd_evaluate_grasp(args) -> int:
     import numpy as np
 
-    from photohoi_bench.core.types import HandState, RigidPose
+    from photohoi_bench.cli.inputs import check_hand_near_object, check_input_file, read_hand_state
+    from photohoi_bench.core.types import RigidPose
 
+    if not (args.friction > 0 and np.isfinite(args.friction)):
+        raise PhotoHOIError(f"--friction: expected a positive coefficient, got {args.friction}")
     hand_path = Path(args.hand)
-    state = HandState.load_json(hand_path)  # SchemaError names the file and the field
-    object_id, geometry = _load_object_arg(args.object)
+    state = read_hand_state(hand_path)  # every field present; SchemaError names the file and the field
     if args.object_pose:
-        pose = RigidPose.load_json(Path(args.object_pose)).matrix
+        pose = RigidPose.load_json(check_input_file(args.object_pose, "--object-pose", (".json",), "RigidPose file")).matrix
         frame = "world"
     else:
         pose = np.eye(4)
         frame = "object"
-    if not (args.friction > 0 and np.isfinite(args.friction)):
-        raise PhotoHOIError(f"--friction: expected a positive coefficient, got {args.friction}")
+    object_id, geometry = _load_object_arg(args.object)
+    check_hand_near_object(state.transl, _world_bounds(geometry.mesh.bounds, pose), str(hand_path), scale=state.scale,
+                           object_pose_given=bool(args.object_pose))
     doc = {"hand": str(hand_path), "hand_frame": frame,
            **evaluate_grasp(state, object_id, geometry, pose, backend=args.backend, friction=args.friction)}
     if args.json:
@@ -493,13 +521,16 @@ def _event_dict(e) -> dict:
 
 
 def cmd_replay(args) -> int:
-    from photohoi_bench.metrics.geometric import measure_sequence
-    from photohoi_bench.metrics.task import evaluate_task
-    from photohoi_bench.sim import replay
+    from photohoi_bench.cli.inputs import check_input_file
 
-    seq_path = Path(args.sequence)
+    seq_path = check_input_file(args.sequence, "SEQUENCE", (".npz", ".json"), "HOISequence file")
+    if args.record and Path(args.record).suffix != ".rrd":
+        raise PhotoHOIError(f"--record {args.record}: expected an .rrd file name")
     sequence = _load_sequence(seq_path)
     scene = _scene_arg(args.scene)
+    from photohoi_bench.metrics.geometric import measure_sequence  # the physics and measures: after the inputs
+    from photohoi_bench.metrics.task import evaluate_task
+    from photohoi_bench.sim import replay
     t0 = time.perf_counter()
     try:
         result = replay(scene, sequence, backend=args.backend)
@@ -639,13 +670,67 @@ def _trial_recorder():
     return write_trial_recording
 
 
-def cmd_run(args) -> int:
-    from photohoi_bench.protocol.commands import run_command
+def _csv_arg(text: str | None) -> list[str] | None:
+    return None if text is None else [t.strip() for t in text.split(",") if t.strip()]
 
+
+def _check_run_args(args) -> int:
+    """Every ``run`` argument checked before the store is created or any trial code imported;
+    returns the number of trials the run will do (for the disk estimate)."""
+    from photohoi_bench.cli.inputs import check_methods, check_protocol_selection
+    from photohoi_bench.protocol.store import ResultsStore, check_store_file
+
+    for flag, value, least in (("--workers", args.workers, 0), ("--max-trials-per-worker", args.max_trials_per_worker, 0)):
+        if value < least:
+            raise PhotoHOIError(f"{flag}: expected >= {least}, got {value}")
+    if args.timeout is not None and not args.timeout > 0:
+        raise PhotoHOIError(f"--timeout: expected a positive number of seconds, got {args.timeout}")
+    if Path(args.out).exists() and not Path(args.out).is_dir():
+        raise PhotoHOIError(f"--out {args.out}: not a folder")
+    if args.resume is not None:  # the run must exist: nothing is created for an unknown one
+        with ResultsStore(args.db, readonly=True) as store:
+            meta = store.run(args.resume)
+            done = store.count(args.resume)
+        if args.methods is not None:
+            check_methods(_csv_arg(args.methods))
+        return max(0, len(meta["methods"]) * len(meta["objects"]) * int(meta["trials_per_object"]) - done)
+    if Path(args.db).exists():
+        check_store_file(args.db)
+    methods = _csv_arg(args.methods)
+    check_methods(methods)
+    objects = _csv_arg(args.objects)
+    check_protocol_selection(args.protocol, objects, args.trials_per_object)
+    from photohoi_bench.protocol.runner import DEFAULT_PROTOCOL
+    from photohoi_bench.protocol.spec import get_protocol
+
+    proto = get_protocol(args.protocol or DEFAULT_PROTOCOL)
+    n_per = proto.trials_per_object if args.trials_per_object is None else args.trials_per_object
+    return len(methods) * len(objects or proto.objects) * n_per
+
+
+def _disk_estimate_line(trials: int, record: str, out: str) -> str:
+    """The expected disk use of a run's recorded trials (from :data:`RECORDED_TRIAL_MB`)."""
+    from photohoi_bench.viz.trial_log import RECORDED_TRIAL_MB
+
+    if record == "none" or trials == 0:
+        return f"run: {trials} trials to do; --record none: no recordings (only the results store)\n"
+    mb = trials * RECORDED_TRIAL_MB
+    size = f"{mb / 1024:.1f} GB" if mb >= 1024 else f"{mb:.0f} MB"
+    bound = "up to " if record == "failures" else ""
+    return (f"run: {trials} trials to do; --record {record} writes {bound}{size} under {out} "
+            f"(~{RECORDED_TRIAL_MB:g} MB per recorded trial; `photohoi-bench runs prune` frees old runs)\n")
+
+
+def cmd_run(args) -> int:
     if args.methods is None and args.resume is None:
         from photohoi_bench.methods.registry import METHODS
 
         args.methods = ",".join(METHODS.names())
+    trials = _check_run_args(args)
+    if not args.no_progress:
+        sys.stderr.write(_disk_estimate_line(trials, args.record, args.out))
+    from photohoi_bench.protocol.commands import run_command
+
     doc = run_command(args, recorder=None if args.record == "none" else _trial_recorder())
     if args.json:
         _emit_json(doc)
@@ -658,6 +743,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_trial(args) -> int:
+    _check_runs(args.db, args.run)
     from photohoi_bench.protocol.commands import trial_command
 
     doc = trial_command(args.run, args.trial_id, method=args.method, db=args.db, out_dir=args.out, recorder=_trial_recorder() if args.out else None)
@@ -671,7 +757,18 @@ def cmd_trial(args) -> int:
     return 0
 
 
+def _check_runs(db, run_ids) -> None:
+    """The store exists, is SQLite and holds every run, checked read-only before pandas and the
+    report code are imported (RunNotFoundError / StoreNotFoundError name the run or the file)."""
+    from photohoi_bench.protocol.store import ResultsStore
+
+    with ResultsStore(db, readonly=True) as store:
+        for rid in [run_ids] if isinstance(run_ids, str) else run_ids:
+            store.run(rid)
+
+
 def cmd_results(args) -> int:
+    _check_runs(args.db, args.run)
     from photohoi_bench.protocol.commands import common_trials, load_runs
     from photohoi_bench.report.commands import results_json, results_markdown
 
@@ -686,6 +783,9 @@ def cmd_results(args) -> int:
 
 
 def cmd_report(args) -> int:
+    _check_runs(args.db, args.run)
+    if args.out and Path(args.out).exists() and not Path(args.out).is_dir():
+        raise PhotoHOIError(f"--out {args.out}: not a folder")
     from photohoi_bench.protocol.commands import common_trials, load_runs
     from photohoi_bench.report.commands import report_command
 
@@ -709,6 +809,7 @@ def cmd_report(args) -> int:
 
 
 def cmd_inspect(args) -> int:
+    _check_runs(args.db, args.run)
     from photohoi_bench.protocol.commands import load_run
     from photohoi_bench.viz.inspect import inspect_trials
 
@@ -718,10 +819,7 @@ def cmd_inspect(args) -> int:
     if session.url:
         sys.stdout.write(f"rerun web viewer: {session.url}  (Ctrl-C to stop)\n")
         sys.stdout.flush()
-    try:
-        session.wait()
-    except KeyboardInterrupt:
-        session.stop()
+    session.wait_or_stop()  # the viewer ends with us: Ctrl-C, SIGTERM, SIGHUP (and our death: PR_SET_PDEATHSIG)
     return 0
 
 
@@ -732,6 +830,8 @@ DEMO_OBJECTS = "mug,bottle,banana,apple,plate,spoon"
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from photohoi_bench.protocol.store import DEFAULT_DB_PATH
+
     parser = argparse.ArgumentParser(prog="photohoi-bench", description=__doc__.split("\n")[0])
     parser.add_argument("--version", action="version", version=f"photohoi-bench {__version__}")
     parser.add_argument("-v", "--verbose", action="count", default=0, help="more logging on stderr (-v info, -vv debug)")
@@ -739,45 +839,46 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("demo", help="the main job: validate the scenes, a short protocol run of every method, its report and recordings")
     p.add_argument("--out", default="out/demo", help="output folder (default: out/demo)")
-    p.add_argument("--protocol", default="real-photo-v1")
+    p.add_argument("--protocol", default="real-photo-v1", help="protocol id (default real-photo-v1)")
     p.add_argument("--trials-per-object", type=int, default=1, help="trials per object (default 1)")
     p.add_argument("--objects", default=DEMO_OBJECTS,
                    help=f"comma-separated subset of the protocol's objects (default {DEMO_OBJECTS}; 'all' for the 20)")
     p.add_argument("--methods", default=None, help="comma-separated method ids (default: every registered method)")
-    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--workers", type=int, default=2, help="local worker processes (default 2; 0: in-process)")
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("ls", help="list registered objects, scenes, methods or metrics")
-    p.add_argument("what", choices=["objects", "scenes", "methods", "metrics", "runs", "importers"])
-    p.add_argument("--db", default="out/runs/results.sqlite", help="results store (ls runs)")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("what", choices=["objects", "scenes", "methods", "metrics", "runs", "importers"], help="what to list")
+    p.add_argument("--db", default=DEFAULT_DB_PATH, help="ls runs: " + DB_HELP)
+    p.add_argument("--json", action="store_true", help=JSON_HELP)
     p.set_defaults(func=cmd_ls)
 
     p = sub.add_parser("validate", help="validate scene files and meshes (files or folders)")
-    p.add_argument("paths", nargs="+", metavar="PATH")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("paths", nargs="+", metavar="PATH", help="scene files (.yaml), meshes (metres) or folders of them")
+    p.add_argument("--json", action="store_true", help=JSON_HELP)
     p.set_defaults(func=cmd_validate)
 
     hand = sub.add_parser("hand", help="the MANO-like hand rig").add_subparsers(dest="hand_command", required=True)
     p = hand.add_parser("info", help="rig figures: vertices, faces, watertight, DoF, joints, limits")
-    p.add_argument("--side", choices=["right", "left"], default="right")
-    p.add_argument("--scale", type=float, default=1.0)
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--side", choices=["right", "left"], default="right", help="which hand (default right)")
+    p.add_argument("--scale", type=float, default=1.0, help="hand size factor, 1 = mean adult hand (0.3 to 3)")
+    p.add_argument("--json", action="store_true", help=JSON_HELP)
     p.set_defaults(func=cmd_hand_info)
     p = hand.add_parser("fit", help="fit the rig to 21 keypoints (inverse kinematics)")
     p.add_argument("--keypoints", required=True, help=".json {'keypoints': 21x3, 'unit': 'm'} or .npy (21x3, metres)")
-    p.add_argument("--side", choices=["right", "left"], default="right")
+    p.add_argument("--side", choices=["right", "left"], default="right", help="which hand (default right)")
     p.add_argument("--fit-scale", action="store_true", help="also fit the hand size (default: mean adult hand)")
     p.add_argument("--out", help="output HandState JSON (default: next to the keypoints file)")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help=JSON_HELP)
     p.set_defaults(func=cmd_hand_fit)
 
     p = sub.add_parser("plan", help="parse an instruction and plan the object trajectory in a protocol scene")
     p.add_argument("--scene", required=True, help="protocol scene id (photohoi-bench ls scenes)")
     p.add_argument("--instruction", required=True, help="free-form instruction text")
     p.add_argument("--out", default="out/plans", help="output folder for the trajectory .npz and the .rrd")
-    p.add_argument("--no-recording", action="store_true", help="do not write the rerun recording")
-    p.add_argument("--json", action="store_true", help="one JSON document on stdout")
+    p.add_argument("--no-record", dest="no_record", action="store_true", help="do not write the rerun recording")
+    add_deprecated_alias(p, "--no-recording", "--no-record", "no_record", flag=True)
+    p.add_argument("--json", action="store_true", help=JSON_HELP)
     p.set_defaults(func=cmd_plan)
 
     data = sub.add_parser("data", help="the grasp data engine").add_subparsers(dest="data_command", required=True)
@@ -789,19 +890,18 @@ def build_parser() -> argparse.ArgumentParser:
                    help="scripted wrap candidates per shape (default: the generator's, 32)")
     p.add_argument("--pairs-per-shape", type=int, default=None,
                    help="candidates placed across antipodal pairs per shape (default: the generator's, 64)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--workers", type=int, default=1)
+    p.add_argument("--seed", type=int, default=0, help="seed of the whole dataset (default 0)")
+    p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     p.add_argument("--no-resume", action="store_true", help="refuse to continue an existing dataset folder")
-    p.add_argument("--no-progress", action="store_true")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--json", action="store_true", help=JSON_HELP)
     p.set_defaults(func=cmd_data_generate)
     p = data.add_parser("stats", help="yield and measure distributions of a dataset")
-    p.add_argument("dir")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("dir", help="dataset folder (from data generate)")
+    p.add_argument("--json", action="store_true", help=JSON_HELP)
     p.set_defaults(func=cmd_data_stats)
 
     from photohoi_bench.protocol import commands as protocol_commands
-    from photohoi_bench.protocol.store import DEFAULT_DB_PATH
 
     p = sub.add_parser("run", help="run a protocol (or resume a run) and store every trial")
     protocol_commands.add_run_arguments(p)
@@ -814,30 +914,30 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_results)
     p = sub.add_parser("report", help="write a run's report (Markdown, HTML, LaTeX, plots, Parquet)")
     p.add_argument("run", metavar="RUN", nargs="+", help="a run, or several runs of the same trials (e.g. one per method) to compare")
-    p.add_argument("--db", default=DEFAULT_DB_PATH)
+    p.add_argument("--db", default=DEFAULT_DB_PATH, help=DB_HELP)
     p.add_argument("--out", default=None, help="report folder (default: <run dir>/report)")
     p.add_argument("--common-trials", action="store_true", help="only the trials every method has (unfinished runs)")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help=JSON_HELP)
     p.set_defaults(func=cmd_report)
     p = sub.add_parser("inspect", help="open the rerun viewer on recorded trials (web viewer on 127.0.0.1 without a display)")
-    p.add_argument("run", metavar="RUN")
-    p.add_argument("--db", default=DEFAULT_DB_PATH)
-    p.add_argument("--method", action="append")
-    p.add_argument("--object", dest="object_id", action="append")
-    p.add_argument("--failures", action="store_true")
-    p.add_argument("--trial", dest="trial_id", action="append")
+    p.add_argument("run", metavar="RUN", help="the run's id (photohoi-bench ls runs)")
+    p.add_argument("--db", default=DEFAULT_DB_PATH, help=DB_HELP)
+    p.add_argument("--method", action="append", help="only this method's trials (repeatable)")
+    p.add_argument("--object", dest="object_id", action="append", help="only this object's trials (repeatable)")
+    p.add_argument("--failures", action="store_true", help="only failed trials")
+    p.add_argument("--trial", dest="trial_id", action="append", help="only this trial id, e.g. real-photo-v1/mug/007 (repeatable)")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--web", dest="web", action="store_true", default=None)
-    g.add_argument("--native", dest="web", action="store_false")
+    g.add_argument("--web", dest="web", action="store_true", default=None, help="the web viewer on 127.0.0.1 (default without a display)")
+    g.add_argument("--native", dest="web", action="store_false", help="the native viewer (default with a display)")
     p.set_defaults(func=cmd_inspect)
 
     show = sub.add_parser("show", help="render or record something").add_subparsers(dest="show_command", required=True)
     p = show.add_parser("scene", help="write a preview image and/or a rerun recording of a scene")
-    p.add_argument("scene_id")
-    p.add_argument("--out", default="out/show")
-    p.add_argument("--image", action=argparse.BooleanOptionalAction, default=True)
-    p.add_argument("--rerun", action=argparse.BooleanOptionalAction, default=True)
-    p.add_argument("--json", action="store_true")
+    p.add_argument("scene_id", help="protocol scene id (photohoi-bench ls scenes)")
+    p.add_argument("--out", default="out/show", help="output folder (default out/show)")
+    p.add_argument("--image", action=argparse.BooleanOptionalAction, default=True, help="write the preview PNG")
+    p.add_argument("--rerun", action=argparse.BooleanOptionalAction, default=True, help="write the rerun recording")
+    p.add_argument("--json", action="store_true", help=JSON_HELP)
     p.set_defaults(func=cmd_show_scene)
 
     p = sub.add_parser("evaluate-grasp", help="static grasp evaluation: IV/ID/CR/SP, simulation displacement, hold and lift-and-shake tests")
@@ -846,15 +946,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--object-pose", help="RigidPose JSON: object-to-world (default: identity, the hand in the object frame)")
     p.add_argument("--backend", default="mujoco", choices=["mujoco"], help="physics backend of the hold tests")
     p.add_argument("--friction", type=float, default=1.0, help="sliding friction of the hold tests (default 1.0)")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help=JSON_HELP)
     p.set_defaults(func=cmd_evaluate_grasp)
 
     p = sub.add_parser("replay", help="replay an HOISequence in physics and judge it (events, TSR/SCR, geometric measures)")
     p.add_argument("sequence", help="HOISequence .npz or .json")
     p.add_argument("--scene", required=True, help="protocol scene id, or control:<object id> (the control table)")
-    p.add_argument("--backend", default="mujoco", choices=["mujoco", "pybullet"])
+    p.add_argument("--backend", default="mujoco", choices=["mujoco", "pybullet"], help="physics backend (default mujoco)")
     p.add_argument("--record", metavar="OUT.rrd", help="write a rerun recording of the replay")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help=JSON_HELP)
     p.set_defaults(func=cmd_replay)
 
     from photohoi_bench.cli.importing import add_import_parser
@@ -879,9 +979,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--instance", required=True, help="the scene object to pick up (instance id)")
     p.add_argument("--variant", default="good", help="good, offset, sunk, through_obstacle, drop_from_height, loose")
     p.add_argument("--obstacle", help="instance the through_obstacle variant passes through")
-    p.add_argument("--side", choices=["right", "left"], default="right")
+    p.add_argument("--side", choices=["right", "left"], default="right", help="which hand (default right)")
     p.add_argument("--out", required=True, help="output HOISequence (.npz or .json)")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help=JSON_HELP)
     p.set_defaults(func=cmd_controls_write)
     return parser
 
@@ -894,9 +994,29 @@ def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s", stream=sys.stderr)
     try:
         return int(args.func(args) or 0)
-    except PhotoHOIError as exc:
-        sys.stderr.write(f"error: {exc}\n")
-        return 2
+    except (PhotoHOIError, FileNotFoundError, IsADirectoryError, NotADirectoryError, PermissionError) as exc:
+        return _input_error(exc)
+    except KeyboardInterrupt:
+        sys.stderr.write("interrupted\n")
+        return 130
+
+
+#: exit status of bad input (argparse's too); 1 is "validation found problems" (validate, demo)
+EXIT_BAD_INPUT = 2
+
+
+def _input_error(exc: BaseException) -> int:
+    """Bad input: one line on stderr naming the file and field (never a traceback), exit 2. An
+    OSError on an input file names the file (its ``filename``)."""
+    from photohoi_bench.cli.inputs import one_line
+
+    if isinstance(exc, OSError) and not isinstance(exc, PhotoHOIError) and exc.filename is not None:
+        message = f"{exc.filename}: {exc.strerror or exc}"
+    else:
+        message = str(exc)
+    logger.debug("input error", exc_info=exc)
+    sys.stderr.write(f"error: {one_line(message)}\n")
+    return EXIT_BAD_INPUT
 
 
 if __name__ == "__main__":

@@ -15,6 +15,8 @@ import sys
 import time
 from pathlib import Path
 
+from photohoi_bench.cli.vocabulary import JSON_HELP, add_deprecated_alias
+
 
 def _emit_json(doc) -> None:
     sys.stdout.write(json.dumps(doc, indent=2, sort_keys=True, default=str) + "\n")
@@ -45,10 +47,10 @@ def cmd_recover(args) -> int:
     photo = Photo.load(args.image, depth=args.depth, intrinsics=args.intrinsics, masks=args.masks, depth_png_scale=args.depth_png_scale)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    backend_options = {"scene_id": args.scene_id, "mesh_dir": str(out / "meshes")} if args.backend == "rgbd-v1" else {}
-    if args.backend in ("models-v1", "sam3d"):
+    backend_options = {"scene_id": args.scene_id, "mesh_dir": str(out / "meshes")} if args.recovery_backend == "rgbd-v1" else {}
+    if args.recovery_backend in ("models-v1", "sam3d"):
         backend_options = {"rgbd_options": {"scene_id": args.scene_id, "mesh_dir": str(out / "meshes")}}
-    backend = get_backend(args.backend, **backend_options)
+    backend = get_backend(args.recovery_backend, **backend_options)
     parser_options = {}
     if args.parser == "vlm-v1":
         parser_options = {k: v for k, v in {"endpoint": args.vlm_endpoint, "model": args.vlm_model, "api_key_env": args.vlm_api_key_env,
@@ -61,7 +63,7 @@ def cmd_recover(args) -> int:
     load_scene_file(scene_path)  # the file must read back (validation layers 1 and 2)
     (out / "task.json").write_text(json.dumps(task.to_dict(), indent=2, default=str) + "\n")
     report = {
-        "photo": args.image, "backend": args.backend, "parser": args.parser, "scene": str(scene_path), "task": str(out / "task.json"),
+        "photo": args.image, "backend": args.recovery_backend, "parser": args.parser, "scene": str(scene_path), "task": str(out / "task.json"),
         "objects": [o.instance_id for o in scene.objects], "fits": _jsonable(result.fits), "timings_s": {**result.timings, "total": time.perf_counter() - t0},
         "support_gaps_after_mm": {k: 1e3 * v for k, v in result.support_report.gaps_after.items()} if result.support_report else {},
     }
@@ -100,9 +102,10 @@ def add_photo_commands(sub) -> None:
     p.add_argument("--depth-png-scale", type=float, default=1e-3, help="metres per unit of a depth PNG (default 0.001: millimetres)")
     p.add_argument("--intrinsics", help="JSON with K (3 x 3) or fx, fy, cx, cy; optional camera_to_world (4 x 4)")
     p.add_argument("--masks", help="instance masks: .npz (masks, labels) or a folder of LABEL.png")
-    p.add_argument("--instruction", required=True)
+    p.add_argument("--instruction", required=True, help="free-form instruction text")
     p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--backend", default=DEFAULT_BACKEND, help="recovery backend: rgbd-v1 (default), models-v1, sam3d")
+    p.add_argument("--recovery-backend", default=DEFAULT_BACKEND, help="recovery backend: rgbd-v1 (default), models-v1, sam3d")
+    add_deprecated_alias(p, "--backend", "--recovery-backend", "recovery_backend")
     p.add_argument("--parser", default="rules-v1", help="task parser: rules-v1 (default) or vlm-v1")
     p.add_argument("--task-objects", help="comma-separated labels to recover (default: every mask)")
     p.add_argument("--scene-id", default="photo", help="id of the recovered scene (its file is OUT/<id>.yaml)")
@@ -110,7 +113,7 @@ def add_photo_commands(sub) -> None:
     p.add_argument("--vlm-model", help="vlm-v1: model name")
     p.add_argument("--vlm-api-key-env", help="vlm-v1: environment variable holding the API key (default PHOTOHOI_VLM_API_KEY)")
     p.add_argument("--vlm-fallback", help="vlm-v1: parser to fall back to when the VLM fails (e.g. rules-v1)")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help=JSON_HELP)
     p.set_defaults(func=cmd_recover)
 
     photo = sub.add_parser("photo", help="synthetic photographs of protocol scenes").add_subparsers(dest="photo_command", required=True)
@@ -118,6 +121,6 @@ def add_photo_commands(sub) -> None:
     p.add_argument("--scene", required=True, help="protocol scene id")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--noise-mm", type=float, default=0.0, help="Gaussian depth noise per pixel, mm (default 0)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--seed", type=int, default=0, help="seed of the depth noise (default 0)")
+    p.add_argument("--json", action="store_true", help=JSON_HELP)
     p.set_defaults(func=cmd_photo_render)

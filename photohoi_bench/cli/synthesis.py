@@ -14,6 +14,8 @@ import sys
 import time
 from pathlib import Path
 
+from photohoi_bench.cli.vocabulary import JSON_HELP
+
 __all__ = ["add_synthesis_commands"]
 
 DEFAULT_DATASET = "out/grasps-v1"
@@ -87,13 +89,70 @@ def _scene_and_instruction(args):
     return scene, task, {"recovery_s": time.perf_counter() - t0}
 
 
+#: the physics backends a synthesized sequence can be replayed in
+PHYSICS_BACKENDS = ("mujoco", "pybullet")
+
+
+def _check_synthesize_args(args) -> None:
+    """Every argument and input file of ``synthesize``, before --out is created or a model imported."""
+    from photohoi_bench.cli.inputs import check_input_file, check_methods
+    from photohoi_bench.core.errors import SchemaError
+
+    given = [x for x in (args.scene, args.object, args.image) if x]
+    if len(given) != 1:
+        raise SchemaError("synthesize: give exactly one of --scene ID, --object MESH, --image PHOTO")
+    if not args.instruction.strip():
+        raise SchemaError("--instruction: empty")
+    check_methods([args.method], "--method")
+    if Path(args.out).exists() and not Path(args.out).is_dir():
+        raise SchemaError(f"--out {args.out}: not a folder")
+    if args.scene:
+        from photohoi_bench.recover.scene_files import scene_paths
+
+        known = scene_paths()
+        if args.scene not in known:
+            raise SchemaError(f"--scene: unknown scene {args.scene!r} (photohoi-bench ls scenes; e.g. {', '.join(list(known)[:3])})")
+    if args.object:
+        from photohoi_bench.cli.inputs import check_object_extent
+        from photohoi_bench.cli.main import MESH_SUFFIXES
+        from photohoi_bench.geometry.mesh_io import load_mesh_with_report
+
+        mesh, _ = load_mesh_with_report(check_input_file(args.object, "--object", MESH_SUFFIXES, "mesh file"))
+        check_object_extent(mesh.extents, f"--object {args.object}")
+    if args.image:
+        from photohoi_bench.recover.contract import RECOVERY_BACKENDS
+
+        check_input_file(args.image, "--image", None, "photo")
+        for flag, value in (("--depth", args.depth), ("--intrinsics", args.intrinsics)):
+            if value:
+                check_input_file(value, flag)
+        if args.masks and not Path(args.masks).exists():
+            raise SchemaError(f"--masks {args.masks}: not found")
+        RECOVERY_BACKENDS.metadata(args.recovery_backend)  # did-you-mean error for an unknown one
+
+
 def cmd_synthesize(args) -> int:
+    from photohoi_bench.core.errors import PhotoHOIError
+
+    _check_synthesize_args(args)
+    out = Path(args.out)
+    created = not out.exists()
+    try:
+        return _synthesize(args, out)
+    except (PhotoHOIError, KeyboardInterrupt):
+        if created and out.is_dir():  # a rejected input leaves no folder behind (nor half its files)
+            import shutil
+
+            shutil.rmtree(out, ignore_errors=True)
+        raise
+
+
+def _synthesize(args, out: Path) -> int:
     from photohoi_bench.protocol.synthesize import synthesize_task
     from photohoi_bench.recover.scene_writer import write_scene_file
     from photohoi_bench.viz.replay_log import write_replay_recording
 
     t0 = time.perf_counter()
-    out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     scene, instruction, extra = _scene_and_instruction(args)
     outcome = synthesize_task(scene, instruction, args.method, seed=args.seed, backend=args.backend)
@@ -121,12 +180,12 @@ def add_synthesis_commands(sub) -> None:
     p.add_argument("--out", default=None, help="weights file (default: the package's shipped photohoi-v1.npz)")
     p.add_argument("--baselines-out", default=None, help="folder of the baselines' weights (default: the package's)")
     p.add_argument("--no-baselines", action="store_true", help="train PhotoHOI only")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
     p.add_argument("--max-shapes", type=int, default=None,
                    help="train on the dataset's first N shapes only (generation order: a dataset extended later "
                         "still gives the weights made before)")
     p.add_argument("--quick", action="store_true", help="a few steps only (a smoke test, not the shipped weights)")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help=JSON_HELP)
     p.set_defaults(func=cmd_train)
 
     p = sub.add_parser("synthesize", help="one instruction end to end: parse, support, plan, synthesis, replay, measures")
@@ -137,11 +196,11 @@ def add_synthesis_commands(sub) -> None:
     p.add_argument("--intrinsics", help="camera intrinsics JSON")
     p.add_argument("--masks", help="instance masks (.npz or a folder of LABEL.png)")
     p.add_argument("--recovery-backend", default="rgbd-v1", help="photo recovery backend (rgbd-v1, models-v1, sam3d)")
-    p.add_argument("--instruction", required=True)
+    p.add_argument("--instruction", required=True, help="free-form instruction text")
     p.add_argument("--method", default="photohoi-v1", help="registered method id (default photohoi-v1)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--backend", default="mujoco", help="physics backend of the replay (mujoco, pybullet)")
-    p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--no-record", action="store_true", help="skip the rerun recording")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--seed", type=int, default=0, help="the method's sampler seed (default 0)")
+    p.add_argument("--backend", default="mujoco", choices=PHYSICS_BACKENDS, help="physics backend of the replay (default mujoco)")
+    p.add_argument("--out", required=True, help="output folder (removed again if it was new and the input is rejected)")
+    p.add_argument("--no-record", action="store_true", help="do not write the rerun recording")
+    p.add_argument("--json", action="store_true", help=JSON_HELP)
     p.set_defaults(func=cmd_synthesize)

@@ -54,7 +54,7 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--trials-per-object", type=int, default=None, help="trials per object (default: the protocol's 100)")
     p.add_argument("--objects", default=None, help="comma-separated subset of the protocol's objects")
     p.add_argument("--workers", type=int, default=DEFAULT_WORKERS, help="local worker processes (0: in-process)")
-    p.add_argument("--executor", choices=EXECUTORS, default="local")
+    p.add_argument("--executor", choices=EXECUTORS, default="local", help="where trials run: local processes or a Ray cluster")
     p.add_argument("--address", default=None, help="Ray cluster address (--executor ray; default: a local cluster)")
     p.add_argument("--record", choices=RECORD_MODES, default="failures", help="which trials save artefacts/recordings")
     p.add_argument("--resume", default=None, metavar="RUN", help="resume run RUN: run only its missing trials")
@@ -70,19 +70,19 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def add_trial_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("run", metavar="RUN")
+    p.add_argument("run", metavar="RUN", help="the run's id (photohoi-bench ls runs)")
     p.add_argument("trial_id", metavar="TRIAL_ID", help="e.g. real-photo-v1/mug/007")
     p.add_argument("--method", default=None, help="method (default: the run's first)")
-    p.add_argument("--db", default=DEFAULT_DB_PATH)
+    p.add_argument("--db", default=DEFAULT_DB_PATH, help=f"results store (default {DEFAULT_DB_PATH}; read only)")
     p.add_argument("--out", default=None, help="save the re-run's artefacts (and recording) under this folder")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="one JSON document on stdout")
 
 
 def add_results_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("run", metavar="RUN", nargs="+", help="a run, or several runs of the same trials to compare")
-    p.add_argument("--db", default=DEFAULT_DB_PATH)
+    p.add_argument("--db", default=DEFAULT_DB_PATH, help=f"results store (default {DEFAULT_DB_PATH}; read only)")
     p.add_argument("--common-trials", action="store_true", help="only the trials every method has (unfinished runs)")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="one JSON document on stdout")
 
 
 def run_command(args: argparse.Namespace, recorder: Callable | None = None) -> dict:
@@ -102,8 +102,9 @@ def run_command(args: argparse.Namespace, recorder: Callable | None = None) -> d
 
 
 def load_run(run_id: str, db: str | os.PathLike = DEFAULT_DB_PATH):
-    """(DataFrame, run metadata dict) of a stored run (for ``report``/``inspect``)."""
-    with ResultsStore(db) as store:
+    """(DataFrame, run metadata dict) of a stored run (for ``report``/``inspect``); opens the store
+    read-only (a missing or non-SQLite ``db`` is an error, never created)."""
+    with ResultsStore(db, readonly=True) as store:
         meta = store.run(run_id)
         # a resumed run may have run on later commits: name them (older stores have NULL here)
         later = [s["git_commit"] for s in store.sessions(run_id) if s.get("git_commit")]
@@ -214,7 +215,7 @@ def ls_runs_command(db: str | os.PathLike = DEFAULT_DB_PATH) -> dict:
         return {"kind": "runs", "count": 0, "items": []}
     keys = ("run_id", "protocol", "methods", "trials_per_object", "status", "stored", "expected", "created_at",
             "finished_at", "git_commit")
-    with ResultsStore(db) as store:
+    with ResultsStore(db, readonly=True) as store:
         items = [{k: r[k] for k in keys} for r in store.runs()]
     return {"kind": "runs", "count": len(items), "items": items}
 
@@ -235,7 +236,7 @@ def trial_command(run_id: str, trial_id: str, *, method: str | None = None, db: 
     from photohoi_bench.protocol.trial import execute_trial
     from photohoi_bench.protocol.worker import save_artifacts
 
-    with ResultsStore(db) as store:
+    with ResultsStore(db, readonly=True) as store:
         meta = store.run(run_id)
         method = method or meta["methods"][0]
         if method not in meta["methods"]:

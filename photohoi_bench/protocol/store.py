@@ -73,11 +73,14 @@ from photohoi_bench.core.errors import PhotoHOIError
 from photohoi_bench.core.provenance import utc_now
 from photohoi_bench.core.types import TrialResult, TrialSpec
 
-__all__ = ["DEFAULT_DB_PATH", "RESULT_COLUMNS", "ResultsStore", "RunNotFoundError", "SCHEMA_VERSION", "StoreWriteError"]
+__all__ = ["DEFAULT_DB_PATH", "RESULT_COLUMNS", "ResultsStore", "RunNotFoundError", "SCHEMA_VERSION", "StoreNotFoundError",
+           "StoreWriteError", "check_store_file"]
 
 SCHEMA_VERSION = 1
 DEFAULT_DB_PATH = "runs/results.sqlite"
 BUSY_TIMEOUT_S = 60.0
+#: the first 16 bytes of every SQLite 3 database file (sqlite.org/fileformat.html, "magic header string")
+SQLITE_HEADER = b"SQLite format 3\x00"
 
 #: the DataFrame's columns, in order (see the module docstring)
 RESULT_COLUMNS = (
@@ -149,6 +152,30 @@ class RunNotFoundError(PhotoHOIError, KeyError):
         return str(self.args[0]) if self.args else ""
 
 
+class StoreNotFoundError(PhotoHOIError, FileNotFoundError):
+    """A store opened read-only does not exist (it is never created by a command that only reads)."""
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""
+
+
+def check_store_file(path: str | os.PathLike) -> Path:
+    """``path`` if it is an existing SQLite file; else StoreNotFoundError, or PhotoHOIError naming
+    the file when it is something else (a YAML file given as ``--db``, an empty file). Reads 16
+    bytes and writes nothing."""
+    p = Path(path)
+    if not p.exists():
+        raise StoreNotFoundError(f"--db {p}: no results store there (no such file; `photohoi-bench run` creates one)")
+    if not p.is_file():
+        raise PhotoHOIError(f"--db {p}: not a file (expected the results store, an SQLite file such as {DEFAULT_DB_PATH})")
+    with open(p, "rb") as fh:
+        head = fh.read(len(SQLITE_HEADER))
+    if head != SQLITE_HEADER:
+        what = "an empty file" if not head else "not an SQLite file"
+        raise PhotoHOIError(f"--db {p}: {what}, not a results store (expected an SQLite file such as {DEFAULT_DB_PATH})")
+    return p
+
+
 class StoreWriteError(PhotoHOIError, OSError):
     """The store could not commit a result (typically a full disk); nothing of it was written."""
 
@@ -169,10 +196,22 @@ def _finite_or_none(v) -> float | None:
 
 
 class ResultsStore:
-    """A results database (created on first use). Use as a context manager or call :meth:`close`."""
+    """A results database (created on first use). Use as a context manager or call :meth:`close`.
 
-    def __init__(self, path: str | os.PathLike = DEFAULT_DB_PATH) -> None:
+    ``readonly=True`` (the commands that only read: ``results``, ``report``, ``inspect``, ``ls runs``,
+    ``trial``) never creates or changes a file: the path must be an existing SQLite results store
+    (:func:`check_store_file`), opened with SQLite's ``mode=ro``; without a ``-wal`` file beside it
+    (no writer has it open) also ``immutable=1``, so that SQLite creates no ``-wal``/``-shm`` files.
+    """
+
+    def __init__(self, path: str | os.PathLike = DEFAULT_DB_PATH, *, readonly: bool = False) -> None:
         self.path = Path(path)
+        self.readonly = bool(readonly)
+        if self.readonly:
+            self._open_readonly()
+            return
+        if self.path.exists():  # never turn a user's other file into a store
+            check_store_file(self.path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._conn = sqlite3.connect(str(self.path), timeout=BUSY_TIMEOUT_S, isolation_level=None)
         self._conn.row_factory = sqlite3.Row
@@ -180,6 +219,24 @@ class ResultsStore:
         self._conn.execute("PRAGMA synchronous=FULL")
         self._conn.execute("PRAGMA foreign_keys=ON")
         self._create_schema()
+
+    def _open_readonly(self) -> None:
+        check_store_file(self.path)
+        wal = self.path.with_name(self.path.name + "-wal")
+        mode = "mode=ro" if wal.exists() else "mode=ro&immutable=1"
+        uri = f"{self.path.resolve().as_uri()}?{mode}"
+        try:
+            self._conn = sqlite3.connect(uri, uri=True, timeout=BUSY_TIMEOUT_S, isolation_level=None)
+            self._conn.row_factory = sqlite3.Row
+            tables = {r[0] for r in self._conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+            if not {"meta", "runs", "results"} <= tables:
+                raise PhotoHOIError(f"--db {self.path}: an SQLite file but not a results store (no runs/results tables)")
+            row = self._conn.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()
+        except sqlite3.DatabaseError as exc:
+            raise PhotoHOIError(f"--db {self.path}: not a readable results store ({exc})") from exc
+        found = int(row[0]) if row else None
+        if found != SCHEMA_VERSION:
+            raise PhotoHOIError(f"{self.path}: results store schema version {found}, this photohoi-bench reads {SCHEMA_VERSION}")
 
     def _create_schema(self) -> None:
         with self.transaction() as c:
@@ -264,8 +321,13 @@ class ResultsStore:
 
     def sessions(self, run_id: str) -> list[dict]:
         """The run's sessions (start and every resume), oldest first."""
-        return [dict(r) for r in self._conn.execute(
-            "SELECT * FROM run_sessions WHERE run_id = ? ORDER BY session", (run_id,))]
+        try:
+            return [dict(r) for r in self._conn.execute(
+                "SELECT * FROM run_sessions WHERE run_id = ? ORDER BY session", (run_id,))]
+        except sqlite3.OperationalError:
+            if self.readonly:  # a store older than the table, read as it is
+                return []
+            raise
 
     def finish_session(self, run_id: str, session: int, *, complete: bool) -> None:
         now = utc_now()
