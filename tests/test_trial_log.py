@@ -131,12 +131,14 @@ def test_recording_entities(recording):
 
     ents = _entities(recording)
     timed = {TIME_TIMELINE, FRAME_TIMELINE}
-    # scene meshes
-    assert "world/scene/table" in ents and "world/scene/objects/block-2" in ents and "world/scene/camera" in ents
-    # the hand mesh per frame, the planned and simulated object poses, on both time lines
-    for key in ("hand", "planned_object"):
+    # scene meshes; the objects the simulator moves are only under world/sim (each mesh once)
+    assert "world/scene/table" in ents and "world/scene/camera" in ents
+    assert not any(e.startswith("world/scene/objects/") for e in ents)
+    # the hand (wrist transform per frame, finger shapes at keyframes), the planned and simulated
+    # object poses, on both time lines
+    for key in ("hand", "hand_fingers", "planned_object"):
         assert timed <= ents[ENTITY[key]], (key, ents.get(ENTITY[key]))
-        assert "static" in ents[ENTITY[key]]  # faces / object mesh
+        assert "static" in ents[ENTITY[key]]  # palm / finger faces / object mesh
     for oid in ("block-1", "block-2"):
         assert timed <= ents[f"{ENTITY['sim_objects']}/{oid}"]
     for s in ("hand_object", "object_support", "hand_other", "object_other"):
@@ -160,7 +162,7 @@ def test_recording_content(recording):
     for chunk in reader.stream():
         ep = chunk.entity_path.lstrip("/")
         batch = chunk.to_record_batch()
-        if ep == ENTITY["hand"] and not chunk.is_static:
+        if ep == ENTITY["hand"] and not chunk.is_static and any(c.startswith("Transform3D") for c in batch.schema.names):
             rows += chunk.num_rows
         if ep == ENTITY["summary"]:
             col = next(c for c in batch.schema.names if c.endswith("text"))
@@ -168,7 +170,7 @@ def test_recording_content(recording):
         if ep == ENTITY["events"]:
             col = next(c for c in batch.schema.names if c.endswith(":text"))
             events += [v[0] for v in batch.column(col).to_pylist()]
-    assert rows == N  # one hand mesh per sequence frame
+    assert rows == N  # one wrist transform per sequence frame
     assert "FAILED" in summary and "dropped" in summary and "left the planned path" in summary and "iv_cm3" in summary
     assert any(e.startswith("drop") for e in events)
 
@@ -191,3 +193,94 @@ def test_recording_relpath():
     assert trial_recording_relpath("photohoi-v1", "mug-003") == "recordings/photohoi-v1/mug-003.rrd"
     with pytest.raises(ValueError):
         trial_recording_relpath("../x", "mug-003")
+
+
+def _logged(path: Path) -> dict:
+    """entity -> {column: [values per row]} (times included) of a recording."""
+    from rerun.chunk import RrdReader
+
+    out: dict = {}
+    for chunk in RrdReader(path).stream():
+        batch = chunk.to_record_batch()
+        cols = out.setdefault((chunk.entity_path.lstrip("/"), chunk.is_static), {})
+        for name in batch.schema.names:
+            cols.setdefault(name, []).extend(batch.column(name).to_pylist())
+    return out
+
+
+def test_hand_transforms_and_keyframes_reproduce_the_mesh(tmp_path):
+    """World vertices rebuilt from what the file holds (wrist transform with scale every frame,
+    palm once, finger shapes at keyframes, latest-at) equal the skinned mesh of every frame
+    within HAND_KEYFRAME_TOL_M wherever the fingers rest, and exactly at every keyframe."""
+    from photohoi_bench.core.types import HandSequence
+    from photohoi_bench.hand import default_rig, forward, make_params
+    from photohoi_bench.viz.trial_log import ENTITY, HAND_KEYFRAME_TOL_M, split_hand, write_trial_recording
+
+    seq = _sequence()
+    curl = np.clip((np.arange(N) - 15) / 5.0, 0, 1)[:, None] * np.tile([0.0, 0.0, 0.8], 15)[None]  # closes over 5 frames
+    rng = np.random.default_rng(0)
+    hand = HandSequence(rng.normal(0, 0.5, (N, 3)), curl, seq.hand.transl, scale=1.1)
+    seq = HOISequence(seq.scene_id, seq.method, seq.task, hand, seq.object_trajectory, seq.phases)
+    path = write_trial_recording(_scene(), seq, None, None, tmp_path / "hand.rrd")
+    data = _logged(path)
+    tf = data[(ENTITY["hand"], False)]
+    assert len(tf["frame"]) == N
+    keys = data[(ENTITY["hand_fingers"], False)]
+    key_frames = [f[0] if isinstance(f, list) else f for f in keys["frame"]]
+    assert 2 <= len(key_frames) < N
+    rig = default_rig()
+    palm, fingers = split_hand(rig)
+    palm_v = np.array(data[(ENTITY["hand"], True)]["Mesh3D:vertex_positions"][0])
+    truth = forward(rig, make_params(hand_pose=hand.hand_pose, global_orient=hand.global_orient, transl=hand.transl,
+                                     scale=np.full(N, 1.1))).vertices
+    for k in range(N):
+        R = np.array(tf["Transform3D:mat3x3"][k]).reshape(3, 3, order="F")
+        t = np.array(tf["Transform3D:translation"][k]).reshape(3)
+        sc = np.array(tf["Transform3D:scale"][k]).reshape(3)
+        j = max(i for i, f in enumerate(key_frames) if f <= k)
+        shape = np.array(keys["Mesh3D:vertex_positions"][j])
+        world_f = (shape * sc) @ R.T + t
+        world_p = (palm_v * sc) @ R.T + t
+        err_f = np.abs(world_f - truth[k][fingers.vertices]).max()
+        err_p = np.abs(world_p - truth[k][palm.vertices]).max()
+        assert err_p < 1e-5, (k, err_p)
+        if k in key_frames:
+            assert err_f < 1e-5, (k, err_f)
+        elif not 15 <= k <= 20:  # fingers at rest: within the keyframe tolerance
+            assert err_f <= HAND_KEYFRAME_TOL_M + 1e-6, (k, err_f)
+
+
+def test_run_recordings_share_their_meshes(tmp_path):
+    """Under a run's trials/ folder the meshes and the blueprint go to <run>/assets once; the
+    trial file names them, and inspect routes them to the trial's recording id for the viewer."""
+    from photohoi_bench.viz.inspect import rerun_executable, with_run_assets
+    from photohoi_bench.viz.trial_log import read_assets_pointer, write_trial_recording
+
+    seq = _sequence()
+    paths = []
+    for i in range(2):
+        p = tmp_path / "run" / "trials" / "m" / "block" / f"00{i}.rrd"
+        paths.append(write_trial_recording(_scene(), seq, _replay(seq), _evaluation(), p, trial={"run_id": "r", "trial_id": f"t{i}"}))
+    assets = sorted((tmp_path / "run" / "assets").iterdir())
+    assert assets and any(a.suffix == ".rbl" for a in assets)
+    names_after_one = {a.name for a in assets}
+    pointer = read_assets_pointer(paths[1])
+    assert pointer["recording_id"] == "r-t1" and len(pointer["assets"]) >= 4
+    assert {Path(a).name for a in pointer["assets"]} | {"trial.rbl"} == names_after_one  # the second trial wrote nothing new
+    stand_alone = write_trial_recording(_scene(), seq, _replay(seq), _evaluation(), tmp_path / "alone.rrd")
+    assert paths[0].stat().st_size < stand_alone.stat().st_size
+    ents = _entities(paths[0])
+    assert "world/scene/table" not in ents and "assets" in ents
+    routed = tmp_path / "routed"
+    routed.mkdir()
+    files = with_run_assets([paths[1]], routed, rerun_executable())
+    assert files[0].suffix == ".rbl" and files[-1] == paths[1]
+    merged = tmp_path / "merged.rrd"
+    r = subprocess.run([_rerun_bin(), "rrd", "merge", *map(str, files[1:]), "-o", str(merged)], capture_output=True, text=True,
+                       env=_env(), timeout=60)
+    assert r.returncode == 0, r.stderr
+    from rerun.chunk import RrdReader
+
+    assert len(RrdReader(merged).recordings()) == 1  # one recording: the viewer shows meshes and motion together
+    ents = _entities(merged)
+    assert "world/scene/table" in ents and "world/sim/objects/block-1" in ents and "static" in ents["world/hand"]

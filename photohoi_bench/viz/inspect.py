@@ -20,6 +20,7 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 import urllib.parse
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -28,12 +29,40 @@ from pathlib import Path
 
 import pandas as pd
 
+from photohoi_bench.core.errors import PhotoHOIError, SchemaError
+
 logger = logging.getLogger(__name__)
 
-__all__ = ["LOOPBACK", "InspectSession", "has_display", "inspect_command", "inspect_trials", "recording_files",
+__all__ = ["LOOPBACK", "InspectSession", "RecordingNotFoundError", "viewer_preexec", "has_display", "inspect_command", "inspect_trials", "recording_files",
            "rerun_executable", "select_trials", "viewer_argv", "web_viewer_url"]
 
 LOOPBACK = "127.0.0.1"
+#: signals after which ``inspect`` stops its viewer and exits (Ctrl-C is KeyboardInterrupt)
+STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+#: linux/prctl.h: deliver a signal to this process when its parent dies
+PR_SET_PDEATHSIG = 1
+
+
+class RecordingNotFoundError(PhotoHOIError, FileNotFoundError):
+    """A selected trial's ``.rrd`` is not on disk (pruned, or the run folder moved)."""
+
+
+def viewer_preexec(parent_pid: int) -> Callable[[], None]:
+    """A ``preexec_fn`` for the viewer: on Linux it asks the kernel to SIGTERM the viewer when
+    ``inspect`` dies (even by SIGKILL), via ``prctl(PR_SET_PDEATHSIG)``; if the parent died
+    before that took effect the child exits at once. Elsewhere a no-op (the signal handlers of
+    :meth:`InspectSession.wait_or_stop` remain)."""
+
+    def preexec() -> None:
+        if sys.platform.startswith("linux"):
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+            if os.getppid() != parent_pid:  # the parent is gone already: the signal will not come
+                os._exit(1)
+
+    return preexec
 
 
 @dataclass
@@ -46,6 +75,8 @@ class InspectSession:
     recordings: list[Path] = field(default_factory=list)
     #: the viewer's process group (its own session), None when unknown
     pgid: int | None = None
+    #: a temporary folder of routed asset files (:func:`with_run_assets`), removed by stop()
+    tempdir: Path | None = None
 
     @property
     def web(self) -> bool:
@@ -54,11 +85,34 @@ class InspectSession:
     def wait(self, timeout: float | None = None) -> int | None:
         return None if self.process is None else self.process.wait(timeout)
 
+    def wait_or_stop(self) -> int | None:
+        """Wait for the viewer; Ctrl-C, SIGTERM or SIGHUP stop it (its whole group) first, then
+        return. The previous signal handlers are restored."""
+
+        def _raise(signum, frame):
+            raise KeyboardInterrupt(signal.Signals(signum).name)
+
+        previous = {}
+        try:
+            for sig in STOP_SIGNALS:
+                previous[sig] = signal.signal(sig, _raise)
+        except ValueError:  # not the main thread: no handlers, stop() in finally still runs
+            pass
+        try:
+            return self.wait()
+        except KeyboardInterrupt:
+            return None
+        finally:
+            self.stop()
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+
     def stop(self, timeout: float = 10.0) -> None:
         """Terminate the viewer: its whole process group (it runs in a session of its own, so a
         wrapper's child viewer goes too), then kill it if it does not exit within ``timeout``."""
         p = self.process
         if p is None:
+            self._cleanup()
             return
         if p.poll() is None:
             self._signal(signal.SIGTERM)
@@ -72,6 +126,12 @@ class InspectSession:
                 os.killpg(self.pgid, signal.SIGKILL)
             except (ProcessLookupError, PermissionError):
                 pass
+        self._cleanup()
+
+    def _cleanup(self) -> None:
+        if self.tempdir is not None:
+            shutil.rmtree(self.tempdir, ignore_errors=True)
+            self.tempdir = None
 
     def _signal(self, sig: int) -> None:
         try:
@@ -115,7 +175,8 @@ def select_trials(df: pd.DataFrame, *, method: str | Iterable[str] | None = None
         if unknown:
             known = sorted(have)
             shown = ", ".join(known[:20]) + (" ..." if len(known) > 20 else "")
-            raise ValueError(f"inspect: unknown {col.replace('_id', '')} {unknown} (known: {shown})")
+            flag = {"method": "--method", "object_id": "--object", "trial_id": "--trial"}[col]
+            raise SchemaError(f"inspect {flag}: unknown {col.replace('_id', '')} {', '.join(map(repr, unknown))} (known: {shown})")
         mask &= df[col].astype(str).isin(want)
     if failures:
         mask &= ~df["failure_category"].map(_missing)
@@ -148,13 +209,45 @@ def recording_files(rows: pd.DataFrame, run_dir: str | os.PathLike | None = None
     if must_exist:
         absent = [str(p) for p in out if not p.is_file()]
         if absent:
-            raise FileNotFoundError(f"inspect: recording file(s) not found: {', '.join(absent[:10])}" + (" ..." if len(absent) > 10 else ""))
+            raise RecordingNotFoundError(f"inspect: recording file(s) not found: {', '.join(absent[:10])}" + (" ..." if len(absent) > 10 else "")
+                                         + " (pruned, or the run folder moved?)")
     return out
 
 
 # ----------------------------------------------------------------------------------------------
 # the viewer command
 # ----------------------------------------------------------------------------------------------
+def with_run_assets(recordings: Sequence[Path], tempdir: Path, rerun_bin: str) -> list[Path]:
+    """The files to open for ``recordings``: a trial recorded in a run keeps its meshes in the
+    run's ``assets/`` folder (:func:`photohoi_bench.viz.trial_log.read_assets_pointer`); each such
+    trial gets a copy of its asset files routed to its recording id (``rerun rrd route``, so the
+    viewer merges them into the trial) plus the run's blueprint, once. Other recordings pass as they are."""
+    from photohoi_bench.viz.trial_log import read_assets_pointer
+
+    out: list[Path] = []
+    blueprints: list[Path] = []
+    for i, rrd in enumerate(recordings):
+        pointer = read_assets_pointer(rrd)
+        if pointer is None:
+            out.append(rrd)
+            continue
+        assets = [(rrd.parent / a).resolve() for a in pointer["assets"]]
+        absent = [str(a) for a in assets if not a.is_file()]
+        if absent:
+            raise RecordingNotFoundError(f"inspect: {rrd}: its run's mesh file(s) not found: {', '.join(absent[:3])}")
+        routed = tempdir / f"{i:05d}-assets.rrd"
+        done = subprocess.run([rerun_bin, "rrd", "route", "--recording-id", str(pointer["recording_id"]), *map(str, assets),
+                               "-o", str(routed)], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                              text=True, env={**os.environ, "RERUN_ANALYTICS": "false"}, timeout=120)
+        if done.returncode != 0:
+            raise RuntimeError(f"inspect: rerun rrd route failed on {rrd}'s assets: {done.stderr.strip()[-500:]}")
+        out += [routed, rrd]
+        bp = (rrd.parent / pointer["blueprint"]).resolve() if pointer.get("blueprint") else None
+        if bp is not None and bp.is_file() and bp not in blueprints:
+            blueprints.append(bp)
+    return blueprints + out
+
+
 def has_display(env: Mapping[str, str] | None = None) -> bool:
     env = os.environ if env is None else env
     return bool(env.get("DISPLAY") or env.get("WAYLAND_DISPLAY"))
@@ -237,7 +330,7 @@ def _wait_listening(host: str, port: int, process: subprocess.Popen, timeout_s: 
 def inspect_command(recording_paths: Sequence[str | os.PathLike], *, web: bool | None = None, bind: str = LOOPBACK,
                     grpc_port: int | None = None, web_viewer_port: int | None = None, rerun_bin: str | None = None,
                     env: Mapping[str, str] | None = None, wait_ready: bool = True, ready_timeout_s: float = 30.0,
-                    popen: Callable[..., subprocess.Popen] = subprocess.Popen) -> InspectSession:
+                    popen: Callable[..., subprocess.Popen] = subprocess.Popen, prepare_assets: bool = True) -> InspectSession:
     """Start the rerun viewer on ``recording_paths`` and return the session (the caller waits on
     it or stops it; the CLI prints ``session.url`` and waits).
 
@@ -247,11 +340,20 @@ def inspect_command(recording_paths: Sequence[str | os.PathLike], *, web: bool |
     """
     paths = [Path(p) for p in recording_paths]
     if not paths:
-        raise ValueError("inspect: no recording selected (were the trials recorded? see --record)")
+        raise SchemaError("inspect: no recording selected (were the trials recorded? see --record)")
     absent = [str(p) for p in paths if not p.is_file()]
     if absent:
-        raise FileNotFoundError(f"inspect: recording file(s) not found: {', '.join(absent)}")
+        raise RecordingNotFoundError(f"inspect: recording file(s) not found: {', '.join(absent)}")
     host = _check_loopback(bind)
+    rerun_bin = rerun_bin or rerun_executable()
+    tempdir = None
+    if prepare_assets:
+        tempdir = Path(tempfile.mkdtemp(prefix="photohoi-inspect-"))
+        try:
+            paths = with_run_assets(paths, tempdir, rerun_bin)
+        except BaseException:
+            shutil.rmtree(tempdir, ignore_errors=True)
+            raise
     run_env = dict(os.environ if env is None else env)
     run_env["RERUN_ANALYTICS"] = "false"
     use_web = (not has_display(run_env)) if web is None else bool(web)
@@ -262,10 +364,15 @@ def inspect_command(recording_paths: Sequence[str | os.PathLike], *, web: bool |
         url = web_viewer_url(web_viewer_port, grpc_port, host)
     argv = viewer_argv(paths, web=use_web, bind=host, grpc_port=grpc_port, web_viewer_port=web_viewer_port, rerun_bin=rerun_bin)
     logger.info("starting the rerun viewer: %s", " ".join(argv))
-    proc = popen(argv, env=run_env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                 start_new_session=True)
+    try:
+        proc = popen(argv, env=run_env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                     start_new_session=True, preexec_fn=viewer_preexec(os.getpid()))
+    except BaseException:
+        if tempdir is not None:
+            shutil.rmtree(tempdir, ignore_errors=True)
+        raise
     pid = getattr(proc, "pid", None)
-    session = InspectSession(argv, url, proc, paths, pgid=pid if isinstance(pid, int) and pid > 0 else None)
+    session = InspectSession(argv, url, proc, paths, pgid=pid if isinstance(pid, int) and pid > 0 else None, tempdir=tempdir)
     if use_web and wait_ready:
         try:
             _wait_listening(host, int(web_viewer_port), proc, ready_timeout_s)
@@ -281,5 +388,5 @@ def inspect_trials(df: pd.DataFrame, run_dir: str | os.PathLike | None = None, *
     """Select trials of a results frame (see :func:`select_trials`) and open their recordings."""
     rows = select_trials(df, method=method, object_id=object_id, failures=failures, trial_id=trial_id)
     if rows.empty:
-        raise ValueError("inspect: no recorded trial matches the selection (record failures or all trials with --record)")
+        raise SchemaError("inspect: no recorded trial matches the selection (record failures or all trials with --record)")
     return inspect_command(recording_files(rows, run_dir), web=web, **kwargs)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import logging
 import os
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
@@ -39,22 +40,24 @@ def new_recording(recording_id: str, path: str | os.PathLike):
     return rec
 
 
-def log_scene(rec, scene: Scene, prefix: str = "world/scene") -> None:
-    """Log the table, the objects (world-frame meshes in their colours) and the photo camera."""
+def log_scene(rec, scene: Scene, prefix: str = "world/scene", skip: Iterable[str] = ()) -> None:
+    """Log the table, the objects (world-frame meshes in their colours; not the instances in
+    ``skip``, which the caller shows elsewhere) and the photo camera."""
     import rerun as rr
-    import trimesh
 
     from photohoi_bench.recover.scene_files import scene_object_mesh
 
     sup = scene.support
-    table = trimesh.creation.box(extents=[sup.size[0], sup.size[1], sup.thickness])
-    table.apply_translation([sup.center_xy[0], sup.center_xy[1], sup.top_height - sup.thickness / 2])
+    table = table_mesh(scene)
     rec.log(
         f"{prefix}/{sup.instance_id}",
         rr.Mesh3D(vertex_positions=table.vertices, triangle_indices=table.faces, albedo_factor=_rgba8(TABLE_RGBA)),
         static=True,
     )
+    skip = set(skip)
     for obj in scene.objects:
+        if obj.instance_id in skip:
+            continue
         mesh = scene_object_mesh(obj)
         rec.log(
             f"{prefix}/objects/{obj.instance_id}",
@@ -66,6 +69,23 @@ def log_scene(rec, scene: Scene, prefix: str = "world/scene") -> None:
             ),
             static=True,
         )
+    log_camera_and_instructions(rec, scene, prefix)
+
+
+def table_mesh(scene: Scene):
+    """The support as a world-frame box (trimesh)."""
+    import trimesh
+
+    sup = scene.support
+    table = trimesh.creation.box(extents=[sup.size[0], sup.size[1], sup.thickness])
+    table.apply_translation([sup.center_xy[0], sup.center_xy[1], sup.top_height - sup.thickness / 2])
+    return table
+
+
+def log_camera_and_instructions(rec, scene: Scene, prefix: str = "world/scene") -> None:
+    """The photo camera (pose and pinhole) and the scene's instructions as a text document."""
+    import rerun as rr
+
     cam = scene.camera
     rec.log(f"{prefix}/camera", rr.Transform3D(translation=cam.pose.translation, mat3x3=cam.pose.rotation_matrix), static=True)
     rec.log(

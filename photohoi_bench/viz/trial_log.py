@@ -25,10 +25,13 @@ scene objects that the simulator moves are cleared from ``world/scene`` and show
 
 from __future__ import annotations
 
+import hashlib
+import json
 import logging
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -36,11 +39,13 @@ import numpy as np
 
 from photohoi_bench.core.types import HOISequence, ReplayResult, Scene
 from photohoi_bench.viz.colors import object_rgba
-from photohoi_bench.viz.rerun_log import log_scene, new_recording
+from photohoi_bench.viz.preview import TABLE_RGBA
+from photohoi_bench.viz.rerun_log import log_camera_and_instructions, new_recording, table_mesh
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["ENTITY", "FRAME_TIMELINE", "TIME_TIMELINE", "summary_markdown", "trial_blueprint", "trial_recording_relpath",
+__all__ = ["ASSETS_DIR_NAME", "ENTITY", "FRAME_TIMELINE", "TIME_TIMELINE", "hand_keyframes", "hand_wrist_frames",
+           "read_assets_pointer", "run_assets_dir", "summary_markdown", "trial_blueprint", "trial_recording_relpath",
            "write_trial_recording"]
 
 TIME_TIMELINE = "time"
@@ -49,6 +54,7 @@ FRAME_TIMELINE = "frame"
 #: the entity paths of a trial recording (stable: tests and the blueprint use them)
 ENTITY = {
     "hand": "world/hand",
+    "hand_fingers": "world/hand/fingers",
     "planned_object": "world/planned/object",
     "planned_path": "world/planned/path",
     "sim_objects": "world/sim/objects",
@@ -61,7 +67,14 @@ ENTITY = {
     "phases": "log/phases",
     "events": "log/events",
     "summary": "summary",
+    "assets": "assets",
 }
+#: the folder of a run's shared meshes, beside its ``trials`` folder
+ASSETS_DIR_NAME = "assets"
+#: the run's trial blueprint, in its assets folder
+BLUEPRINT_FILE_NAME = "trial.rbl"
+#: the run folder's subfolder that holds the trials' artefacts (protocol.worker.trial_stem)
+TRIALS_DIR_NAME = "trials"
 
 HAND_RGBA8 = [217, 178, 153, 255]
 PLANNED_RGBA8 = [60, 160, 255, 90]
@@ -69,6 +82,21 @@ PLANNED_PATH_RGBA8 = [40, 160, 255, 255]
 SIM_PATH_RGBA8 = [255, 80, 60, 255]
 WRIST_RGBA8 = [255, 140, 40, 255]
 WRIST_RADIUS_M = 0.008
+
+#: a hand keyframe is logged when the hand's shape in its wrist frame has moved more than this
+#: (m, any vertex) since the last one; between keyframes the viewer shows the last keyframe
+#: carried by the exact per-frame wrist transform, so no vertex is ever off by more than this
+HAND_KEYFRAME_TOL_M = 5e-4
+#: while the fingers move (grasp closing, release: ~0.4 s each) their shape is logged at most at
+#: this rate (a decimated time series); the pose where they come to rest is always logged exactly
+HAND_KEYFRAME_MAX_FPS = 10.0
+#: a vertex whose skinning weight on the wrist is at least this moves rigidly with the wrist: the
+#: palm, logged once (in the run's assets) and carried by the wrist transform
+PALM_WEIGHT_MIN = 1.0 - 1e-9
+#: measured size of one recorded protocol trial (MB): the .rrd and the trial's artefacts (npz,
+#: json), mean of 20 heuristic-grasp-v1 trials of real-photo-v1 (docs/cli.md, "Recordings");
+#: ``run`` prints its disk estimate from it
+RECORDED_TRIAL_MB = 0.5
 
 #: text-log level of each simulator event kind
 _EVENT_LEVEL = {"drop": "WARN", "collision": "WARN", "divergence": "ERROR"}
@@ -105,11 +133,132 @@ def _vertex_normals(verts: np.ndarray, faces: np.ndarray) -> np.ndarray:
 
 
 def _local_mesh(scene: Scene, instance_id: str):
-    from photohoi_bench.objects import build_object
+    """(vertices (V, 3) in the object's own frame, unscaled; faces; vertex normals; the scene
+    object): the same for every trial of a run, whatever the trial's scale (its transforms carry it)."""
+    from photohoi_bench.objects import object_geometry
 
     obj = scene.object(instance_id)
-    geo = build_object(obj.object_id, obj.params)
-    return np.asarray(geo.mesh.vertices) * obj.pose.scale, np.asarray(geo.mesh.faces), obj
+    mesh = object_geometry(obj.object_id, obj.params).mesh
+    return np.asarray(mesh.vertices), np.asarray(mesh.faces), np.asarray(mesh.vertex_normals), obj
+
+
+class _Statics:
+    """The static meshes of a recording: logged into the file itself, or once per run into an
+    asset file that every trial of the same scene shares (:func:`run_assets_dir`)."""
+
+    def __init__(self) -> None:
+        self.items: list[tuple[str, bool, dict]] = []
+
+    def mesh(self, entity: str, *, partial: bool = False, **fields) -> None:
+        """``partial``: Mesh3D.from_fields (e.g. faces and colour only, positions logged per frame)."""
+        self.items.append((entity, partial, fields))
+
+    @staticmethod
+    def digest(item: tuple[str, bool, dict]) -> str:
+        entity, partial, fields = item
+        h = hashlib.sha256(f"{entity}|{partial}".encode())
+        for k in sorted(fields):
+            v = np.asarray(fields[k])
+            h.update(f"|{k}:{v.dtype.str}:{v.shape}".encode())
+            h.update(np.ascontiguousarray(v).tobytes())
+        return h.hexdigest()
+
+    def log(self, rec, items=None) -> None:
+        import rerun as rr
+
+        for entity, partial, fields in self.items if items is None else items:
+            rec.log(entity, rr.Mesh3D.from_fields(**fields) if partial else rr.Mesh3D(**fields), static=True)
+
+
+def run_assets_dir(path: str | os.PathLike) -> Path | None:
+    """``<run>/assets`` when ``path`` lies under a run's ``<run>/trials/`` folder (where the protocol
+    writes its recordings), else None (a stand-alone recording holds its own meshes)."""
+    p = Path(path).absolute()
+    for parent in p.parents:
+        if parent.name == TRIALS_DIR_NAME:
+            return parent.parent / ASSETS_DIR_NAME
+    return None
+
+
+def _write_assets(statics: _Statics, assets_dir: Path) -> list[Path]:
+    """One asset file per mesh (named by its entity and content hash: the hand's parts are shared
+    by every trial of the run, an object's mesh by every trial with that instance), each written
+    once (atomically: concurrent workers may race; the content is the same)."""
+    out = []
+    for item in statics.items:
+        key = _Statics.digest(item)[:20]
+        path = assets_dir / f"{item[0].replace('/', '.')}-{key}.rrd"
+        if not path.is_file():
+            tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
+            rec = new_recording(f"assets-{key}", tmp)
+            try:
+                statics.log(rec, [item])
+                rec.flush()
+            finally:
+                rec.disconnect()
+            os.replace(tmp, path)
+        out.append(path)
+    return out
+
+
+def _write_blueprint(assets_dir: Path) -> Path:
+    """``assets/trial.rbl``: the trial blueprint, once per run (~60 KB a trial otherwise)."""
+    from photohoi_bench.viz.rerun_log import APPLICATION_ID
+
+    out = assets_dir / BLUEPRINT_FILE_NAME
+    if not out.is_file():
+        assets_dir.mkdir(parents=True, exist_ok=True)
+        tmp = out.with_name(f".tmp-{os.getpid()}-{out.name}")
+        trial_blueprint().save(APPLICATION_ID, tmp)
+        os.replace(tmp, out)
+    return out
+
+
+def read_assets_pointer(path: str | os.PathLike) -> dict | None:
+    """``{"assets": [paths relative to the recording's folder], "recording_id", "blueprint": path}``
+    of a recording whose meshes (and blueprint) are in its run's assets folder, else None."""
+    from rerun.chunk import RrdReader
+
+    try:
+        for chunk in RrdReader(Path(path)).stream():
+            if chunk.entity_path.lstrip("/") != ENTITY["assets"]:
+                continue
+            batch = chunk.to_record_batch()
+            col = next(c for c in batch.schema.names if c.endswith("text"))
+            return json.loads(str(batch.column(col).to_pylist()[0][0]))
+    except Exception as exc:  # noqa: BLE001 - not a readable recording: the viewer will say so
+        logger.debug("%s: no assets pointer read (%s)", path, exc)
+    return None
+
+
+def _object_transform_columns(rr, positions: np.ndarray, rotations: np.ndarray, scale: float):
+    n = len(positions)
+    return rr.Transform3D.columns(translation=positions, mat3x3=rotations, scale=np.full((n, 3), float(scale)))
+
+
+def _log_trial_scene(rec, statics: _Statics, scene: Scene, skip: Iterable[str]) -> None:
+    """The table, the objects that stay put (their own-frame mesh plus a static pose) and the camera."""
+    import rerun as rr
+
+    prefix = "world/scene"
+    table = table_mesh(scene)
+    statics.mesh(f"{prefix}/{scene.support.instance_id}", vertex_positions=table.vertices, triangle_indices=table.faces,
+                 albedo_factor=_rgba8(TABLE_RGBA))
+    skip = set(skip)
+    for obj in scene.objects:
+        if obj.instance_id in skip:
+            continue
+        path = f"{prefix}/objects/{obj.instance_id}"
+        try:
+            v, f, n, _ = _local_mesh(scene, obj.instance_id)
+        except Exception as exc:  # noqa: BLE001 - an object the library cannot build is left out
+            logger.warning("trial recording: no mesh for scene object %s (%s)", obj.instance_id, exc)
+            continue
+        statics.mesh(path, vertex_positions=v, triangle_indices=f, vertex_normals=n, albedo_factor=_rgba8(object_rgba(obj)))
+        pose = obj.pose
+        rec.log(path, rr.Transform3D(translation=pose.translation, mat3x3=pose.rotation_matrix, scale=float(pose.scale)),
+                static=True)
+    log_camera_and_instructions(rec, scene, prefix)
 
 
 def _fmt(v: Any) -> str:
@@ -216,10 +365,67 @@ def _time_columns(rr, times: np.ndarray, fps: float):
     return [rr.TimeColumn(TIME_TIMELINE, duration=times), rr.TimeColumn(FRAME_TIMELINE, sequence=frames)]
 
 
-def _log_sequence(rec, scene: Scene, sequence: HOISequence, hand_stride: int) -> None:
+def hand_keyframes(local_vertices: np.ndarray, tol_m: float = HAND_KEYFRAME_TOL_M, min_gap: int = 1) -> np.ndarray:
+    """Indices of the frames to log of a wrist-frame hand (K, V, 3): the first; then a frame whose
+    hand moved more than ``tol_m`` (any vertex) since the previous kept one, at least ``min_gap``
+    frames after it, or where the motion ends (the next frame is within ``tol_m`` of it, or it is
+    the last), so that every pose the hand rests in is logged exactly."""
+    v = np.asarray(local_vertices)
+    K = len(v)
+    keep = [0]
+    for k in range(1, K):
+        if np.abs(v[k] - v[keep[-1]]).max() <= tol_m:
+            continue
+        at_rest = k == K - 1 or np.abs(v[k + 1] - v[k]).max() <= tol_m
+        if at_rest or k - keep[-1] >= min_gap:
+            keep.append(k)
+    return np.asarray(keep, dtype=np.int64)
+
+
+@dataclass(frozen=True)
+class HandPart:
+    """A submesh of the rig: ``vertices`` (N,) rig vertex ids, ``faces`` (F, 3) uint32 into them."""
+
+    vertices: np.ndarray
+    faces: np.ndarray
+
+
+def split_hand(rig) -> tuple[HandPart, HandPart]:
+    """(palm, fingers): the palm's faces have every vertex skinned to the wrist alone
+    (:data:`PALM_WEIGHT_MIN`), so it moves rigidly with the wrist; the fingers are the other
+    faces (with the palm vertices they share). Together they are the rig's surface."""
+    faces = np.asarray(rig.faces, dtype=np.int64)
+    rigid = np.asarray(rig.weights)[:, 0] >= PALM_WEIGHT_MIN
+    palm_face = rigid[faces].all(axis=1)
+    parts = []
+    for sel in (palm_face, ~palm_face):
+        verts, inverse = np.unique(faces[sel], return_inverse=True)
+        parts.append(HandPart(verts, inverse.reshape(-1, 3).astype(np.uint32)))
+    return parts[0], parts[1]
+
+
+def hand_wrist_frames(rig, hand, frames: np.ndarray):
+    """The hand of ``frames`` split into a rigid part and a shape: (local (K, V, 3) vertices posed
+    with the finger joints only, rotation (K, 3, 3), translation (K, 3)) such that the world
+    vertices are ``local @ R.T + t`` (the root rotation turns about the wrist joint J0:
+    V = R (s v - s J0) + s J0 + t, kinematics.forward with ``s v`` its zero-root pose)."""
+    from photohoi_bench.geometry import rotations as rot
+    from photohoi_bench.hand import forward, make_params
+
+    K = len(frames)
+    s = float(hand.scale)
+    local = forward(rig, make_params(hand_pose=hand.hand_pose[frames], global_orient=np.zeros((K, 3)),
+                                     transl=np.zeros((K, 3)), scale=np.full(K, s))).vertices
+    R = rot.axis_angle_to_matrix(np.asarray(hand.global_orient[frames], dtype=np.float64))
+    j0 = s * np.asarray(rig.joints[0], dtype=np.float64)
+    t = np.asarray(hand.transl[frames], dtype=np.float64) + j0 - R @ j0
+    return np.asarray(local, dtype=np.float64), R, t
+
+
+def _log_sequence(rec, statics: _Statics, scene: Scene, sequence: HOISequence, hand_stride: int) -> None:
     import rerun as rr
 
-    from photohoi_bench.hand import default_rig, forward, make_params
+    from photohoi_bench.hand import default_rig
 
     fps = float(sequence.hand.fps)
     T = sequence.num_frames
@@ -228,26 +434,38 @@ def _log_sequence(rec, scene: Scene, sequence: HOISequence, hand_stride: int) ->
         frames = np.append(frames, T - 1)
     hand = sequence.hand
     rig = default_rig(hand.side)
-    out = forward(rig, make_params(hand_pose=hand.hand_pose[frames], global_orient=hand.global_orient[frames],
-                                   transl=hand.transl[frames], scale=np.full(len(frames), float(hand.scale))))
-    verts = np.asarray(out.vertices, dtype=np.float64)
-    faces = np.asarray(rig.faces, dtype=np.int64)
-    normals = _vertex_normals(verts, faces)
-    V = verts.shape[1]
-    rec.log(ENTITY["hand"], rr.Mesh3D.from_fields(triangle_indices=faces.astype(np.uint32), albedo_factor=HAND_RGBA8), static=True)
+    # the wrist's rigid motion every frame (12 numbers) and the hand's shape in the wrist frame only
+    # when it changes (grasp closing, release): the same picture as a mesh per frame at a tenth
+    # of the bytes (a mesh per frame was ~85% of a recording)
+    local, R, t = hand_wrist_frames(rig, hand, frames)
+    stride = max(1, int(hand_stride))
+    keys = hand_keyframes(local, min_gap=max(1, int(round(fps / HAND_KEYFRAME_MAX_FPS / stride))))
+    s = float(hand.scale)  # in the wrist transform: the logged shapes are those of the unit hand
+    palm, fingers = split_hand(rig)
+    rest_normals = _vertex_normals(np.asarray(rig.vertices, dtype=np.float64)[None], np.asarray(rig.faces))[0]
+    statics.mesh(ENTITY["hand"], vertex_positions=np.asarray(rig.vertices)[palm.vertices], triangle_indices=palm.faces,
+                 vertex_normals=rest_normals[palm.vertices], albedo_factor=HAND_RGBA8)
+    statics.mesh(ENTITY["hand_fingers"], partial=True, triangle_indices=fingers.faces, albedo_factor=HAND_RGBA8)
     rec.send_columns(ENTITY["hand"], indexes=_time_columns(rr, frames / fps, fps),
-                     columns=rr.Mesh3D.columns(vertex_positions=verts.reshape(-1, 3).astype(np.float32),
-                                               vertex_normals=normals.reshape(-1, 3).astype(np.float32)).partition([V] * len(frames)))
+                     columns=rr.Transform3D.columns(translation=t, mat3x3=R, scale=np.full((len(frames), 3), s)))
+    normals = _vertex_normals(local[keys], np.asarray(rig.faces))[:, fingers.vertices]
+    shapes = local[keys][:, fingers.vertices] / s
+    n = len(fingers.vertices)
+    rec.send_columns(ENTITY["hand_fingers"], indexes=_time_columns(rr, frames[keys] / fps, fps),
+                     columns=rr.Mesh3D.columns(vertex_positions=shapes.reshape(-1, 3).astype(np.float32),
+                                               vertex_normals=normals.reshape(-1, 3).astype(np.float32)).partition([n] * len(keys)))
 
     traj = sequence.object_trajectory
+    scale = 1.0
     try:
-        v, f, _ = _local_mesh(scene, traj.instance_id)
-        rec.log(ENTITY["planned_object"], rr.Mesh3D(vertex_positions=v, triangle_indices=f, albedo_factor=PLANNED_RGBA8), static=True)
+        v, f, n, obj = _local_mesh(scene, traj.instance_id)
+        scale = float(obj.pose.scale)
+        statics.mesh(ENTITY["planned_object"], vertex_positions=v, triangle_indices=f, vertex_normals=n, albedo_factor=PLANNED_RGBA8)
     except Exception as exc:  # noqa: BLE001 - an object the library cannot build: poses still logged
         logger.warning("trial recording: no mesh for planned object %s (%s)", traj.instance_id, exc)
     t_all = np.arange(traj.num_frames) / float(traj.fps)
     rec.send_columns(ENTITY["planned_object"], indexes=_time_columns(rr, t_all, fps),
-                     columns=rr.Transform3D.columns(translation=traj.positions, mat3x3=traj.rotation_matrices))
+                     columns=_object_transform_columns(rr, traj.positions, traj.rotation_matrices, scale))
     rec.log(ENTITY["planned_path"], rr.LineStrips3D([traj.positions], colors=[PLANNED_PATH_RGBA8]), static=True)
     rec.send_columns(f"{ENTITY['height']}/planned", indexes=_time_columns(rr, t_all, fps),
                      columns=rr.Scalars.columns(scalars=traj.positions[:, 2]))
@@ -260,7 +478,7 @@ def _log_sequence(rec, scene: Scene, sequence: HOISequence, hand_stride: int) ->
                                             f"({ph.start / fps:.2f}-{ph.end / fps:.2f} s)", level="INFO"))
 
 
-def _log_replay(rec, scene: Scene, replay: ReplayResult, fps: float) -> None:
+def _log_replay(rec, statics: _Statics, scene: Scene, replay: ReplayResult, fps: float) -> None:
     import rerun as rr
 
     idx = _time_columns(rr, replay.times, fps)
@@ -268,13 +486,15 @@ def _log_replay(rec, scene: Scene, replay: ReplayResult, fps: float) -> None:
     movers += [(oid, replay.other_positions[:, k], replay.other_quat_wxyz[:, k]) for k, oid in enumerate(replay.other_ids)]
     for oid, pos, quat in movers:
         path = f"{ENTITY['sim_objects']}/{oid}"
+        scale = 1.0
         try:
-            v, f, obj = _local_mesh(scene, oid)
-            rec.log(path, rr.Mesh3D(vertex_positions=v, triangle_indices=f, albedo_factor=_rgba8(object_rgba(obj))), static=True)
+            v, f, n, obj = _local_mesh(scene, oid)
+            scale = float(obj.pose.scale)
+            statics.mesh(path, vertex_positions=v, triangle_indices=f, vertex_normals=n, albedo_factor=_rgba8(object_rgba(obj)))
         except Exception as exc:  # noqa: BLE001
             logger.warning("trial recording: no mesh for simulated object %s (%s)", oid, exc)
         mats = _quat_to_matrix(quat) if len(quat) else np.zeros((0, 3, 3))  # (T, 4) -> (T, 3, 3) at once
-        rec.send_columns(path, indexes=idx, columns=rr.Transform3D.columns(translation=pos, mat3x3=mats))
+        rec.send_columns(path, indexes=idx, columns=_object_transform_columns(rr, pos, mats, scale))
     rec.log(ENTITY["sim_object_path"], rr.LineStrips3D([replay.object_positions], colors=[SIM_PATH_RGBA8]), static=True)
     rec.log(ENTITY["sim_wrist_path"], rr.LineStrips3D([replay.wrist_positions], colors=[WRIST_RGBA8]), static=True)
     rec.log(ENTITY["sim_wrist"], rr.Points3D.from_fields(radii=[WRIST_RADIUS_M], colors=[WRIST_RGBA8]), static=True)
@@ -311,7 +531,8 @@ def _log_replay(rec, scene: Scene, replay: ReplayResult, fps: float) -> None:
 def write_trial_recording(scene: Scene, sequence: HOISequence | None, replay: ReplayResult | None, evaluation: Any,
                           path: str | os.PathLike, *, measures: Mapping[str, float] | None = None,
                           trial: Mapping[str, Any] | None = None, failure: tuple[str, str] | None = None,
-                          recording_id: str | None = None, hand_stride: int = 1) -> Path:
+                          recording_id: str | None = None, hand_stride: int = 1,
+                          assets_dir: str | os.PathLike | None | bool = True) -> Path:
     """Write the ``.rrd`` of one trial and return its path.
 
     ``sequence`` or ``replay`` may be None (a trial that failed before synthesis / simulation):
@@ -320,28 +541,48 @@ def write_trial_recording(scene: Scene, sequence: HOISequence | None, replay: Re
     ``measures`` the geometric measures (name -> value); ``trial`` identifying fields shown in
     the summary (trial_id, method, seed, ...); ``failure`` = (category, message) overrides the
     evaluation's (for failures before the judge ran). ``hand_stride`` logs every k-th hand frame
-    (the last always) to keep files small; the default logs all.
+    (the last always); the default logs all (the hand's shape only when it changes,
+    :data:`HAND_KEYFRAME_TOL_M`).
+
+    ``assets_dir``: where the static meshes (table, objects in their own frames, the hand's
+    faces) go. True (default): the run's ``assets/`` folder when ``path`` lies under a run's
+    ``trials/`` (:func:`run_assets_dir`), so that the meshes are stored once per run and scene,
+    not once per trial; the recording then names its asset file (entity ``assets``) and
+    ``inspect`` joins the two for the viewer. False or None: the meshes go into this file
+    (stand-alone; also when ``path`` is outside a run). A folder: that folder.
     """
     import rerun as rr
 
     trial = dict(trial or {})
     rid = recording_id or "-".join(str(trial[k]) for k in ("run_id", "method", "trial_id") if trial.get(k)) or f"trial-{scene.scene_id}"
+    shared = run_assets_dir(path) if assets_dir is True else (Path(assets_dir) if assets_dir else None)
     rec = new_recording(rid, path)
     try:
-        rec.send_blueprint(trial_blueprint(), make_active=True, make_default=True)
-        log_scene(rec, scene)
+        if shared is None:  # in a run, the blueprint is stored once (assets/trial.rbl) and inspect opens it
+            rec.send_blueprint(trial_blueprint(), make_active=True, make_default=True)
+        # the objects the simulator moves are shown under world/sim only (each mesh once per file)
         if replay is not None:
-            for oid in (replay.object_id, *replay.other_ids):
-                rec.log(f"world/scene/objects/{oid}", rr.Clear(recursive=False), static=True)
+            moved = (replay.object_id, *replay.other_ids)
         elif sequence is not None:
-            rec.log(f"world/scene/objects/{sequence.object_trajectory.instance_id}", rr.Clear(recursive=False), static=True)
+            moved = (sequence.object_trajectory.instance_id,)
+        else:
+            moved = ()
+        statics = _Statics()
+        _log_trial_scene(rec, statics, scene, skip=moved)
         fps = float(sequence.hand.fps) if sequence is not None else 30.0
         if sequence is not None:
-            _log_sequence(rec, scene, sequence, hand_stride)
+            _log_sequence(rec, statics, scene, sequence, hand_stride)
         if replay is not None:
-            _log_replay(rec, scene, replay, fps)
+            _log_replay(rec, statics, scene, replay, fps)
         rec.log(ENTITY["summary"], rr.TextDocument(summary_markdown(evaluation, measures=measures, trial=trial, failure=failure),
                                                    media_type=rr.MediaType.MARKDOWN), static=True)
+        if shared is None:
+            statics.log(rec)
+        else:
+            here = Path(path).absolute().parent
+            pointer = {"assets": [os.path.relpath(a, here) for a in _write_assets(statics, shared)], "recording_id": rid,
+                       "blueprint": os.path.relpath(_write_blueprint(shared), here)}
+            rec.log(ENTITY["assets"], rr.TextDocument(json.dumps(pointer)), static=True)
         rec.flush()
     finally:
         rec.disconnect()
