@@ -1,0 +1,404 @@
+"""A protocol trial as a ``dm_env.Environment``: physics policies judged on the same trials.
+
+:class:`TrialEnv` holds the TRUE scene of one trial (the interaction object under the trial's
+position/yaw jitter and scale, simulated with its mass factor and friction: the same
+:func:`~photohoi_bench.sim.scene_model.physics_scene` and the same MuJoCo model as the replay),
+the task and the plan the policy is asked to carry out. :meth:`TrialEnv.reset` rebuilds that scene
+from scratch (deterministic: a trial has no random draw left at this point; its randomisation
+is in its spec) with the hand at :class:`HandStart`.
+
+Control (one ``step`` = one control period of ``1 / control_hz`` s, default 30 Hz, the frame
+rate of sequences; the physics step is ``SimConfig.timestep``, 2 ms, so a control period is 16
+or 17 physics steps, placed so that step ``k`` ends at ``round((k + 1) / (control_hz dt))``):
+
+action, a flat ``(3 + 4 + J + 1,)`` vector (:func:`make_action` / :func:`split_action`):
+    ``wrist_pos`` (3,) m and ``wrist_quat`` (4,) wxyz: the wrist target at the END of the
+    period (the mocap body the wrist is softly welded to; interpolated linearly / by SLERP from
+    the previous target over the period's physics steps, as the replay interpolates frames);
+    ``fingers`` (J,) rad: the finger servo targets in hinge order (``TrialEnv.hinge_names``,
+    clipped to the hinge ranges), interpolated linearly; ``grip`` in [0, 1]: how far the
+    judge's grip controller (:mod:`photohoi_bench.sim.grip`, the one every replay uses) is
+    engaged on top of the finger targets (the replay engages it over a sequence's grasp and
+    manipulation phases; 0 = the servos track ``fingers`` alone).
+
+observation (a dict of arrays, :meth:`TrialEnv.observation_spec`): ``time``; ``wrist_pos``,
+``wrist_quat``; ``finger_qpos``, ``finger_qvel`` (J,); ``object_pos``, ``object_quat``,
+``object_linvel``, ``object_angvel`` of the interaction object; ``other_pos`` (K, 3),
+``other_quat`` (K, 4); contact flags ``hand_object``, ``object_support``, ``hand_support``,
+``hand_other`` (K,), ``object_other`` (K,), ``finger_object`` (6,) per chain (index, middle,
+ring, pinky, thumb, palm) and ``hand_object_force`` (N); the task: ``task_action`` and
+``task_relation`` (one-hot over ``core.types.ACTIONS`` / ``RELATIONS``), ``goal_pos`` /
+``goal_quat`` (the plan's final object pose) and ``goal_object_pos`` (the goal object's scene
+position, zeros without one). ``TrialEnv.task`` holds the TaskSpec (instance ids).
+
+The episode: ``duration_s`` of control, then the replay's ``settle_time`` with the last action
+held (run inside the last ``step``), then LAST. It also ends (LAST, discount 0) when the
+simulation diverges. Rewards are 0: the benchmark's verdict is the judge's, after the episode
+(:func:`photohoi_bench.protocol.policy_trial.judge_episode`): the recording is a ``ReplayResult`` sampled every
+``SimConfig.record_dt`` on the replay's schedule, with the replay's event rules, and the
+commanded hand at every control tick is the episode's kinematic sequence.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+from dataclasses import dataclass
+
+import dm_env
+import numpy as np
+from dm_env import specs
+
+from photohoi_bench.core.types import (
+    ACTIONS, RELATIONS, HandSequence, HOISequence, ObjectTrajectory, Phase, ReplayResult, Scene, TaskSpec,
+    TrialConditions,
+)
+from photohoi_bench.geometry import rotations as rot
+from photohoi_bench.sim.contract import SimConfig, StepTargets
+
+logger = logging.getLogger(__name__)
+
+#: default control rate (Hz): the frame rate of sequences
+DEFAULT_CONTROL_HZ = 30.0
+#: default length (s) of the controlled part of an episode (the settle time follows)
+DEFAULT_DURATION_S = 6.0
+#: finger chains of the ``finger_object`` contact flags (then the palm)
+CHAIN_NAMES = ("index", "middle", "ring", "pinky", "thumb")
+PALM = len(CHAIN_NAMES)
+WRIST_POS, WRIST_QUAT, GRIP = slice(0, 3), slice(3, 7), -1
+
+
+@dataclass(frozen=True)
+class HandStart:
+    """The hand at reset: wrist_pos (3,) m, wrist_quat (4,) wxyz, fingers (J,) hinge angles (rad,
+    hinge order); side and scale of the rig."""
+
+    wrist_pos: np.ndarray
+    wrist_quat: np.ndarray
+    fingers: np.ndarray
+    side: str = "right"
+    scale: float = 1.0
+
+
+def make_action(wrist_pos, wrist_quat, fingers, grip: float = 0.0) -> np.ndarray:
+    """The flat action vector of (wrist_pos (3,), wrist_quat (4,) wxyz, fingers (J,), grip)."""
+    return np.concatenate([np.asarray(wrist_pos, np.float64), np.asarray(wrist_quat, np.float64),
+                           np.asarray(fingers, np.float64), [float(grip)]])
+
+
+def split_action(action: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """(wrist_pos (3,), wrist_quat (4,) unit wxyz, fingers (J,), grip) of a flat action."""
+    a = np.asarray(action, np.float64)
+    q = a[WRIST_QUAT]
+    n = float(np.linalg.norm(q))
+    q = q / n if n > 0 else np.array([1.0, 0.0, 0.0, 0.0])
+    return a[WRIST_POS].copy(), q, a[7:GRIP].copy(), float(np.clip(a[GRIP], 0.0, 1.0))
+
+
+def _placeholder_sequence(scene: Scene, task: TaskSpec, start: HandStart) -> HOISequence:
+    """A one-frame sequence: what :func:`physics_scene` needs to build the scene (the hand's side
+    and scale, the interaction object); the start pose replaces its hand afterwards."""
+    pose = scene.object(task.interaction_object).pose
+    hand = HandSequence(np.zeros((1, 3)), np.zeros((1, 45)), np.asarray(start.wrist_pos, np.float64)[None],
+                        scale=float(start.scale), side=start.side)
+    traj = ObjectTrajectory(task.interaction_object, pose.translation[None], pose.rotation_matrix[None])
+    return HOISequence(scene.scene_id, "policy", task, hand, traj, ())
+
+
+class TrialEnv(dm_env.Environment):
+    """One trial's true scene as a dm_env environment (module docstring).
+
+    Args:
+        true_scene: the TRUE scene (``protocol.trial.true_scene``; the simulator's world).
+        task: the task (instance ids of ``true_scene``).
+        conditions: the simulator's conditions (mass factor, friction; pose jitter and scale are
+            already in ``true_scene``).
+        hand_start: the hand at reset.
+        trajectory: the object trajectory the policy is asked to carry out (the plan; its last
+            pose is the goal); None: the object stays where it is.
+        duration_s: controlled time before the settle (default :data:`DEFAULT_DURATION_S`).
+        control_hz: control rate.
+        config: the physics settings (default: the replay's).
+    """
+
+    def __init__(self, true_scene: Scene, task: TaskSpec, conditions: TrialConditions, hand_start: HandStart, *,
+                 trajectory: ObjectTrajectory | None = None, duration_s: float | None = None,
+                 control_hz: float = DEFAULT_CONTROL_HZ, config: SimConfig | None = None,
+                 phases: tuple[Phase, ...] = (), trial_id: str = "") -> None:
+        from photohoi_bench.sim.scene_model import physics_scene
+
+        self.true_scene, self.task, self.conditions = true_scene, task, conditions
+        self.config = config or SimConfig()
+        self.hand_start = hand_start
+        self.control_hz = float(control_hz)
+        self.duration_s = float(DEFAULT_DURATION_S if duration_s is None else duration_s)
+        self.trial_id = trial_id
+        self.phases = tuple(phases)
+        if self.control_hz <= 0 or self.duration_s <= 0:
+            raise ValueError("TrialEnv: control_hz and duration_s must be positive")
+        self.n_ticks = int(round(self.duration_s * self.control_hz))
+        self._record_every = max(1, int(round(self.config.record_dt / self.config.timestep)))
+        pose = true_scene.object(task.interaction_object).pose
+        if trajectory is None:
+            trajectory = ObjectTrajectory(task.interaction_object, pose.translation[None], pose.rotation_matrix[None],
+                                          fps=self.control_hz)
+        self.trajectory = trajectory
+        ps = physics_scene(true_scene, _placeholder_sequence(true_scene, task, hand_start), conditions, self.config)
+        self._physics_scene = dataclasses.replace(
+            ps, wrist_pos0=np.asarray(hand_start.wrist_pos, np.float64),
+            wrist_quat0=np.asarray(hand_start.wrist_quat, np.float64) / np.linalg.norm(hand_start.wrist_quat),
+            fingers0=np.asarray(hand_start.fingers, np.float64))
+        self.rig = ps.rig
+        self.sim = None
+        self._task_obs = self._task_observation()
+        self._reset_state()
+        self._build()  # specs need the model
+
+    # ---- building ----------------------------------------------------------------------------
+
+    def _build(self) -> None:
+        from photohoi_bench.sim.grip import make_grip
+        from photohoi_bench.sim.mujoco_backend import MujocoBackend
+
+        if self.sim is not None:
+            self.sim.close()
+        self.sim = MujocoBackend(self._physics_scene, self.config)
+        m = self.sim.model
+        self.hinge_names = self.sim.hinge_names
+        self.other_ids = self.sim.other_ids
+        self._grip = make_grip(self.sim, self.config, float(m.body_mass[self.sim._obj_body]))
+        self._lo, self._hi = m.actuator_ctrlrange[:, 0].copy(), m.actuator_ctrlrange[:, 1].copy()
+        self._hinge_dof = np.array([m.jnt_dofadr[m.actuator_trnid[k, 0]] for k in range(m.nu)], dtype=np.int64)
+        self._geom_chain = _hand_geom_chains(self.sim)
+
+    def _reset_state(self) -> None:
+        self._tick = 0
+        self._steps = 0
+        self._prev = None
+        self._commands: list[np.ndarray] = []
+        self._rows: list = []
+        self._detector = None
+        self._diverged, self._message = False, ""
+        self._done = False
+
+    def _task_observation(self) -> dict[str, np.ndarray]:
+        t = self.task
+        goal = self.trajectory.pose(self.trajectory.num_frames - 1)
+        goal_obj = np.zeros(3)
+        if t.goal_object is not None:
+            goal_obj = np.asarray(self.true_scene.object(t.goal_object).pose.translation, np.float64)
+        return {
+            "task_action": np.array([a == t.action for a in ACTIONS], dtype=np.float64),
+            "task_relation": np.array([r == t.relation for r in RELATIONS], dtype=np.float64),
+            "goal_pos": np.asarray(goal.translation, np.float64),
+            "goal_quat": rot.matrix_to_quat(np.asarray(goal.rotation_matrix, np.float64)),
+            "goal_object_pos": goal_obj,
+        }
+
+    # ---- dm_env API ----------------------------------------------------------------------------
+
+    def reset(self) -> dm_env.TimeStep:
+        from photohoi_bench.sim.replay import EventDetector
+
+        self._build()
+        self._reset_state()
+        s0 = self.sim.state()
+        self._detector = EventDetector(float(s0.object_pos[2]), self.other_ids, self.task.goal_object, self.duration_s)
+        hs = self._physics_scene
+        self._prev = make_action(hs.wrist_pos0, hs.wrist_quat0, hs.fingers0, 0.0)
+        self._commands = [self._prev.copy()]
+        self._record(0.0)
+        return dm_env.restart(self._observation())
+
+    def step(self, action) -> dm_env.TimeStep:
+        if self._done or self._prev is None:
+            return self.reset()
+        a = np.asarray(action, np.float64)
+        if a.shape != (len(self._prev),):
+            raise ValueError(f"TrialEnv.step: expected an action of shape ({len(self._prev)},), got {a.shape}")
+        wp, wq, fg, grip = split_action(a)
+        fg = np.clip(fg, self._lo, self._hi)
+        q0 = self._prev[WRIST_QUAT]
+        if np.dot(q0, wq) < 0:  # same hemisphere as the previous target (SLERP the short way)
+            wq = -wq
+        cmd = make_action(wp, wq, fg, grip)
+        k = self._tick
+        dt = self.config.timestep
+        end = int(round((k + 1) / (self.control_hz * dt)))
+        t0 = k / self.control_hz
+        times = (np.arange(self._steps, end) + 1) * dt
+        w = np.clip((times - t0) * self.control_hz, 0.0, 1.0)
+        p = self._prev
+        targets = StepTargets((1 - w)[:, None] * p[WRIST_POS] + w[:, None] * wp, rot.slerp_quat(
+            np.broadcast_to(q0, (len(w), 4)), np.broadcast_to(wq, (len(w), 4)), w),
+            (1 - w)[:, None] * p[7:GRIP] + w[:, None] * fg)
+        weights = (1 - w) * p[GRIP] + w * grip
+        self._advance(targets, weights)
+        self._prev = cmd
+        self._commands.append(cmd)
+        self._tick += 1
+        if not self._diverged and self._tick >= self.n_ticks:
+            n_settle = int(round(self.config.settle_time / dt))
+            hold = StepTargets(np.tile(wp, (n_settle, 1)), np.tile(wq, (n_settle, 1)), np.tile(fg, (n_settle, 1)))
+            self._advance(hold, np.full(n_settle, grip))
+            if not self._diverged and self._steps % self._record_every:  # the replay samples its last step too
+                self._record(self._steps * self.config.timestep)
+        obs = self._observation()
+        if self._diverged:
+            self._done = True
+            return dm_env.termination(0.0, obs)
+        if self._tick >= self.n_ticks:
+            self._done = True
+            return dm_env.truncation(0.0, obs)
+        return dm_env.transition(0.0, obs)
+
+    def _advance(self, targets: StepTargets, weights: np.ndarray) -> None:
+        """Step the physics under per-step targets, in chunks that start at every grip tick and
+        end at every record (the replay's loop: the grip reads the contacts at chunk starts)."""
+        every = self._record_every
+        tick = max(1, int(getattr(self.config, "grip_tick_steps", 1)))
+        n, i = len(targets), 0
+        while i < n and not self._diverged:
+            g = self._steps
+            j = i + min(n - i, every - g % every, tick - g % tick)
+            fingers = np.array([self._grip.targets(targets.fingers[k], weights[k]) for k in range(i, j)])
+            self.sim.step(StepTargets(targets.wrist_pos[i:j], targets.wrist_quat[i:j], fingers))
+            self._steps += j - i
+            i = j
+            if self._steps % every == 0:
+                self._record(self._steps * self.config.timestep)
+
+    def _record(self, t: float) -> None:
+        why = self.sim.check_divergence()
+        if why is not None:
+            self._diverged, self._message = True, why
+            self._detector._emit("divergence", t, why)
+            logger.warning("episode of %s diverged: %s", self.trial_id or self.task.interaction_object, why)
+            return
+        s, c = self.sim.state(), self.sim.contacts()
+        self._rows.append((t, s, c))
+        self._detector.update(t, s, c)
+
+    def _observation(self) -> dict[str, np.ndarray]:
+        s, c = self.sim.state(), self.sim.contacts()
+        d = self.sim.data
+        return {
+            "time": np.array([self._steps * self.config.timestep]),
+            "wrist_pos": s.wrist_pos, "wrist_quat": s.wrist_quat,
+            "finger_qpos": s.finger_qpos, "finger_qvel": d.qvel[self._hinge_dof].copy(),
+            "object_pos": s.object_pos, "object_quat": s.object_quat,
+            "object_linvel": s.object_linvel, "object_angvel": s.object_angvel,
+            "other_pos": s.other_pos, "other_quat": s.other_quat,
+            "hand_object": np.array([float(c.hand_object > 0)]), "hand_object_force": np.array([c.hand_object_force]),
+            "object_support": np.array([float(c.object_support > 0)]), "hand_support": np.array([float(c.hand_support > 0)]),
+            "hand_other": (np.asarray(c.hand_other) > 0).astype(np.float64),
+            "object_other": (np.asarray(c.object_other) > 0).astype(np.float64),
+            "finger_object": self._finger_contacts(),
+            **{k: v.copy() for k, v in self._task_obs.items()},
+        }
+
+    def _finger_contacts(self) -> np.ndarray:
+        d = self.sim.data
+        out = np.zeros(PALM + 1)
+        n = d.ncon
+        if n == 0:
+            return out
+        geoms = np.asarray(d.contact.geom[:n])
+        obj = self.sim._geom_cat == 1  # the interaction object's geoms
+        for g1, g2 in geoms:
+            for a, b in ((g1, g2), (g2, g1)):
+                if self._geom_chain[a] >= 0 and obj[b]:
+                    out[self._geom_chain[a]] = 1.0
+        return out
+
+    def observation_spec(self) -> dict[str, specs.Array]:
+        k, j = len(self.other_ids), len(self.hinge_names)
+        shapes = {"time": (1,), "wrist_pos": (3,), "wrist_quat": (4,), "finger_qpos": (j,), "finger_qvel": (j,),
+                  "object_pos": (3,), "object_quat": (4,), "object_linvel": (3,), "object_angvel": (3,),
+                  "other_pos": (k, 3), "other_quat": (k, 4), "hand_object": (1,), "hand_object_force": (1,),
+                  "object_support": (1,), "hand_support": (1,), "hand_other": (k,), "object_other": (k,),
+                  "finger_object": (PALM + 1,), "task_action": (len(ACTIONS),), "task_relation": (len(RELATIONS),),
+                  "goal_pos": (3,), "goal_quat": (4,), "goal_object_pos": (3,)}
+        return {name: specs.Array(shape, np.float64, name) for name, shape in shapes.items()}
+
+    def action_spec(self) -> specs.BoundedArray:
+        j = len(self.hinge_names)
+        big = np.full(3, np.inf)
+        lo = np.concatenate([-big, -np.ones(4), self._lo, [0.0]])
+        hi = np.concatenate([big, np.ones(4), self._hi, [1.0]])
+        return specs.BoundedArray((7 + j + 1,), np.float64, lo, hi, "wrist_pos(3), wrist_quat(4), fingers(J), grip")
+
+    def close(self) -> None:
+        if self.sim is not None:
+            self.sim.close()
+            self.sim = None
+
+    # ---- the recorded episode ----------------------------------------------------------------
+
+    @property
+    def control_steps(self) -> int:
+        """Control periods of the episode (its last one runs the settle too)."""
+        return self.n_ticks
+
+    def recording(self) -> ReplayResult:
+        """The episode so far as a ReplayResult (the replay's fields, samples and events)."""
+        rows, k = self._rows, len(self.other_ids)
+        cfg = self.config.to_dict()
+        cfg["episode"] = {"control_hz": self.control_hz, "duration_s": self.duration_s, "ticks": self._tick,
+                          "steps": self._steps}
+        return ReplayResult(
+            backend=self.sim.name, object_id=self.sim.object_id, record_dt=self._record_every * self.config.timestep,
+            times=np.array([r[0] for r in rows]),
+            object_positions=np.array([r[1].object_pos for r in rows]),
+            object_quat_wxyz=np.array([r[1].object_quat for r in rows]),
+            wrist_positions=np.array([r[1].wrist_pos for r in rows]),
+            wrist_quat_wxyz=np.array([r[1].wrist_quat for r in rows]),
+            finger_qpos=np.array([r[1].finger_qpos for r in rows]),
+            hand_object_contacts=np.array([r[2].hand_object for r in rows], dtype=np.int64),
+            hand_object_force=np.array([r[2].hand_object_force for r in rows]),
+            object_support_contacts=np.array([r[2].object_support for r in rows], dtype=np.int64),
+            other_ids=tuple(self.other_ids),
+            other_positions=np.array([r[1].other_pos for r in rows]).reshape(len(rows), k, 3),
+            other_quat_wxyz=np.array([r[1].other_quat for r in rows]).reshape(len(rows), k, 4),
+            hand_other_contacts=np.array([r[2].hand_other for r in rows], dtype=np.int64).reshape(len(rows), k),
+            object_other_contacts=np.array([r[2].object_other for r in rows], dtype=np.int64).reshape(len(rows), k),
+            events=tuple(self._detector.events), sequence_end_time=self.duration_s,
+            diverged=self._diverged, message=self._message, config=cfg)
+
+    def commanded_sequence(self, method: str = "policy") -> HOISequence:
+        """The commanded hand at every control tick (tick 0 = the start) as the episode's
+        kinematic sequence, with the plan's object trajectory resampled to the ticks (held at
+        its ends) and the policy's phases (when they tile the ticks)."""
+        from photohoi_bench.hand import euler_to_hand_pose
+        from photohoi_bench.hand.export import hinge_list
+
+        cmds = np.array(self._commands)
+        n = len(cmds)
+        euler = np.zeros((n, 15, 3))
+        for h, (jid, axis, _, _) in enumerate(hinge_list(self.rig)):
+            euler[:, jid - 1, axis] = cmds[:, 7 + h]
+        quat = cmds[:, WRIST_QUAT]
+        hand = HandSequence(rot.quat_to_axis_angle(quat), euler_to_hand_pose(self.rig, euler), cmds[:, WRIST_POS].copy(),
+                            scale=float(self.hand_start.scale), side=self.hand_start.side, fps=self.control_hz)
+        tr = self.trajectory
+        f = np.clip(np.round(np.arange(n) / self.control_hz * tr.fps).astype(np.int64), 0, tr.num_frames - 1)
+        traj = ObjectTrajectory(tr.instance_id, tr.positions[f], tr.rotation_matrices[f], fps=self.control_hz)
+        phases = self.phases if self.phases and self.phases[-1].end == n else ()
+        return HOISequence(self.true_scene.scene_id, method, self.task, hand, traj, phases)
+
+
+def _hand_geom_chains(sim) -> np.ndarray:
+    """(ngeom,) chain index (``CHAIN_NAMES``; PALM for the wrist) of the hand's collision geoms, -1
+    for every other geom."""
+    import mujoco
+
+    m = sim.model
+    out = np.full(m.ngeom, -1, dtype=np.int64)
+    hand_root = m.body_rootid[sim._wrist_body]
+    for g in range(m.ngeom):
+        b = m.geom_bodyid[g]
+        if m.body_rootid[b] != hand_root or (m.geom_contype[g] == 0 and m.geom_conaffinity[g] == 0):
+            continue
+        seg = (mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) or "").rsplit("/", 1)[-1]
+        out[g] = next((k for k, c in enumerate(CHAIN_NAMES) if seg.startswith(c)), PALM)
+    return out

@@ -1,0 +1,120 @@
+"""Trials as dm_env environments (issue #21): a kinematic sequence fed as an open-loop policy is
+judged as its replay is; reset is deterministic; the specs describe what step returns."""
+
+from __future__ import annotations
+
+import dm_env
+import numpy as np
+import pytest
+
+from photohoi_bench.core.types import TrialConditions
+from photohoi_bench.envs import TrialEnv, run_episode
+from photohoi_bench.envs.open_loop import OpenLoopPolicy
+from photohoi_bench.objects import build_object
+from photohoi_bench.protocol.trial import judge_sequence
+from photohoi_bench.sim import SimConfig, replay
+from photohoi_bench.sim.controls import (
+    CONTROL_TABLE_TOP, control_goal_xy, control_place_task, control_scene, scripted_grasp_and_carry, write_box_mesh,
+)
+
+pytest.importorskip("mujoco")
+
+TARGET = np.array([0.30, 0.0, CONTROL_TABLE_TOP])
+CARRY_MASS_KG = 0.5
+BOX_MASS_KG = 0.25
+CONFIG = SimConfig(settle_time=0.4)  # a shorter settle than the protocol's keeps the test fast; both sides use it
+# The environment interpolates the targets between control ticks, the replay between frames: the
+# same step times and targets up to round-off, so the object moves within a millimetre of the
+# replay's (contact-rich grasps amplify round-off most) and every verdict is the same.
+OBJECT_PATH_TOL_M = 2e-3
+OBJECTS = ("box", "block", "cereal_box", "sponge", "remote")
+
+
+@pytest.fixture(scope="module")
+def box_id(tmp_path_factory):
+    return "mesh:" + write_box_mesh(tmp_path_factory.mktemp("box"))
+
+
+def _trial(object_id: str, **conditions):
+    scene = control_scene(object_id, goal_xy=control_goal_xy(TARGET))
+    seq = scripted_grasp_and_carry(scene, "obj", TARGET, obstacle_id="obstacle", task=control_place_task())
+    base = BOX_MASS_KG if object_id.startswith("mesh:") else build_object(object_id).mass_kg
+    return scene, seq, TrialConditions(mass_factor=CARRY_MASS_KG / base, **conditions)
+
+
+def _env(scene, seq, cond) -> tuple[TrialEnv, OpenLoopPolicy]:
+    policy = OpenLoopPolicy(seq, CONFIG)
+    env = TrialEnv(scene, seq.task, cond, policy.hand_start, trajectory=seq.object_trajectory,
+                   duration_s=policy.duration_s, phases=seq.phases, config=CONFIG)
+    return env, policy
+
+
+@pytest.mark.parametrize("name", OBJECTS)
+def test_open_loop_policy_is_judged_as_the_replay(name, box_id):
+    object_id = box_id if name == "box" else name
+    scene, seq, cond = _trial(object_id, friction=0.8)
+    rep = replay(scene, seq, conditions=cond, config=CONFIG)
+    ev_replay, measures_replay = judge_sequence(scene, seq, rep)
+    env, policy = _env(scene, seq, cond)
+    last = run_episode(env, policy)
+    assert last.last() and last.step_type == dm_env.StepType.LAST
+    rec, kin = env.recording(), env.commanded_sequence()
+    env.close()
+    ev_env, measures_env = judge_sequence(scene, kin, rec)
+    assert (ev_env.tsr, ev_env.scr, ev_env.failure_category) == (ev_replay.tsr, ev_replay.scr, ev_replay.failure_category)
+    assert [c.passed for c in ev_env.conditions] == [c.passed for c in ev_replay.conditions]
+    # the same samples, the same event kinds, the same commanded hand
+    np.testing.assert_allclose(rec.times, rep.times)
+    assert np.abs(rec.object_positions - rep.object_positions).max() < OBJECT_PATH_TOL_M
+    assert sorted({e.kind for e in rec.events}) == sorted({e.kind for e in rep.events})
+    np.testing.assert_allclose(kin.hand.transl, seq.hand.transl, atol=1e-12)
+    np.testing.assert_allclose(kin.hand.hand_pose, seq.hand.hand_pose, atol=1e-9)
+    for key in ("iv_cm3", "id_mm", "cr_percent"):
+        assert measures_env[key] == pytest.approx(measures_replay[key], rel=1e-6, abs=1e-9), key
+
+
+def test_reset_is_deterministic_and_matches_the_specs():
+    scene, seq, cond = _trial("block", object_position_jitter=(0.003, 0.0, 0.0), object_yaw_jitter=0.3,
+                              scale_factor=1.1, friction=0.5)
+    env, policy = _env(scene, seq, cond)
+    runs = []
+    for _ in range(2):
+        ts = env.reset()
+        assert ts.first()
+        obs = [ts.observation]
+        for _ in range(40):
+            ts = env.step(policy(ts))
+            obs.append(ts.observation)
+        runs.append(obs)
+    for a, b in zip(*runs):
+        for k in a:
+            np.testing.assert_array_equal(a[k], b[k], err_msg=k)
+    spec = env.observation_spec()
+    assert set(spec) == set(runs[0][-1])
+    for k, s in spec.items():
+        s.validate(runs[0][-1][k])
+    env.action_spec().validate(np.clip(policy(ts), env.action_spec().minimum, env.action_spec().maximum))
+    # the true scene: the jittered, scaled block with the trial's friction and mass
+    m = env.sim.model
+    assert m.geom_friction[:, 0] == pytest.approx(0.5)
+    first = runs[0][0]
+    true_pos = scene.object("obj").pose.translation + np.array([0.003, 0.0, 0.0])
+    assert np.abs(first["object_pos"] - true_pos).max() < 1e-6
+    assert first["task_action"][0] == 1.0 and first["goal_pos"] == pytest.approx(seq.object_trajectory.positions[-1])
+    env.close()
+
+
+def test_episode_ends_on_divergence():
+    scene, seq, cond = _trial("block")
+    env, policy = _env(scene, seq, cond)
+    ts = env.reset()
+    action = policy(ts)
+    action[:3] += 50.0  # a wrist target 50 m away: the weld flings the hand beyond max_speed
+    steps = 0
+    while not ts.last() and steps < 20:
+        ts = env.step(action)
+        steps += 1
+    assert ts.last() and ts.discount == 0.0
+    rec = env.recording()
+    assert rec.diverged and "divergence" in {e.kind for e in rec.events}
+    env.close()
