@@ -217,6 +217,29 @@ def _read_keypoints(path: Path):
     return read_keypoints(path)
 
 
+def _check_hand_fit_args(args) -> None:
+    """``hand fit``'s inputs, before the rig, torch or the fit are imported: the keypoints file
+    (fields, unit, a hand's size: :func:`photohoi_bench.cli.inputs.read_keypoints`) and --out."""
+    from photohoi_bench.cli.inputs import read_keypoints
+
+    read_keypoints(args.keypoints)
+    if args.out and Path(args.out).suffix.lower() != ".json":
+        raise PhotoHOIError(f"--out {args.out}: expected a .json file name (a HandState)")
+    if args.out and Path(args.out).is_dir():
+        raise PhotoHOIError(f"--out {args.out}: a folder; expected a .json file name")
+
+
+def _checked(check, command):
+    """``command`` run after ``check(args)`` (which raises on bad input)."""
+
+    def run(args) -> int:
+        check(args)
+        return command(args)
+
+    run.__name__ = getattr(command, "__name__", "command")
+    return run
+
+
 def cmd_hand_fit(args) -> int:
     import numpy as np
 
@@ -757,6 +780,19 @@ def cmd_trial(args) -> int:
     return 0
 
 
+def cmd_export_scene(args) -> int:
+    _check_runs(args.db, args.run)
+    from photohoi_bench.protocol.policy_trial import export_scene_command
+
+    doc = export_scene_command(args.run, args.trial_id, args.out, db=args.db)
+    if args.json:
+        _emit_json(doc)
+    else:
+        sys.stdout.write(f"{doc['trial_id']}: {doc['scene_xml']} ({len(doc['files'])} files); "
+                         f"view: python -m mujoco.viewer --mjcf {doc['scene_xml']}\n")
+    return 0
+
+
 def _check_runs(db, run_ids) -> None:
     """The store exists, is SQLite and holds every run, checked read-only before pandas and the
     report code are imported (RunNotFoundError / StoreNotFoundError name the run or the file)."""
@@ -870,7 +906,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--fit-scale", action="store_true", help="also fit the hand size (default: mean adult hand)")
     p.add_argument("--out", help="output HandState JSON (default: next to the keypoints file)")
     p.add_argument("--json", action="store_true", help=JSON_HELP)
-    p.set_defaults(func=cmd_hand_fit)
+    p.set_defaults(func=_checked(_check_hand_fit_args, cmd_hand_fit))
 
     p = sub.add_parser("plan", help="parse an instruction and plan the object trajectory in a protocol scene")
     p.add_argument("--scene", required=True, help="protocol scene id (photohoi-bench ls scenes)")
@@ -909,6 +945,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("trial", help="re-run one trial of a run alone")
     protocol_commands.add_trial_arguments(p)
     p.set_defaults(func=cmd_trial)
+    p = sub.add_parser("export-scene", help="write a trial's true scene as a self-contained MJCF folder (DIR/scene.xml)")
+    p.add_argument("run", metavar="RUN", help="the run the trial belongs to")
+    p.add_argument("trial_id", metavar="TRIAL_ID", help="e.g. real-photo-v1/mug/007")
+    p.add_argument("--out", required=True, metavar="DIR", help="the folder to write (scene.xml and its meshes)")
+    p.add_argument("--db", default=DEFAULT_DB_PATH, help=DB_HELP)
+    p.add_argument("--json", action="store_true", help=JSON_HELP)
+    p.set_defaults(func=cmd_export_scene)
     p = sub.add_parser("results", help="a run's aggregate figures (with 95%% bootstrap CIs)")
     protocol_commands.add_results_arguments(p)
     p.set_defaults(func=cmd_results)
@@ -972,6 +1015,10 @@ def build_parser() -> argparse.ArgumentParser:
     from photohoi_bench.cli.synthesis import add_synthesis_commands  # train, synthesize (issue #6)
 
     add_synthesis_commands(sub)
+
+    from photohoi_bench.cli.runs import add_runs_commands  # runs prune (issue #20)
+
+    add_runs_commands(sub)
 
     controls = sub.add_parser("controls", help="scripted control sequences (known-good and known-bad)").add_subparsers(dest="controls_command", required=True)
     p = controls.add_parser("write", help="write a scripted pick-up control sequence of one scene object")
