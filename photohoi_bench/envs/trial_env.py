@@ -105,6 +105,36 @@ def _placeholder_sequence(scene: Scene, task: TaskSpec, start: HandStart) -> HOI
     return HOISequence(scene.scene_id, "policy", task, hand, traj, ())
 
 
+#: the hand's home pose (:func:`home_hand_start`): the wrist this far above the interaction object's origin
+HOME_HEIGHT_M = 0.25
+# palm down: the rig's palm normal -y turned onto world -z (a quarter turn about x)
+HOME_WRIST_QUAT = (np.sqrt(0.5), np.sqrt(0.5), 0.0, 0.0)
+
+
+def home_hand_start(scene: Scene, task: TaskSpec, side: str = "right", scale: float = 1.0) -> HandStart:
+    """A neutral start: the open hand palm down :data:`HOME_HEIGHT_M` above the interaction
+    object, fingers at 0 rad (clipped to the hinge ranges)."""
+    from photohoi_bench.hand import default_rig
+    from photohoi_bench.hand.export import hinge_list
+
+    rig = default_rig(side, scale)
+    lo_hi = np.array([r for _, _, _, r in hinge_list(rig)])
+    pos = np.asarray(scene.object(task.interaction_object).pose.translation, np.float64) + [0.0, 0.0, HOME_HEIGHT_M]
+    return HandStart(pos, np.array(HOME_WRIST_QUAT), np.clip(0.0, lo_hi[:, 0], lo_hi[:, 1]), side, scale)
+
+
+def trial_physics_scene(true_scene: Scene, task: TaskSpec, conditions: TrialConditions, hand_start: HandStart,
+                        config: SimConfig):
+    """The replay's :class:`~photohoi_bench.sim.scene_model.PhysicsScene` of a trial with the hand
+    at ``hand_start`` (the same bodies, hulls, masses and friction as a replay builds)."""
+    from photohoi_bench.sim.scene_model import physics_scene
+
+    ps = physics_scene(true_scene, _placeholder_sequence(true_scene, task, hand_start), conditions, config)
+    q = np.asarray(hand_start.wrist_quat, np.float64)
+    return dataclasses.replace(ps, wrist_pos0=np.asarray(hand_start.wrist_pos, np.float64), wrist_quat0=q / np.linalg.norm(q),
+                               fingers0=np.asarray(hand_start.fingers, np.float64))
+
+
 class TrialEnv(dm_env.Environment):
     """One trial's true scene as a dm_env environment (module docstring).
 
@@ -125,8 +155,6 @@ class TrialEnv(dm_env.Environment):
                  trajectory: ObjectTrajectory | None = None, duration_s: float | None = None,
                  control_hz: float = DEFAULT_CONTROL_HZ, config: SimConfig | None = None,
                  phases: tuple[Phase, ...] = (), trial_id: str = "") -> None:
-        from photohoi_bench.sim.scene_model import physics_scene
-
         self.true_scene, self.task, self.conditions = true_scene, task, conditions
         self.config = config or SimConfig()
         self.hand_start = hand_start
@@ -143,12 +171,8 @@ class TrialEnv(dm_env.Environment):
             trajectory = ObjectTrajectory(task.interaction_object, pose.translation[None], pose.rotation_matrix[None],
                                           fps=self.control_hz)
         self.trajectory = trajectory
-        ps = physics_scene(true_scene, _placeholder_sequence(true_scene, task, hand_start), conditions, self.config)
-        self._physics_scene = dataclasses.replace(
-            ps, wrist_pos0=np.asarray(hand_start.wrist_pos, np.float64),
-            wrist_quat0=np.asarray(hand_start.wrist_quat, np.float64) / np.linalg.norm(hand_start.wrist_quat),
-            fingers0=np.asarray(hand_start.fingers, np.float64))
-        self.rig = ps.rig
+        self._physics_scene = trial_physics_scene(true_scene, task, conditions, hand_start, self.config)
+        self.rig = self._physics_scene.rig
         self.sim = None
         self._task_obs = self._task_observation()
         self._reset_state()
