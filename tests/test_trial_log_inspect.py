@@ -7,6 +7,7 @@ import os
 import socket
 import urllib.parse
 import urllib.request
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -120,3 +121,80 @@ def test_web_viewer_serves_on_loopback(tmp_path):
     assert session.process.poll() is not None
     with pytest.raises(ProcessLookupError):  # the viewer's whole process group is gone
         os.killpg(session.pgid, 0)
+
+
+# --- the viewer ends with inspect ---------------------------------------------------------------------
+_CHILD = """
+import sys, time
+from pathlib import Path
+from photohoi_bench.viz import inspect as insp
+s = insp.inspect_command([Path(sys.argv[1])], web=False, rerun_bin=sys.argv[2], prepare_assets=False,
+                         env={"PATH": "/usr/bin:/bin"})
+s.wait_or_stop(on_ready=lambda: print(s.process.pid, flush=True))
+print("stopped", flush=True)
+"""
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (FileNotFoundError, ProcessLookupError, IndexError):
+        return False
+    return state not in ("Z", "X")  # a zombie has ended (its new parent may not reap it at once)
+
+
+def _gone(pid: int, timeout_s: float = 20.0) -> bool:
+    import time
+
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        if not _alive(pid):
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def _start_inspect(tmp_path):
+    import subprocess
+    import sys
+
+    viewer = tmp_path / "fake-viewer"
+    viewer.write_text(f"#!{sys.executable}\nimport time\ntime.sleep(120)\n")
+    viewer.chmod(0o755)
+    rec = tmp_path / "t.rrd"
+    rec.write_bytes(b"x")
+    child = subprocess.Popen([sys.executable, "-c", _CHILD, str(rec), str(viewer)], stdout=subprocess.PIPE, text=True)
+    pid = int(child.stdout.readline())
+    assert _alive(pid)
+    return child, pid
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads /proc")
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGINT", "SIGHUP"])
+def test_the_viewer_ends_when_inspect_is_signalled(tmp_path, sig):
+    import signal
+
+    child, pid = _start_inspect(tmp_path)
+    try:
+        child.send_signal(getattr(signal, sig))
+        assert child.wait(timeout=30) == 0 and "stopped" in child.stdout.read()
+        assert _gone(pid), f"the viewer {pid} outlived inspect after {sig}"
+    finally:
+        if child.poll() is None:
+            child.kill()
+        if _alive(pid):
+            os.kill(pid, 9)
+
+
+@pytest.mark.skipif(not os.uname().sysname == "Linux", reason="PR_SET_PDEATHSIG is Linux's")
+def test_the_viewer_ends_when_inspect_is_killed(tmp_path):
+    import signal
+
+    child, pid = _start_inspect(tmp_path)
+    try:
+        child.send_signal(signal.SIGKILL)  # no handler runs: the kernel's parent-death signal must end it
+        child.wait(timeout=30)
+        assert _gone(pid), f"the viewer {pid} outlived a killed inspect"
+    finally:
+        if _alive(pid):
+            os.kill(pid, 9)

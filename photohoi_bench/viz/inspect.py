@@ -85,9 +85,10 @@ class InspectSession:
     def wait(self, timeout: float | None = None) -> int | None:
         return None if self.process is None else self.process.wait(timeout)
 
-    def wait_or_stop(self) -> int | None:
+    def wait_or_stop(self, on_ready: Callable[[], None] | None = None) -> int | None:
         """Wait for the viewer; Ctrl-C, SIGTERM or SIGHUP stop it (its whole group) first, then
-        return. The previous signal handlers are restored."""
+        return. ``on_ready`` is called once the handlers are in place. The previous signal
+        handlers are restored."""
 
         def _raise(signum, frame):
             raise KeyboardInterrupt(signal.Signals(signum).name)
@@ -99,6 +100,8 @@ class InspectSession:
         except ValueError:  # not the main thread: no handlers, stop() in finally still runs
             pass
         try:
+            if on_ready is not None:
+                on_ready()
             return self.wait()
         except KeyboardInterrupt:
             return None
