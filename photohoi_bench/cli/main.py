@@ -336,7 +336,7 @@ def cmd_demo(args) -> int:
     summary = {
         "version": __version__, "run_id": run_id, "db": str(db), "methods": methods, "trials": int(len(df)),
         "report": str(paths["markdown"]), "html": str(paths["html"]), "scenes_valid": scenes["valid"],
-        "recordings": sorted(str(p) for p in (out / "runs").rglob("*.rrd")),
+        "recordings": sorted(str(p) for p in (out / "runs").glob("*/trials/**/*.rrd")),  # not the runs' shared assets/
         "seconds": round(time.perf_counter() - start, 1),
     }
     (out / "demo.json").write_text(json.dumps(summary, indent=2) + "\n")
