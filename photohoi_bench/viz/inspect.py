@@ -220,11 +220,12 @@ def recording_files(rows: pd.DataFrame, run_dir: str | os.PathLike | None = None
 # ----------------------------------------------------------------------------------------------
 # the viewer command
 # ----------------------------------------------------------------------------------------------
-def with_run_assets(recordings: Sequence[Path], tempdir: Path, rerun_bin: str) -> list[Path]:
+def with_run_assets(recordings: Sequence[Path], tempdir: Path | Callable[[], Path], rerun_bin: str) -> list[Path]:
     """The files to open for ``recordings``: a trial recorded in a run keeps its meshes in the
     run's ``assets/`` folder (:func:`photohoi_bench.viz.trial_log.read_assets_pointer`); each such
     trial gets a copy of its asset files routed to its recording id (``rerun rrd route``, so the
-    viewer merges them into the trial) plus the run's blueprint, once. Other recordings pass as they are."""
+    viewer merges them into the trial) plus the run's blueprint, once. Other recordings pass as they are.
+    ``tempdir``: the folder of the routed copies, or a function that makes it (called only if needed)."""
     from photohoi_bench.viz.trial_log import read_assets_pointer
 
     out: list[Path] = []
@@ -238,7 +239,7 @@ def with_run_assets(recordings: Sequence[Path], tempdir: Path, rerun_bin: str) -
         absent = [str(a) for a in assets if not a.is_file()]
         if absent:
             raise RecordingNotFoundError(f"inspect: {rrd}: its run's mesh file(s) not found: {', '.join(absent[:3])}")
-        routed = tempdir / f"{i:05d}-assets.rrd"
+        routed = (tempdir if isinstance(tempdir, Path) else tempdir()) / f"{i:05d}-assets.rrd"
         done = subprocess.run([rerun_bin, "rrd", "route", "--recording-id", str(pointer["recording_id"]), *map(str, assets),
                                "-o", str(routed)], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                               text=True, env={**os.environ, "RERUN_ANALYTICS": "false"}, timeout=120)
@@ -349,14 +350,21 @@ def inspect_command(recording_paths: Sequence[str | os.PathLike], *, web: bool |
         raise RecordingNotFoundError(f"inspect: recording file(s) not found: {', '.join(absent)}")
     host = _check_loopback(bind)
     rerun_bin = rerun_bin or rerun_executable()
-    tempdir = None
+    made: list[Path] = []
+
+    def make_tempdir() -> Path:
+        if not made:
+            made.append(Path(tempfile.mkdtemp(prefix="photohoi-inspect-")))
+        return made[0]
+
     if prepare_assets:
-        tempdir = Path(tempfile.mkdtemp(prefix="photohoi-inspect-"))
         try:
-            paths = with_run_assets(paths, tempdir, rerun_bin)
+            paths = with_run_assets(paths, make_tempdir, rerun_bin)
         except BaseException:
-            shutil.rmtree(tempdir, ignore_errors=True)
+            for d in made:
+                shutil.rmtree(d, ignore_errors=True)
             raise
+    tempdir = made[0] if made else None
     run_env = dict(os.environ if env is None else env)
     run_env["RERUN_ANALYTICS"] = "false"
     use_web = (not has_display(run_env)) if web is None else bool(web)
