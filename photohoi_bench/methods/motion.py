@@ -23,6 +23,13 @@ world frame, at the object's pose at the start of the planned trajectory):
 5. **Release and retreat** (unless the task ends holding the object: pick-up or "lifted"):
    the fingers open, the wrist backs off along the palm normal and rises.
 
+With ``synchronous_close`` (photohoi-v4; an addition to the paper) the digits do not close at
+one rate: each digit's share of its closure at which it first touches the object (the hulls at
+the grasp pose, scanned in ``TOUCH_SCAN`` steps) is found, and each digit's closure is re-timed so
+that all touch at the same moment, ``touch_time`` of the closing phase, and then squeeze together
+to the grasp: the first digit to arrive no longer shoves the free object before the opposing
+one is there.
+
 Everything is pure numpy; the scene's hulls are the cached CoACD pieces that the methods see of
 the recovered geometry (never the simulator).
 """
@@ -37,17 +44,21 @@ import numpy as np
 from photohoi_bench.core.types import HandSequence, HOISequence, ObjectTrajectory, Phase, Scene, TaskSpec
 from photohoi_bench.geometry import rotations as rot
 from photohoi_bench.hand import euler_to_hand_pose
+from photohoi_bench.hand.constants import FINGER_JOINTS
 from photohoi_bench.hand.grasping import (
     HullBounds, _radii, bezier, hull_bounds, hull_planes, hull_sdf, min_jerk, posed_capsules,
 )
 
-__all__ = ["Grasp", "MotionConfig", "canonical_hulls", "compose_sequence", "hand_clearance", "object_hulls", "scene_obstacles"]
+__all__ = ["Grasp", "MotionConfig", "canonical_hulls", "closing_schedule", "compose_sequence", "hand_clearance",
+           "object_hulls", "scene_obstacles", "touch_fractions"]
 
 # CoACD settings: those of the physics' hulls (SimConfig defaults), so that the disk cache is shared.
 COACD_THRESHOLD = 0.05
 COACD_MAX_HULLS = 32
 COACD_RESOLUTION = 2000
 MIN_HULL_VOLUME_M3 = 1e-9
+TOUCH_SCAN = 21  # closure shares scanned for a digit's first touch
+TOUCH_DISTANCE_M = 0.001  # a digit this close to the object touches it
 
 
 @dataclass(frozen=True)
@@ -87,6 +98,8 @@ class MotionConfig:
     retreat_lift: float = 0.05
     clearance: float = 0.002
     object_check_fraction: float = 0.8  # the interaction object is an obstacle over this share of the approach
+    synchronous_close: bool = False
+    touch_time: float = 0.7  # share of the closing phase at which all digits touch (synchronous_close)
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -169,6 +182,40 @@ def hand_clearance(rig, euler: np.ndarray, wrist_r: np.ndarray, wrist_t: np.ndar
     t, c, s, _ = world.shape
     d = hull_sdf(world.reshape(-1, 3), planes, bounds).reshape(t, c, s).min(2) - _radii(rig)[None]
     return d.min(1)
+
+
+def touch_fractions(rig, pre: np.ndarray, closed: np.ndarray, wrist_r: np.ndarray, wrist_t: np.ndarray, planes
+                    ) -> dict[str, float]:
+    """{digit: the share s of its closure pre + s (closed - pre) at which it first comes within
+    ``TOUCH_DISTANCE_M`` of the halfspaces ``planes`` (1.0 if it never does)}; euler (15, 3)."""
+    s = np.linspace(0.0, 1.0, TOUCH_SCAN)
+    cap_joint = np.array([c.joint for c in rig.capsules])
+    radii = _radii(rig)
+    out = {}
+    for digit, joints in FINGER_JOINTS.items():
+        rows = np.array(joints) - 1
+        batch = np.repeat(np.asarray(pre, dtype=np.float64)[None], TOUCH_SCAN, 0)
+        batch[:, rows] = pre[rows][None] + s[:, None, None] * (closed[rows] - pre[rows])[None]
+        mask = np.isin(cap_joint, joints)
+        pts = posed_capsules(rig, batch)[:, mask] @ np.asarray(wrist_r).T + wrist_t
+        n, c, k, _ = pts.shape
+        d = (hull_sdf(pts.reshape(-1, 3), planes).reshape(n, c, k).min(2) - radii[mask][None]).min(1)
+        hit = np.flatnonzero(d <= TOUCH_DISTANCE_M)
+        out[digit] = float(s[hit[0]]) if len(hit) else 1.0
+    return out
+
+
+def closing_schedule(pre: np.ndarray, closed: np.ndarray, touch: dict[str, float], n: int, touch_time: float) -> np.ndarray:
+    """(n, 15, 3) articulations of the closing phase: each digit reaches its ``touch`` share of
+    the closure at ``touch_time`` of the phase (all at once), then the rest (module docstring)."""
+    u = min_jerk(np.linspace(0.0, 1.0, n))
+    out = pre[None] + u[:, None, None] * (closed - pre)[None]
+    for digit, joints in FINGER_JOINTS.items():
+        c = float(np.clip(touch.get(digit, 1.0), 0.0, 1.0))
+        share = np.where(u <= touch_time, c * u / touch_time, c + (1.0 - c) * (u - touch_time) / (1.0 - touch_time))
+        rows = np.array(joints) - 1
+        out[:, rows] = pre[rows][None] + share[:, None, None] * (closed[rows] - pre[rows])[None]
+    return out
 
 
 def _frames(seconds: float, fps: float) -> int:
@@ -274,8 +321,13 @@ def compose_sequence(scene: Scene, task: TaskSpec, trajectory: ObjectTrajectory,
     pre = closed * c.preshape_fraction
     euler = np.zeros((total, *closed.shape))
     euler[:n_app] = pre
-    s = min_jerk(np.linspace(0.0, 1.0, n_close))[:, None, None]
-    euler[n_app:n_app + n_close] = pre[None] + s * (closed - pre)[None]
+    if c.synchronous_close:
+        touch = touch_fractions(rig, pre, closed, wrist_r0, wrist_t0, hull_planes(*object_hulls(obj, r0, p0)))
+        euler[n_app:n_app + n_close] = closing_schedule(pre, closed, touch, n_close, c.touch_time)
+        info = {**info, "touch_fractions": touch}
+    else:
+        s = min_jerk(np.linspace(0.0, 1.0, n_close))[:, None, None]
+        euler[n_app:n_app + n_close] = pre[None] + s * (closed - pre)[None]
     euler[n_app + n_close:rel_end - n_rel] = closed
     if n_rel:
         s = min_jerk(np.linspace(0.0, 1.0, n_rel))[:, None, None]

@@ -43,6 +43,9 @@ for _name, _cls, _kind, _desc in (
      "photohoi-v1's method with priors trained on the larger out/grasps-v2 data set (its first 500 shapes)"),
     ("photohoi-v3", "PhotoHOIV3", "photohoi",
      "photohoi-v1's method with priors trained on out/grasps-v2 extended to 800 shapes"),
+    ("photohoi-v4", "PhotoHOIV4", "photohoi",
+     "photohoi-v3's priors with diverse samples, opposition/palm/clearance energy additions, selection by "
+     "grasp closure and the planned path, and an open-hand approach whose digits touch at once"),
     ("photohoi-no-contact-prior", "PhotoHOINoContactPrior", "ablation",
      "ablation: a uniform contact map in place of the contact prior"),
     ("photohoi-no-hand-prior", "PhotoHOINoHandPrior", "ablation",
@@ -52,3 +55,8 @@ for _name, _cls, _kind, _desc in (
 ):
     METHODS.register(_name, f"photohoi_bench.methods.photohoi.method:{_cls}", kind=_kind,
                      published=False, description=_desc)
+
+# Physics policies (issue #21; methods/policy.py): judged in the trial's environment, not replayed.
+METHODS.register("track-ref", "photohoi_bench.methods.track_ref:TrackRef", kind="policy", published=False,
+                 description="harness reference policy, not a published method: photohoi-v2's sequence executed "
+                             "closed-loop (wrist corrected from the observed object, fingers closing on contact)")

@@ -107,13 +107,18 @@ def evaluate_grasps(methods=METHODS, seeds: int = 2, ycb_dir: Path | None = DEFA
     return rows
 
 
+def _methods(rows: list[dict]) -> list[str]:
+    """The methods of ``rows`` in the order they first appear (the command's order)."""
+    return list(dict.fromkeys(r["method"] for r in rows))
+
+
 def _table(rows: list[dict], group: str | None) -> list[str]:
     keys = ("success", "iv_cm3", "id_mm", "cr_percent", "sp_mm", "synthesis_s")
     out = ["| set | method | grasps | success % | IV cm^3 ↓ | ID mm ↓ | CR % ↑ | SP mm ↓ | synthesis s |",
            "| :--- | :--- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
     sets = sorted({r["set"] for r in rows}) if group else ["all"]
     for s in sets:
-        for m in METHODS:
+        for m in _methods(rows):
             rs = [r for r in rows if r["method"] == m and (group is None or r["set"] == s)]
             if not rs:
                 continue
@@ -130,10 +135,10 @@ def write_report(rows: list[dict], path: Path, command: str) -> None:
              "Success = the six-direction hold test and lift-and-shake both pass (the data engine's validation). "
              "Measures of the static grasp in the object frame; SP = deepest capsule-pair overlap.", "",
              *_table(rows, "set"), "", "## Per object (success % over methods' seeds)", "",
-             "| object | set | " + " | ".join(METHODS) + " |", "| :--- | :--- |" + " ---: |" * len(METHODS)]
+             "| object | set | " + " | ".join(_methods(rows)) + " |", "| :--- | :--- |" + " ---: |" * len(_methods(rows))]
     for obj in sorted({(r["object"], r["set"]) for r in rows}):
         cells = []
-        for m in METHODS:
+        for m in _methods(rows):
             rs = [r for r in rows if (r["object"], r["set"]) == obj and r["method"] == m]
             cells.append(f"{100.0 * np.mean([r['success'] for r in rs]):.0f}" if rs else "-")
         lines.append(f"| {obj[0]} | {obj[1]} | " + " | ".join(cells) + " |")
@@ -148,11 +153,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ycb", default=str(DEFAULT_YCB))
     ap.add_argument("--methods", default=",".join(METHODS))
     ap.add_argument("--out", default="reports/grasps/grasp-eval-seed0.md")
+    ap.add_argument("--objects", default="", help="comma-separated object names to keep (held-out ids, YCB stems); default all")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     t0 = time.perf_counter()
-    rows = evaluate_grasps(tuple(args.methods.split(",")), args.seeds, Path(args.ycb))
-    cmd = f"python -m photohoi_bench.protocol.grasp_eval --seeds {args.seeds} --out {args.out}"
+    objects = None
+    if args.objects:
+        keep = set(args.objects.split(","))
+        objects = [o for o in _objects(Path(args.ycb)) if (Path(o[1][5:]).stem if o[1].startswith("mesh:") else o[1]) in keep]
+    rows = evaluate_grasps(tuple(args.methods.split(",")), args.seeds, Path(args.ycb), objects=objects)
+    cmd = (f"python -m photohoi_bench.protocol.grasp_eval --seeds {args.seeds} --methods {args.methods}"
+           + (f" --objects {args.objects}" if args.objects else "") + f" --out {args.out}")
     write_report(rows, Path(args.out), cmd)
     logger.info("%d grasps in %.0f s -> %s", len(rows), time.perf_counter() - t0, args.out)
     return 0

@@ -250,3 +250,208 @@ class PhotoHOINoLatentOpt(PhotoHOIMethod):
 
     name = "photohoi-no-latent-opt"
     variant = Variant(latent_optimisation=False)
+
+
+# --- photohoi-v4 ------------------------------------------------------------------------------
+#: v4's energy additions (optimize.py's docstring) and their weights
+V4_OPTIM = OptimConfig(w_opp=2.0, w_palm=1.0, table_margin=0.006, palmar_contact=True)
+#: v4's approach: the hand arrives open (no pre-shape) along the palm normal and the digits close
+#: so that they touch at once (motion.py's docstring)
+V4_MOTION = MotionConfig(preshape_fraction=0.0, synchronous_close=True)
+V4_CONTACT_MAPS = 3  # contact maps drawn (z_c = 0, then z_c ~ N(0, I))
+V4_LATENTS = 2  # grasp latents per map with the wrist head's wrist (z = mu_p, then mu_p + sigma_p eps)
+V4_POWER_LATENTS = 1  # grasp latents per power placement
+V4_MAX_PRESS = 1.2  # rad: the fingers may wrap further onto the object than v1-v3's 0.6
+V4_MAX_PENETRATION_M = 0.004  # a candidate whose capsules sink deeper into the hulls is ranked last
+V4_PATH_FRAMES = 8  # trajectory frames at which a candidate's hand is checked against the scene
+V4_POWER_DEPTH_M = 0.09  # the thickest object a power placement wraps (heuristic-grasp-v1's 9 cm)
+
+
+def _gravity_frame(normal: np.ndarray) -> np.ndarray:
+    """A rotation Q with Q @ normal = e_z (the support's up direction in the object frame)."""
+    n = np.asarray(normal, dtype=np.float64) / max(np.linalg.norm(normal), 1e-12)
+    x = np.cross([0.0, 1.0, 0.0], n) if abs(n[1]) < 0.9 else np.cross([1.0, 0.0, 0.0], n)
+    x /= np.linalg.norm(x)
+    return np.stack([x, np.cross(n, x), n])
+
+
+def power_placements(rig, hull_vertices: np.ndarray, support: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """Wrist rotations (P, 3, 3) and positions (P, 3) (object frame) of side power grasps, palm
+    on the object and fingers round it, approached along the two principal horizontal axes of
+    ``hull_vertices`` (N, 3), both ways; placements where the object is thicker than
+    ``V4_POWER_DEPTH_M`` along the approach are left out (P may be 0)."""
+    from photohoi_bench.core.errors import SchemaError
+    from photohoi_bench.hand.grasping import place_power_grasp
+
+    q = _gravity_frame(support[0])
+    v = hull_vertices @ q.T
+    xy = v[:, :2] - v[:, :2].mean(0)
+    _, vecs = np.linalg.eigh(xy.T @ xy)
+    rs, ts = [], []
+    for axis in vecs.T:
+        for sign in (1.0, -1.0):
+            a = np.array([sign * axis[0], sign * axis[1], 0.0])
+            try:
+                wr, wt = place_power_grasp(rig, v, a, float(support[1]), max_depth=V4_POWER_DEPTH_M)
+            except SchemaError:
+                continue
+            rs.append(q.T @ wr)
+            ts.append(q.T @ wt)
+    return np.asarray(rs).reshape(-1, 3, 3), np.asarray(ts).reshape(-1, 3)
+
+
+class PhotoHOIV4(PhotoHOIMethod):
+    """PhotoHOI with a grasp the physics can keep (photohoi-v3's priors; additions to the paper,
+    each named here and in ``docs/photohoi-v4.md``):
+
+    1. diverse samples of the priors: ``V4_CONTACT_MAPS`` contact maps, ``V4_LATENTS`` latents of
+       p(z | y) per map (mu_p, then mu_p + sigma_p eps) with the wrist head's wrist, and power
+       placements (:func:`power_placements`, palm on the object where it is thin enough to wrap)
+       with the first map's mode;
+    2. the latent optimisation of Eq. latent_optimization_energy with the additions E_opp, E_palm
+       (power placements only), table clearance and a palmar E_contact (``V4_OPTIM``);
+    3. the fingers pressed onto the hulls (up to ``V4_MAX_PRESS``);
+    4. selection by closure, not energy: a candidate the caller's ``feasible`` test rejects (the
+       hand along the planned path, at the goal and at the pre-grasp against the scene) comes
+       last; then those whose thumb or palm opposes a finger; then the Ferrari-Canny epsilon
+       (:mod:`.closure`); the energy breaks ties;
+    5. the approach ``V4_MOTION``: open hand along the palm normal, digits touching at once.
+    """
+
+    name = "photohoi-v4"
+    version = "4.0"
+    default_weights = V3_WEIGHTS
+
+    def __init__(self, weights=None, candidates: int = CANDIDATES, optim: OptimConfig | None = None,
+                 motion: MotionConfig | None = None, side: str = "right") -> None:
+        super().__init__(weights, candidates, optim or V4_OPTIM, motion or V4_MOTION, side)
+
+    def candidates_in_object_frame(self, object_id: str, params: dict, scale: float, action: str, support: tuple,
+                                   seed: int) -> dict:
+        """All candidates of steps 1-3 (class docstring), object frame: euler (K, 15, 3),
+        wrist_r (K, 3, 3), wrist_t (K, 3), energies (K,), terms {name: (K,)}, kind (K,) ``head`` or
+        ``power``, closures [Closure], depth (K,) m (deepest capsule in the hulls)."""
+        from photohoi_bench.methods.motion import canonical_hulls
+        from photohoi_bench.methods.photohoi.closure import closure
+
+        contact_net, grasp_net, _ = _load(self.weights)
+        rig = default_rig(self.side)
+        rng = np.random.default_rng(seed)
+        gen = torch.Generator().manual_seed(int(rng.integers(0, 2**31 - 1)))
+        key = tuple(sorted(params.items()))
+        pts, nrm, planes = object_inputs(object_id, key, float(scale))
+        m = V4_CONTACT_MAPS
+        P = torch.as_tensor(pts, dtype=torch.float32)[None].expand(m, -1, -1)
+        N = torch.as_tensor(nrm, dtype=torch.float32)[None].expand(m, -1, -1)
+        with torch.no_grad():
+            zc = torch.randn(m, contact_net.latent, generator=gen)
+            zc[0] = 0.0
+            maps = contact_net.sample(P, N, torch.full((m,), ACTIONS.index(action), dtype=torch.long), zc)
+            y_maps = grasp_net.encode(P, N, maps)
+            r_head, t_head = (x.numpy().astype(np.float64) for x in grasp_net.wrist_pose(y_maps, P, maps))
+        verts, _ = canonical_hulls(object_id, key)
+        r_pow, t_pow = power_placements(rig, np.vstack(verts) * float(scale), support)
+        # candidate rows: (map, wrist rotation, wrist position, latent sample index, palm flag)
+        rows = [(i, r_head[i], t_head[i], j, 0.0) for i in range(m) for j in range(V4_LATENTS)]
+        rows += [(0, r, t, j, 1.0) for r, t in zip(r_pow, t_pow) for j in range(V4_POWER_LATENTS)]
+        idx = torch.as_tensor([r[0] for r in rows])
+        y = y_maps[idx]
+        contact = maps[idx].numpy()
+        with torch.no_grad():
+            mu, logvar = grasp_net.prior_stats(y)
+            eps = torch.randn(mu.shape, generator=gen)
+            eps[torch.as_tensor([r[3] == 0 for r in rows])] = 0.0
+            z0 = mu + (0.5 * logvar).exp() * eps * self.optim.sample_scale
+            theta0 = grasp_net.decode(z0, y).numpy()
+        sdf = (_canonical_sdf(object_id, key), float(scale))
+        res = optimise_grasp(rig, pts, contact, sdf, support, theta0, np.stack([r[1] for r in rows]),
+                             np.stack([r[2] for r in rows]), mode="latent", prior=grasp_net, y=y, config=self.optim,
+                             init_z=z0, palm=np.array([r[4] for r in rows]))
+        support_halfspace = (np.asarray(support[0], dtype=np.float64)[None], np.array([float(support[1])]))
+        hull_set = planes + [support_halfspace]
+        k = len(rows)
+        euler = np.stack([complete_contact(rig, res.all_euler[i], res.all_r[i], res.all_t[i], hull_set,
+                                           max_press=V4_MAX_PRESS) for i in range(k)])
+        return {"euler": euler, "wrist_r": res.all_r, "wrist_t": res.all_t, "energies": res.energies,
+                "terms": res.all_terms, "kind": np.array(["power" if r[4] else "head" for r in rows]),
+                "closures": [closure(rig, euler[i], res.all_r[i], res.all_t[i], planes) for i in range(k)],
+                "depth": -np.array([hand_clearance_min(rig, euler[i], res.all_r[i], res.all_t[i], planes) for i in range(k)]),
+                "power_placements": int(len(r_pow))}
+
+    def grasp_in_object_frame(self, object_id: str, params: dict, scale: float, action: str, support: tuple, seed: int,
+                              feasible=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
+        """As :meth:`PhotoHOIMethod.grasp_in_object_frame`; ``feasible``: an optional callable
+        (euler (K, 15, 3), wrist_r (K, 3, 3), wrist_t (K, 3)) -> (K,) bool (object frame)."""
+        c = self.candidates_in_object_frame(object_id, params, scale, action, support, seed)
+        k = len(c["euler"])
+        closures = c["closures"]
+        ok = np.ones(k, bool) if feasible is None else np.asarray(feasible(c["euler"], c["wrist_r"], c["wrist_t"]), bool)
+        keys = [(bool(ok[i]), bool(c["depth"][i] <= V4_MAX_PENETRATION_M), closures[i].opposed, closures[i].epsilon,
+                 -float(c["energies"][i])) for i in range(k)]
+        best = max(range(k), key=lambda i: keys[i])
+        cl = closures[best]
+        figures = {"energy": float(c["energies"][best]), "candidate": int(best), "candidates": k,
+                   "candidate_kind": str(c["kind"][best]), "power_placements": c["power_placements"],
+                   "closure_epsilon": float(cl.epsilon), "closure_digits": list(cl.digits),
+                   "feasible_candidates": int(ok.sum()), "closure_candidates": int(sum(x.epsilon > 0 for x in closures)),
+                   "terms": {n: float(v[best]) for n, v in c["terms"].items()}, "mode": "latent"}
+        return c["euler"][best], c["wrist_r"][best], c["wrist_t"][best], figures
+
+    def synthesize(self, scene: Scene, task: TaskSpec, trajectory: ObjectTrajectory | None, *, seed: int) -> HOISequence:
+        if trajectory is None:
+            raise SynthesisError(f"{self.name} needs the planner's object trajectory (got None)")
+        if trajectory.instance_id != task.interaction_object:
+            raise SynthesisError(f"trajectory of {trajectory.instance_id!r}, task object {task.interaction_object!r}")
+        t0 = time.perf_counter()
+        obj = scene.object(task.interaction_object)
+        r0, p0 = trajectory.rotation_matrices[0], trajectory.positions[0]
+        support = (r0.T @ np.array([0.0, 0.0, 1.0]), float(scene.support.top_height - p0[2]))
+        feasible = path_feasibility(scene, task, trajectory, default_rig(self.side), self.motion)
+        euler, wr, wt, figures = self.grasp_in_object_frame(obj.object_id, dict(obj.params or {}), float(obj.pose.scale),
+                                                            task.action, support, seed, feasible=feasible)
+        grasp = Grasp(r0 @ wr, r0 @ wt + p0, euler)
+        figures["grasp_seconds"] = time.perf_counter() - t0
+        seq = compose_sequence(scene, task, trajectory, grasp, rig=default_rig(self.side), method=self.name, side=self.side,
+                               config=self.motion, metadata={"method_version": self.version, "seed": int(seed), **figures})
+        seq.metadata["synthesis_seconds"] = time.perf_counter() - t0
+        return seq
+
+
+def hand_clearance_min(rig, euler: np.ndarray, wrist_r: np.ndarray, wrist_t: np.ndarray, planes) -> float:
+    """The smallest signed distance (m) of one grasp's capsules to the halfspace union ``planes``."""
+    from photohoi_bench.methods.motion import hand_clearance
+
+    return float(hand_clearance(rig, np.asarray(euler)[None], np.asarray(wrist_r)[None], np.asarray(wrist_t)[None], planes)[0])
+
+
+def path_feasibility(scene: Scene, task: TaskSpec, trajectory: ObjectTrajectory, rig, motion: MotionConfig):
+    """A ``feasible`` test for :meth:`PhotoHOIV4.grasp_in_object_frame`: a candidate grasp
+    (object frame) passes when its hand, riding with the object, stays clear of the rest of the
+    scene (other objects, the goal, the support) at ``V4_PATH_FRAMES`` frames of the planned
+    trajectory (the last included: it must not block the placement), and its open hand at the
+    pre-grasp (``motion.pregrasp_distance`` back along the palm normal) is clear of the scene
+    and of the object (it reaches the grasp from free space)."""
+    from photohoi_bench.methods.motion import _object_planes, hand_clearance, scene_obstacles
+
+    obstacles = scene_obstacles(scene, task.interaction_object)
+    frames = np.unique(np.linspace(0, trajectory.num_frames - 1, V4_PATH_FRAMES).round().astype(int))
+    rots, poss = trajectory.rotation_matrices[frames], trajectory.positions[frames]
+    obj_planes = _object_planes(scene.object(task.interaction_object), rots[0], poss[0])
+    tol = motion.clearance
+
+    def feasible(euler: np.ndarray, wrist_r: np.ndarray, wrist_t: np.ndarray) -> np.ndarray:
+        out = np.ones(len(euler), bool)
+        for i in range(len(euler)):
+            f = len(frames)
+            wr = np.einsum("fij,jk->fik", rots, wrist_r[i])
+            wt = np.einsum("fij,j->fi", rots, wrist_t[i]) + poss
+            d = hand_clearance(rig, np.repeat(euler[i][None], f, 0), wr, wt, *obstacles)
+            normal = -wr[0][:, 1]
+            pre_t = (wt[0] - motion.pregrasp_distance * normal)[None]
+            pre_e = (euler[i] * motion.preshape_fraction)[None]
+            d_pre = min(hand_clearance(rig, pre_e, wr[:1], pre_t, *obstacles)[0],
+                        hand_clearance(rig, pre_e, wr[:1], pre_t, *obj_planes)[0])
+            out[i] = bool(d.min() >= -tol and d_pre >= -tol)
+        return out
+
+    return feasible
