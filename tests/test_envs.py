@@ -118,3 +118,69 @@ def test_episode_ends_on_divergence():
     rec = env.recording()
     assert rec.diverged and "divergence" in {e.kind for e in rec.events}
     env.close()
+
+
+def test_track_policy_corrects_the_wrist_from_the_observed_object():
+    """A sequence planned on a scene whose object is 1.5 cm off (recovery error): replayed open
+    loop the hand grasps off-centre and drops it; track-ref's executor sees the true object and
+    carries it (the same sequence, the same trial)."""
+    from photohoi_bench.methods.track_ref import TrackPolicy
+    from photohoi_bench.protocol.policy_trial import run_policy
+
+    true = control_scene("block", goal_xy=control_goal_xy(TARGET))
+    seen = control_scene("block", goal_xy=control_goal_xy(TARGET), object_xy=(0.015, 0.0))
+    seq = scripted_grasp_and_carry(seen, "obj", TARGET, obstacle_id="obstacle", task=control_place_task())
+    cond = TrialConditions(mass_factor=CARRY_MASS_KG / build_object("block").mass_kg)
+    verdicts = {}
+    for name, policy in (("open", OpenLoopPolicy(seq, CONFIG)), ("track", TrackPolicy(seq))):
+        kin, rec = run_policy(policy, true, seq.task, cond, seq.object_trajectory, config=CONFIG)
+        verdicts[name] = judge_sequence(true, kin, rec)[0]
+    assert not verdicts["open"].tsr
+    assert verdicts["track"].tsr and verdicts["track"].scr, verdicts["track"].failure_message
+
+
+class _HeldStill:
+    """A policy that keeps the hand at its home pose (never touches anything)."""
+
+    hand_start = None
+    duration_s = 1.0
+    trajectory = None
+    phases = ()
+
+    def reset(self):
+        pass
+
+    def __call__(self, timestep):
+        from photohoi_bench.methods.policy import make_action
+
+        o = timestep.observation
+        return make_action(o["wrist_pos"], o["wrist_quat"], o["finger_qpos"], 0.0)
+
+
+def test_a_policy_method_runs_as_a_protocol_trial():
+    """The runner's trial path for a policy method: the method's view in, an episode in the true
+    scene, a result with the judge's category, the commanded sequence and recording kept for the
+    store and the recorder alike."""
+    from photohoi_bench.methods.policy import PolicyMethod
+    from photohoi_bench.protocol.spec import REAL_PHOTO_V1
+    from photohoi_bench.protocol.trial import execute_trial
+
+    seen = {}
+
+    class Still(PolicyMethod):
+        name = "still-policy"
+
+        def make_policy(self, scene, task, trajectory, *, seed):
+            seen["scene"], seen["task"] = scene, task
+            return _HeldStill()
+
+    out = execute_trial(REAL_PHOTO_V1.spec_for("real-photo-v1/block/003"), method=Still(), sim_displacement=False)
+    r = out.result
+    assert r.method == "still-policy" and not r.tsr
+    assert r.failure_category not in (None, "internal", "sim_error", "synthesis"), r.failure_message
+    assert out.replay is not None and out.sequence is not None and out.replay.times[-1] > 1.0
+    assert out.sequence.task == out.task == seen["task"]
+    # the method saw its own (noisy) view, the episode ran in the true scene
+    oid = out.task.interaction_object
+    assert not np.allclose(seen["scene"].object(oid).pose.translation, out.true_scene.object(oid).pose.translation)
+    assert np.allclose(out.replay.object_positions[0], out.true_scene.object(oid).pose.translation, atol=2e-3)

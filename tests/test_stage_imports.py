@@ -1,5 +1,5 @@
 """The method under test never consults the judge nor reads datasets (ARCHITECTURE.md): no module
-of ``methods/`` or ``baselines/`` imports ``sim/``, ``datagen/``, ``metrics.task`` or the
+of ``methods/`` or ``baselines/`` imports ``sim/``, ``envs/``, ``datagen/``, ``metrics.task`` or the
 training stage, at top level or inside a function."""
 
 from __future__ import annotations
@@ -8,7 +8,8 @@ import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-FORBIDDEN = ("photohoi_bench.sim", "photohoi_bench.datagen", "photohoi_bench.metrics.task", "photohoi_bench.training")
+FORBIDDEN = ("photohoi_bench.sim", "photohoi_bench.envs", "photohoi_bench.datagen", "photohoi_bench.metrics.task",
+             "photohoi_bench.training")
 
 
 def _imports(path: Path) -> set[str]:

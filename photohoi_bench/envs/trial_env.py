@@ -54,45 +54,18 @@ from photohoi_bench.core.types import (
     TrialConditions,
 )
 from photohoi_bench.geometry import rotations as rot
+from photohoi_bench.methods.policy import (  # the action layout and the start are the policy contract's
+    DEFAULT_CONTROL_HZ, GRIP, WRIST_POS, WRIST_QUAT, HandStart, make_action, split_action,
+)
 from photohoi_bench.sim.contract import SimConfig, StepTargets
 
 logger = logging.getLogger(__name__)
 
-#: default control rate (Hz): the frame rate of sequences
-DEFAULT_CONTROL_HZ = 30.0
 #: default length (s) of the controlled part of an episode (the settle time follows)
 DEFAULT_DURATION_S = 6.0
 #: finger chains of the ``finger_object`` contact flags (then the palm)
 CHAIN_NAMES = ("index", "middle", "ring", "pinky", "thumb")
 PALM = len(CHAIN_NAMES)
-WRIST_POS, WRIST_QUAT, GRIP = slice(0, 3), slice(3, 7), -1
-
-
-@dataclass(frozen=True)
-class HandStart:
-    """The hand at reset: wrist_pos (3,) m, wrist_quat (4,) wxyz, fingers (J,) hinge angles (rad,
-    hinge order); side and scale of the rig."""
-
-    wrist_pos: np.ndarray
-    wrist_quat: np.ndarray
-    fingers: np.ndarray
-    side: str = "right"
-    scale: float = 1.0
-
-
-def make_action(wrist_pos, wrist_quat, fingers, grip: float = 0.0) -> np.ndarray:
-    """The flat action vector of (wrist_pos (3,), wrist_quat (4,) wxyz, fingers (J,), grip)."""
-    return np.concatenate([np.asarray(wrist_pos, np.float64), np.asarray(wrist_quat, np.float64),
-                           np.asarray(fingers, np.float64), [float(grip)]])
-
-
-def split_action(action: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    """(wrist_pos (3,), wrist_quat (4,) unit wxyz, fingers (J,), grip) of a flat action."""
-    a = np.asarray(action, np.float64)
-    q = a[WRIST_QUAT]
-    n = float(np.linalg.norm(q))
-    q = q / n if n > 0 else np.array([1.0, 0.0, 0.0, 0.0])
-    return a[WRIST_POS].copy(), q, a[7:GRIP].copy(), float(np.clip(a[GRIP], 0.0, 1.0))
 
 
 def _placeholder_sequence(scene: Scene, task: TaskSpec, start: HandStart) -> HOISequence:

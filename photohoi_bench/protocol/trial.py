@@ -17,8 +17,10 @@ support               support-aware refinement of the method's scene            
 plan                  the object trajectory on the refined scene (PlanningError     ``plan``
                       reason in the message); skipped for methods that plan
 synthesis             ``method.synthesize(scene, task, trajectory, seed=...)``;     ``synthesis``
-                      also a sequence the replay rejects as malformed
-sim                   physics replay on the TRUE scene (mass factor, friction)      ``sim_error``
+                      also a sequence the replay rejects as malformed; a policy
+                      method's ``make_policy`` (and a policy raising in an episode)
+sim                   physics replay on the TRUE scene (mass factor, friction); a   ``sim_error``
+                      policy method: its episode in the trial's TrialEnv
 evaluate              TSR/SCR (metrics.task) and IV/ID/CR/SP (metrics.geometric)    the judge's
                                                                                      category, or
                                                                                      ``internal``
@@ -383,23 +385,37 @@ def _stages(spec: TrialSpec, name: str, method, state: dict, metrics: dict, scen
         except Exception as exc:  # noqa: BLE001
             raise _StageFailure("plan", _message(exc)) from exc
         trajectory = plan.trajectory
-    with _stage("synthesis"):
-        sequence = method.synthesize(refined, task, trajectory, seed=int(spec.conditions.sampler_seed))
-        if not isinstance(sequence, HOISequence):
-            raise TypeError(f"synthesize returned {type(sequence).__name__}, expected HOISequence")
-        if sequence.task.interaction_object != task.interaction_object:
-            raise ValueError(f"the sequence moves {sequence.task.interaction_object!r}, the task {task.interaction_object!r}")
-        state["sequence"] = sequence
-    from photohoi_bench.sim import replay as sim_replay
-    from photohoi_bench.sim.checks import SequenceError
+    from photohoi_bench.methods.policy import is_policy_method
 
-    try:
-        replay = sim_replay(true, sequence, backend=backend, conditions=_sim_conditions(spec.conditions))
-    except SequenceError as exc:
-        raise _StageFailure("synthesis", "the replay rejected the sequence: " + _message(exc)) from exc
-    except Exception as exc:  # noqa: BLE001
-        raise _StageFailure("sim_error", _message(exc)) from exc
-    state["replay"] = replay
+    if is_policy_method(method):  # a physics policy: it acts in the trial's environment (protocol.policy_trial)
+        from photohoi_bench.protocol.policy_trial import run_policy
+
+        with _stage("synthesis"):
+            policy = method.make_policy(refined, task, trajectory, seed=int(spec.conditions.sampler_seed))
+        try:
+            sequence, replay = run_policy(policy, true, task, _sim_conditions(spec.conditions), trajectory,
+                                          trial_id=spec.trial_id, method=name)
+        except Exception as exc:  # noqa: BLE001 - a policy that raises mid-episode fails its own trial
+            raise _StageFailure("synthesis" if getattr(exc, "from_policy", False) else "sim_error", _message(exc)) from exc
+        state["sequence"], state["replay"] = sequence, replay
+    else:
+        with _stage("synthesis"):
+            sequence = method.synthesize(refined, task, trajectory, seed=int(spec.conditions.sampler_seed))
+            if not isinstance(sequence, HOISequence):
+                raise TypeError(f"synthesize returned {type(sequence).__name__}, expected HOISequence")
+            if sequence.task.interaction_object != task.interaction_object:
+                raise ValueError(f"the sequence moves {sequence.task.interaction_object!r}, the task {task.interaction_object!r}")
+            state["sequence"] = sequence
+        from photohoi_bench.sim import replay as sim_replay
+        from photohoi_bench.sim.checks import SequenceError
+
+        try:
+            replay = sim_replay(true, sequence, backend=backend, conditions=_sim_conditions(spec.conditions))
+        except SequenceError as exc:
+            raise _StageFailure("synthesis", "the replay rejected the sequence: " + _message(exc)) from exc
+        except Exception as exc:  # noqa: BLE001
+            raise _StageFailure("sim_error", _message(exc)) from exc
+        state["replay"] = replay
     with _stage("internal"):
         evaluation, measures = judge_sequence(true, sequence, replay)
         state["evaluation"] = evaluation
