@@ -84,6 +84,14 @@ def test_hand_info_json(capsys):
     assert code == 0 and doc["watertight"] is True and doc["n_vertices"] >= 700
     assert doc["joint_names"][0] == "wrist" and len(doc["joint_names"]) == 16
     assert 0.17 < doc["hand_length_m"] < 0.20
+    # hand info computes these without trimesh (it would cost the command a second): the same figures
+    import trimesh
+
+    from photohoi_bench.hand import default_rig
+
+    rig = default_rig()
+    mesh = trimesh.Trimesh(np.array(rig.vertices), np.array(rig.faces), process=False)
+    assert doc["is_volume"] is bool(mesh.is_volume) and doc["volume_m3"] == pytest.approx(mesh.volume, rel=1e-9)
 
 
 def test_hand_fit_round_trip(capsys, tmp_path):
