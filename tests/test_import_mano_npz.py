@@ -7,6 +7,7 @@ import pytest
 
 from baselines.importers import IMPORTERS, import_sequence
 from baselines.importers.common import infer_phases, resample_motion, PeerMotion
+from baselines.importers.mano import rig_pose_to_mano
 from baselines.importers.synthetic import synthetic_interaction, write_synthetic_mano
 from photohoi_bench.core.errors import RegistryError, SchemaError
 from photohoi_bench.core.types import HOISequence
@@ -39,6 +40,12 @@ def to_peer(gt):
     return (rot.matrix_to_axis_angle(g), gt["wrist"] @ a.T + b, a @ gt["object_rotations"], gt["object_positions"] @ a.T + b)
 
 
+def as_mano(go, hp):
+    """A rig pose written as a MANO pose (MANO's template axes and rest bones, docs/hand.md): what
+    the importer turns back into the rig pose."""
+    return rig_pose_to_mano(go, hp)
+
+
 def assert_matches(seq, gt, wrist_mm=1.0, angle_deg=0.5):
     assert seq.num_frames == len(gt["wrist"])
     werr = np.linalg.norm(seq.hand.transl - gt["wrist"], axis=1).max() * 1e3
@@ -65,7 +72,8 @@ def test_registry_lists_versioned_formats():
 def test_npz_reproduces_poses_and_phases(scene, gt, tmp_path):
     go, wrist, orot, opos = to_peer(gt)
     f = tmp_path / "seq.npz"
-    np.savez(f, global_orient=go, hand_pose=gt["hand_pose"], transl=wrist, object_rotation=orot, object_translation=opos)
+    go_m, hp_m = as_mano(go, gt["hand_pose"])
+    np.savez(f, global_orient=go_m, hand_pose=hp_m, transl=wrist, object_rotation=orot, object_translation=opos)
     res = import_sequence("mano-aa-npz-v1", f, scene=scene, object_instance=INST)
     seq = res.sequence
     assert_matches(seq, gt, wrist_mm=1e-3, angle_deg=1e-4)
@@ -83,11 +91,12 @@ def test_npz_mano_transl_needs_j0(scene, gt, tmp_path):
     go, wrist, orot, opos = to_peer(gt)
     j0 = np.array([0.0957, 0.0064, 0.0062])
     f = tmp_path / "seq.npz"
-    np.savez(f, global_orient=go, hand_pose=gt["hand_pose"], transl=wrist - j0, object_rotation=orot, object_translation=opos,
+    go, hp = as_mano(go, gt["hand_pose"])
+    np.savez(f, global_orient=go, hand_pose=hp, transl=wrist - j0, object_rotation=orot, object_translation=opos,
              transl_kind="mano")
     with pytest.raises(SchemaError, match="j0"):
         import_sequence("mano-aa-npz-v1", f, scene=scene, object_instance=INST)
-    np.savez(f, global_orient=go, hand_pose=gt["hand_pose"], transl=wrist - j0, object_rotation=orot, object_translation=opos,
+    np.savez(f, global_orient=go, hand_pose=hp, transl=wrist - j0, object_rotation=orot, object_translation=opos,
              transl_kind="mano", j0=j0)
     assert_matches(import_sequence("mano-aa-npz-v1", f, scene=scene, object_instance=INST).sequence, gt, 1e-3, 1e-4)
 
@@ -131,7 +140,8 @@ def test_static_grasp_gets_timeline(scene, gt, tmp_path):
     go, wrist, orot, opos = to_peer(gt)
     k = 25  # a held frame, object lifted
     f = tmp_path / "one.npz"
-    np.savez(f, global_orient=go[k], hand_pose=gt["hand_pose"][k], transl=wrist[k], object_rotation=orot[k:k + 1],
+    go_m, hp_m = as_mano(go[k], gt["hand_pose"][k])
+    np.savez(f, global_orient=go_m[0], hand_pose=hp_m[0], transl=wrist[k], object_rotation=orot[k:k + 1],
              object_translation=opos[k:k + 1])
     seq = import_sequence("mano-aa-npz-v1", f, scene=scene, object_instance=INST).sequence
     names = [p.name for p in seq.phases]
@@ -171,7 +181,8 @@ def test_cli_import_then_replay(scene, gt, tmp_path, capsys):
 
     go, wrist, orot, opos = to_peer(gt)
     f = tmp_path / "seq.npz"
-    np.savez(f, global_orient=go, hand_pose=gt["hand_pose"], transl=wrist, object_rotation=orot, object_translation=opos)
+    go_m, hp_m = as_mano(go, gt["hand_pose"])
+    np.savez(f, global_orient=go_m, hand_pose=hp_m, transl=wrist, object_rotation=orot, object_translation=opos)
     out = tmp_path / "imported.npz"
     assert main(["import", "mano-aa-npz-v1", str(f), "--scene", SCENE, "--object", INST, "--out", str(out), "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)

@@ -5,7 +5,7 @@ import pytest
 from test_import_mano_npz import INST, SCENE, assert_matches, to_peer
 
 from baselines.importers import import_sequence
-from baselines.importers.mano import matrix_to_rot6d_text2hoi, rig_pose_to_mano
+from baselines.importers.mano import mano_rest_points, matrix_to_rot6d_text2hoi, rig_pose_to_mano
 from baselines.importers.synthetic import synthetic_interaction, write_synthetic_mano
 from photohoi_bench.core.errors import SchemaError
 from photohoi_bench.geometry import rotations as rot
@@ -38,7 +38,8 @@ def test_npy_rotated_mano_frame_and_grab_objects(scene, gt, tmp_path, fmt):
     model = tmp_path / "MANO_RIGHT.pkl"
     write_synthetic_mano(model, rotation=Q, origin=J0)
     go, wrist, orot, opos = to_peer(gt)
-    go_m, hp_m = rig_pose_to_mano(go, gt["hand_pose"], Q.T)  # x_rig = Q^T x_mano
+    # x_rig = Q^T x_mano; the synthetic MANO's rest bones are the rig's (rotated by Q)
+    go_m, hp_m = rig_pose_to_mano(go, gt["hand_pose"], Q.T, mano_rest_points(load_mano_model(model)))
     r_file = np.swapaxes(orot, -1, -2)  # GRAB objects: v @ R + t
     obj = np.concatenate([opos, matrix_to_rot6d_text2hoi(r_file)], 1)
     other = t99(go_m, hp_m, wrist - J0 + np.array([0.0, 0.5, 0.0]))  # a left hand far from the object
@@ -58,7 +59,8 @@ def test_npy_j0_option_and_errors(scene, gt, tmp_path):
     go, wrist, orot, opos = to_peer(gt)
     obj = np.concatenate([opos, matrix_to_rot6d_text2hoi(orot)], 1)
     f = tmp_path / "s.npz"
-    np.savez(f, rhand=t99(go, gt["hand_pose"], wrist - J0), obj=obj)
+    go_m, hp_m = rig_pose_to_mano(go, gt["hand_pose"])  # no MANO file: MANO's template axes (docs/hand.md)
+    np.savez(f, rhand=t99(go_m, hp_m, wrist - J0), obj=obj)
     with pytest.raises(SchemaError, match="J0"):
         import_sequence("text2hoi-npy-v1", f, scene=scene, object_instance=INST)
     res = import_sequence("text2hoi-npy-v1", f, scene=scene, object_instance=INST, options={"j0": ",".join(map(str, J0))})

@@ -37,7 +37,7 @@ import numpy as np
 from photohoi_bench.core.errors import SchemaError
 from photohoi_bench.core.types import HandSequence, HOISequence, ObjectTrajectory, Phase, Scene, TaskSpec
 from photohoi_bench.geometry import rotations as rot
-from photohoi_bench.hand import default_rig, euler_to_hand_pose, forward, hand_pose_to_euler, make_params
+from photohoi_bench.hand import default_rig, euler_to_hand_pose, forward, hand_pose_to_euler, make_params, rig_for
 from photohoi_bench.hand.params import limit_violation
 
 logger = logging.getLogger(__name__)
@@ -64,7 +64,8 @@ class PeerMotion:
 
     global_orient (T, 3) rig axis-angle; hand_pose (T, 45) rig axis-angle; wrist (T, 3) world wrist
     joint; object_rotations (T, 3, 3) and object_positions (T, 3): object-to-peer-world pose
-    (column convention, x_world = R x + p); side; fps; static: one grasp without motion (T = 1).
+    (column convention, x_world = R x + p); side; fps; static: one grasp without motion (T = 1);
+    shape: (NUM_SHAPE,) the rig shape of the peer's hand (None: the default hand).
     """
 
     global_orient: np.ndarray
@@ -78,6 +79,7 @@ class PeerMotion:
     fit_error_mm: dict = field(default_factory=dict)
     figures: dict = field(default_factory=dict)
     notes: tuple = ()
+    shape: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         t = len(self.wrist)
@@ -234,12 +236,13 @@ def _surface_points(scene: Scene, instance_id: str) -> np.ndarray:
     return np.vstack([np.asarray(pts), np.asarray(mesh.vertices)]) * obj.pose.scale
 
 
-def hand_object_distance(scene: Scene, instance_id: str, side: str, go, hp, wrist, orot, opos) -> np.ndarray:
-    """(T,) smallest distance (m) from a rig vertex to the object's sampled surface per frame."""
+def hand_object_distance(scene: Scene, instance_id: str, side: str, go, hp, wrist, orot, opos, shape=None) -> np.ndarray:
+    """(T,) smallest distance (m) from a rig vertex (a hand of ``shape``) to the object's sampled
+    surface per frame."""
     from scipy.spatial import cKDTree
 
     tree = cKDTree(_surface_points(scene, instance_id))
-    rig = default_rig(side)
+    rig = rig_for(side, 1.0, shape)
     out = np.empty(len(wrist))
     for s in range(0, len(wrist), 32):
         e = min(s + 32, len(wrist))
@@ -378,7 +381,7 @@ def resample_motion(motion: PeerMotion, fps_out: float) -> PeerMotion:
     return PeerMotion(rot.matrix_to_axis_angle(g), rot.matrix_to_axis_angle(hp).reshape(m, 45), lin(motion.wrist),
                       _orthonormal(orr), lin(motion.object_positions), motion.side, float(fps_out), motion.static,
                       dict(motion.fit_error_mm), {**motion.figures, "source_fps": motion.fps},
-                      motion.notes + (f"resampled from {motion.fps:g} to {fps_out:g} fps (linear / SLERP)",))
+                      motion.notes + (f"resampled from {motion.fps:g} to {fps_out:g} fps (linear / SLERP)",), motion.shape)
 
 
 # ---- assembly --------------------------------------------------------------------------------
@@ -401,15 +404,16 @@ def build_result(fmt: str, motion: PeerMotion, *, scene: Scene, object_instance:
                                                                           orot[0], opos[0])
         fps = STATIC_FPS
         notes += extra
-        d = hand_object_distance(scene, inst, motion.side, go, hp, wrist, orot, opos)
+        d = hand_object_distance(scene, inst, motion.side, go, hp, wrist, orot, opos, motion.shape)
     else:
-        d = hand_object_distance(scene, inst, motion.side, go, hp, wrist, orot, opos)
+        d = hand_object_distance(scene, inst, motion.side, go, hp, wrist, orot, opos, motion.shape)
         phases = infer_phases(d <= CONTACT_DISTANCE_M, orot, opos)
     viol = np.degrees(limit_violation(default_rig(motion.side), hp))
     figures = {**motion.figures, "num_frames": float(len(wrist)), "fps": float(fps),
                "contact_frames": float(np.sum(d <= CONTACT_DISTANCE_M)), "min_hand_object_distance_mm": float(1e3 * d.min()),
                "limit_violation_deg_max": float(viol.max())}
-    hand = HandSequence(global_orient=go, hand_pose=hp, transl=wrist, scale=1.0, side=motion.side, fps=fps)
+    shape_kw = {} if motion.shape is None else {"shape": np.asarray(motion.shape, np.float64)}
+    hand = HandSequence(global_orient=go, hand_pose=hp, transl=wrist, scale=1.0, side=motion.side, fps=fps, **shape_kw)
     seq = HOISequence(scene_id=scene.scene_id, method=f"import:{fmt}", task=task, hand=hand,
                       object_trajectory=ObjectTrajectory(inst, opos, orot, fps), phases=phases,
                       metadata={"import_format": fmt, "source": source, "options": dict(options),

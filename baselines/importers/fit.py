@@ -1,9 +1,11 @@
 """Fitting the rig where a peer gives only a MANO mesh or keypoints.
 
 - Keypoints (21, KEYPOINT_NAMES order; from a MANO mesh with the user's MANO file, see
-  :func:`baselines.importers.mano.mano_keypoints_from_vertices`): the project's IK
-  (``hand.fit_to_keypoints``, palm Kabsch then L-BFGS within the joint limits), frames in chunks,
-  each chunk started from the previous fit. Error: keypoint distances (mm).
+  :func:`baselines.importers.mano.mano_keypoints_from_vertices`): the batched pose + shape fit
+  (``hand.fit.fit_keypoints``, palm Kabsch then Levenberg-Marquardt within the joint limits and
+  the shape prior centred on MANO's mean hand). A sequence is one person: every frame is fitted
+  with its own shape, the median shape is taken, and the frames are refitted with it fixed.
+  Error: keypoint distances (mm).
 - A MANO mesh without MANO files (:func:`fit_rig_to_mesh`): the only public correspondences are
   the five fingertip vertex ids (smplx ``vertex_ids["mano"]``: 744 thumb, 320 index, 443 middle,
   554 ring, 671 little); the rest is fitted ICP-style: L-BFGS on the rig's (global axis-angle,
@@ -24,7 +26,7 @@ import torch
 
 from photohoi_bench.core.errors import SchemaError
 from photohoi_bench.geometry import rotations as rot
-from photohoi_bench.hand import default_rig, fit_to_keypoints, forward, make_params
+from photohoi_bench.hand import default_rig, forward, make_params
 from photohoi_bench.hand.ik import kabsch
 from photohoi_bench.hand.kinematics import forward_rotations_torch
 from photohoi_bench.hand.mano_loader import MANO_TIP_VERTEX_IDS
@@ -33,32 +35,43 @@ from photohoi_bench.hand.params import _frames_torch, _limits_torch, clamp, eule
 logger = logging.getLogger(__name__)
 
 CHUNK = 16
+#: frames per batched keypoint fit
+FIT_BATCH = 256
 #: vertex subsampling in the chamfer term (speed; the reported errors use all vertices)
 TARGET_STRIDE = 3
 RIG_STRIDE = 4
 
 
-def fit_rig_to_keypoints(side: str, keypoints: np.ndarray, iterations: int = 60):
-    """(T, 21, 3) -> (go (T,3), hp (T,45), wrist (T,3), errors dict mm)."""
-    rig = default_rig(side)
+def fit_rig_to_keypoints(side: str, keypoints: np.ndarray, iterations: int | None = None, *, fit_shape: bool = False,
+                         prior_mean="mano", return_shape: bool = False):
+    """(T, 21, 3) -> (go (T,3), hp (T,45), wrist (T,3), errors dict mm[, shape (NUM_SHAPE,)]).
+
+    fit_shape: also fit the hand's shape (one for the sequence; the caller must then carry it in
+    the imported sequence, ``PeerMotion.shape``), with the prior centred on ``prior_mean`` (e.g.
+    the user's MANO hand, ``baselines.importers.mano.mano_shape``); else the default hand's pose
+    is fitted. iterations: Levenberg-Marquardt iterations (default ``hand.fit.LM_ITERATIONS``)."""
+    from photohoi_bench.hand.fit import LM_ITERATIONS, fit_keypoints
+
     kp = np.asarray(keypoints, np.float64)
-    out, res, init = [], [], None
-    for s in range(0, len(kp), CHUNK):
-        chunk = kp[s:s + CHUNK]
-        if init is not None:
-            last = init
-            init = make_params(np.repeat(last.hand_pose[-1:], len(chunk), 0), np.repeat(last.global_orient[-1:], len(chunk), 0),
-                               np.repeat(last.transl[-1:], len(chunk), 0))
-        fit = fit_to_keypoints(rig, chunk, iterations=iterations, init=init)
-        out.append(fit.params)
-        res.append(fit.residual)
-        init = fit.params
-    go = np.concatenate([p.global_orient for p in out])
-    hp = np.concatenate([p.hand_pose for p in out])
-    tr = np.concatenate([p.transl for p in out])
-    r = np.concatenate(res) * 1e3
-    return go, hp, tr, {"keypoint_mean": float(r.mean()), "keypoint_max": float(r.max()),
-                        "wrist_mean": float(r[:, 0].mean())}
+    if kp.ndim == 2:
+        kp = kp[None]
+    it = LM_ITERATIONS if iterations is None else int(iterations)
+    # the size is fitted in the shape (the imported sequence keeps scale 1)
+    fits = [fit_keypoints(kp[s:s + FIT_BATCH], side, fit_shape=fit_shape, fit_scale=False, prior_mean=prior_mean,
+                          iterations=it) for s in range(0, len(kp), FIT_BATCH)]
+    shape = np.median(np.concatenate([f.shape for f in fits]), 0)
+    if fit_shape and len(kp) > 1:  # one hand for the sequence: refit every frame with the median shape
+        fits = [fit_keypoints(kp[s:s + FIT_BATCH], side, fit_shape=False, fit_scale=False, shape=shape, init=f.params,
+                              iterations=it)
+                for s, f in zip(range(0, len(kp), FIT_BATCH), fits)]
+    go = np.concatenate([f.params.global_orient for f in fits])
+    hp = np.concatenate([f.params.hand_pose for f in fits])
+    tr = np.concatenate([f.params.transl for f in fits])
+    r = np.concatenate([f.errors for f in fits]) * 1e3
+    err = {"keypoint_mean": float(r.mean()), "keypoint_max": float(r.max()), "wrist_mean": float(r[:, 0].mean())}
+    if return_shape:
+        return go, hp, tr, err, shape
+    return go, hp, tr, err
 
 
 def fit_rig_to_mesh(side: str, vertices: np.ndarray, iterations: int = 10, tip_ids=MANO_TIP_VERTEX_IDS):

@@ -1,20 +1,25 @@
 """MANO -> rig conversions shared by the importers (pure functions on arrays).
 
-Facts used (``../shared/reference/peers.md``, "MANO conventions"): 16 joints in the order
-wrist, index, middle, pinky, ring, thumb (the rig uses the same order, ``hand/constants.py``);
-the pose is 3 global + 15 x 3 axis-angle, each joint's rotation relative to its parent in the
-rest-aligned axes (all rest rotations are the identity, as in the rig, ``hand/params.py``);
-``flat_hand_mean=True`` means pose 0 is a flat hand; PCA poses need the licensed
-``hands_components``. The MANO world wrist is ``J0 + transl`` (the global rotation turns about
-the wrist joint J0 of the shaped template; ``hand/mano_loader.py``).
+Facts used (``../shared/reference/peers.md``, "MANO conventions"; ``hand/mano_frame.py``): 16 joints
+in the order wrist, index, middle, pinky, ring, thumb (the rig uses the same order,
+``hand/constants.py``); the pose is 3 global + 15 x 3 axis-angle, each joint's rotation relative
+to its parent in the template-aligned axes; ``flat_hand_mean=True`` means pose 0 is the flat
+template hand (``flat_hand_mean=False`` poses need MANO's ``hands_mean`` added, which only the
+licensed file has); PCA poses need the licensed ``hands_components``. The MANO world wrist is
+``J0 + transl`` (the global rotation turns about the wrist joint J0 of the shaped template).
 
-Frames. The rig's hand frame is documented as MANO's flat-hand frame (``hand/anatomy.py``:
-fingers +x, palm -y, thumb -z), so by default the canonical-frame change is the identity
-(:data:`DEFAULT_MANO_TO_RIG`). When the user's MANO file is given, the change is measured from
-its template instead (:func:`mano_to_rig_rotation`: Kabsch of the wrist and the four finger MCP
-joints onto the rig's), snapped to the nearest axis-aligned rotation when within
-:data:`SNAP_DEG`. With ``x_rig = C x_mano`` a joint rotation becomes ``C R C^T`` and the global
-orientation ``R_0 C^T`` (the world image of the hand is unchanged).
+Frames. MANO's template frame is NOT the rig's: MANO's fingers point along -x with the thumb on
++z, the rig's along +x with the thumb on -z (both palms face -y), so ``x_rig = C x_mano`` with
+C = diag(-1, 1, -1) (:data:`DEFAULT_MANO_TO_RIG`; measured on the 376 DexYCB grasps of
+../shared/data/human-grasps, see docs/hand.md). When the user's MANO file is given, C is measured
+from its template instead (:func:`mano_to_rig_rotation`: Kabsch of the wrist and the four finger
+MCP joints onto the rig's), snapped to the nearest axis-aligned rotation when within
+:data:`SNAP_DEG`. The rest bones differ too (MANO's fingers are not straight along the rig's fan
+directions), so each joint rotation is also turned by the rest alignment Q_j of
+``hand.mano_frame``: ``R_rig_j = Q_p^T (C R_j C^T) Q_j``, global ``R_0 C^T``; the rig shaped as
+MANO's hand (:func:`mano_shape`, ``hand.mano_frame.mano_rest_shape``) then has MANO's world bones
+exactly. The MANO rest skeleton comes from the user's file when given (J_regressor joints and the
+fingertip vertices), else the mean hand measured on the DexYCB labels (``MANO_REST_POINTS``).
 
 Keypoints of a MANO mesh: the fingertip vertex ids (744, 320, 443, 554, 671 for thumb, index,
 middle, ring, pinky) are smplx's public ``vertex_ids["mano"]`` (already
@@ -33,10 +38,13 @@ from photohoi_bench.geometry import rotations as rot
 from photohoi_bench.hand import default_rig, forward, make_params
 from photohoi_bench.hand.constants import KEYPOINT_FROM_JOINTS_AND_TIPS, NUM_JOINTS
 from photohoi_bench.hand.ik import kabsch
+from photohoi_bench.hand.mano_frame import MANO_TO_RIG, mano_rest_shape, mano_to_rig_rotations, rig_to_mano_rotations
+from photohoi_bench.hand.rig import rig_for
+from photohoi_bench.hand.shape import clamp_shape
 
 logger = logging.getLogger(__name__)
 
-DEFAULT_MANO_TO_RIG = np.eye(3)
+DEFAULT_MANO_TO_RIG = MANO_TO_RIG
 #: a measured frame change within this angle of an axis-aligned rotation is snapped to it (deg)
 SNAP_DEG = 20.0
 _PALM_JOINTS = [0, 1, 4, 7, 10]  # wrist and the four finger MCPs (MANO order)
@@ -100,23 +108,40 @@ def mano_to_rig_rotation(model, side: str) -> tuple[np.ndarray, float]:
     return c, 0.0
 
 
-def mano_pose_to_rig(global_orient: np.ndarray, hand_pose: np.ndarray, c: np.ndarray = DEFAULT_MANO_TO_RIG) -> tuple[np.ndarray, np.ndarray]:
+def mano_rest_points(model, betas: np.ndarray | None = None) -> np.ndarray:
+    """(21, 3) a loaded ManoModel's rest skeleton: 16 joints (MANO order) then the five fingertip
+    vertices (thumb, index, middle, ring, pinky), MANO frame."""
+    v = model.v_template
+    if betas is not None:
+        b = np.asarray(betas, np.float64).reshape(-1)
+        v = v + model.shapedirs[..., : b.shape[0]] @ b
+    return np.vstack([model.j_regressor @ v, v[list(model.tip_vertex_ids)]])
+
+
+def mano_pose_to_rig(global_orient: np.ndarray, hand_pose: np.ndarray, c: np.ndarray = DEFAULT_MANO_TO_RIG,
+                     points: np.ndarray | None = None, side: str = "right") -> tuple[np.ndarray, np.ndarray]:
     """MANO (T, 3) global + (T, 45) full axis-angle (flat-hand mean) -> rig (T, 3), (T, 45).
 
-    Joint rotations are conjugated by C (x_rig = C x_mano); the global one becomes R_0 C^T."""
+    x_rig = c x_mano; joint rotations conjugated by c and turned by the rest alignment of the
+    MANO rest skeleton ``points`` ((21, 3), default the DexYCB-measured mean hand); the global
+    one becomes R_0 c^T (module docstring)."""
     go = np.asarray(global_orient, np.float64).reshape(-1, 3)
-    hp = np.asarray(hand_pose, np.float64).reshape(-1, NUM_JOINTS - 1, 3)
+    hp = np.asarray(hand_pose, np.float64).reshape(-1, (NUM_JOINTS - 1) * 3)
     if hp.shape[0] != go.shape[0]:
         raise SchemaError(f"hand pose has {hp.shape[0]} frames, global orientation {go.shape[0]}")
-    r = rot.axis_angle_to_matrix(hp)
-    r_rig = c @ r @ c.T
-    g_rig = rot.axis_angle_to_matrix(go) @ c.T
-    return rot.matrix_to_axis_angle(g_rig), rot.matrix_to_axis_angle(r_rig).reshape(-1, 45)
+    return mano_to_rig_rotations(go, hp, points, np.asarray(c, np.float64), side)
 
 
-def rig_pose_to_mano(global_orient: np.ndarray, hand_pose: np.ndarray, c: np.ndarray = DEFAULT_MANO_TO_RIG) -> tuple[np.ndarray, np.ndarray]:
-    """Inverse of :func:`mano_pose_to_rig` (used to write test data and to export)."""
-    return mano_pose_to_rig(global_orient, hand_pose, c.T)
+def rig_pose_to_mano(global_orient: np.ndarray, hand_pose: np.ndarray, c: np.ndarray = DEFAULT_MANO_TO_RIG,
+                     points: np.ndarray | None = None, side: str = "right") -> tuple[np.ndarray, np.ndarray]:
+    """Inverse of :func:`mano_pose_to_rig` (x_rig = c x_mano; used to write test data and to export)."""
+    return rig_to_mano_rotations(global_orient, hand_pose, points, np.asarray(c, np.float64), side)
+
+
+def mano_shape(c: np.ndarray = DEFAULT_MANO_TO_RIG, points: np.ndarray | None = None, side: str = "right") -> np.ndarray:
+    """(NUM_SHAPE,) the rig shape of the MANO hand (``hand.mano_frame.mano_rest_shape``), clamped
+    into the shape bounds (a MANO hand shaped far from the mean is only approximated)."""
+    return clamp_shape(mano_rest_shape(points, np.asarray(c, np.float64), side))
 
 
 def pca_to_full_pose(coeffs: np.ndarray, model, *, fmt: str, flat_hand_mean: bool = True) -> np.ndarray:
@@ -148,9 +173,9 @@ def mano_keypoints_from_vertices(model, vertices: np.ndarray) -> np.ndarray:
     return np.concatenate([joints, tips], 1)[:, list(KEYPOINT_FROM_JOINTS_AND_TIPS)]
 
 
-def rig_keypoints(side: str, global_orient, hand_pose, transl) -> np.ndarray:
-    """(T, 21, 3) rig keypoints of the given rig params (world)."""
-    return forward(default_rig(side), make_params(hand_pose, global_orient, transl)).keypoints
+def rig_keypoints(side: str, global_orient, hand_pose, transl, shape=None) -> np.ndarray:
+    """(T, 21, 3) rig keypoints of the given rig params (world) for a hand of ``shape``."""
+    return forward(rig_for(side, 1.0, shape), make_params(hand_pose, global_orient, transl)).keypoints
 
 
 def pick_model(mano_model, side: str):
@@ -160,28 +185,35 @@ def pick_model(mano_model, side: str):
     return mano_model
 
 
-def mano_hand_to_rig(fmt: str, side: str, global_orient, hand_pose_full, wrist, model, *, betas=None, fit: str = "angles"):
+def mano_hand_to_rig(fmt: str, side: str, global_orient, hand_pose_full, wrist, model, *, betas=None, fit: str = "angles",
+                     return_shape: bool = False):
     """A MANO hand (T frames; full 45 axis-angle, flat-hand mean already resolved; world wrist
-    positions) -> rig (go (T,3), hp (T,45), wrist (T,3)), fit errors (mm), figures, notes.
+    positions) -> rig (go (T,3), hp (T,45), wrist (T,3)), fit errors (mm), figures, notes
+    [, shape (NUM_SHAPE,) when ``return_shape``: the rig shape that reproduces MANO's skeleton].
 
-    fit="angles": joint rotations transferred (exact in angle); with the MANO file the rig's
-    keypoints are compared with MANO's (``mano_keypoint_*``: rig-vs-MANO skeleton difference).
-    fit="keypoints" (needs the MANO file): the rig is fitted by IK to MANO's 21 keypoints."""
+    fit="angles": joint rotations transferred (frame change and rest alignment, module
+    docstring); with the MANO file the shaped rig's keypoints are compared with MANO's
+    (``mano_keypoint_*``). fit="keypoints" (needs the MANO file): the rig's pose and shape are
+    fitted to MANO's 21 keypoints (``hand.fit.fit_keypoints``, one shape for the sequence)."""
     from photohoi_bench.hand import mano_forward
 
     notes, figures, err = [], {}, {}
+    points = None
     if model is None:
         c = DEFAULT_MANO_TO_RIG
-        notes.append("MANO-to-rig frame: identity (the rig's documented MANO flat-hand frame; no MANO file given)")
+        notes.append("MANO-to-rig frame: diag(-1, 1, -1) (MANO's template axes: fingers -x, thumb +z; no MANO file "
+                     "given); rest skeleton: MANO's mean hand as measured on the DexYCB labels")
         if fit == "keypoints":
             raise mano_required(fmt, "fit=keypoints")
     else:
         c, resid = mano_to_rig_rotation(model, side)
+        points = mano_rest_points(model, betas)
         figures["mano_frame_angle_deg"] = float(rotation_angle_deg(c))
         figures["mano_frame_snap_residual_deg"] = resid
         notes.append(f"MANO-to-rig frame measured from {model.path or 'the MANO file'}: {rotation_angle_deg(c):.1f} deg "
                      f"(snap residual {resid:.1f} deg)")
-    go, hp = mano_pose_to_rig(global_orient, hand_pose_full, c)
+    go, hp = mano_pose_to_rig(global_orient, hand_pose_full, c, points, side)
+    shape = mano_shape(c, points, side)
     wrist = np.asarray(wrist, np.float64).reshape(-1, 3)
     if model is not None:
         j0 = mano_rest_joints(model, betas)[0]
@@ -192,11 +224,14 @@ def mano_hand_to_rig(fmt: str, side: str, global_orient, hand_pose_full, wrist, 
         if fit == "keypoints":
             from baselines.importers.fit import fit_rig_to_keypoints
 
-            go, hp, wrist, err = fit_rig_to_keypoints(side, kp_mano)
-            notes.append("rig fitted by IK to MANO's 21 keypoints (fit=keypoints)")
+            go, hp, wrist, err, shape = fit_rig_to_keypoints(side, kp_mano, fit_shape=True, prior_mean=shape,
+                                                             return_shape=True)
+            notes.append("rig pose and shape fitted to MANO's 21 keypoints (fit=keypoints)")
         else:
-            d = np.linalg.norm(rig_keypoints(side, go, hp, wrist) - kp_mano, axis=-1) * 1e3
+            d = np.linalg.norm(rig_keypoints(side, go, hp, wrist, shape) - kp_mano, axis=-1) * 1e3
             err = {"mano_keypoint_mean": float(d.mean()), "mano_keypoint_max": float(d.max())}
+    if return_shape:
+        return go, hp, wrist, err, figures, notes, shape
     return go, hp, wrist, err, figures, notes
 
 

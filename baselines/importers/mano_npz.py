@@ -11,6 +11,9 @@ Keys (arrays; T frames):
   ``transl_kind`` ("wrist": ``transl`` is the wrist joint position, the default; "mano": MANO's
   ``transl`` so the wrist is ``transl + J0``, which needs ``--mano-model`` or a ``j0`` (3,) key),
   ``flat_hand_mean`` (default true; false adds the model's ``hands_mean``: needs ``--mano-model``).
+- Frames: MANO's template axes (fingers -x, thumb +z), turned into the rig's and rest-aligned
+  (``baselines.importers.mano``); the imported sequence carries the rig shape of MANO's hand
+  (``HandSequence.shape``), so the rig reproduces MANO's skeleton.
 - A single frame (T = 1) is a static grasp: it gets the static-grasp timeline of
   :mod:`baselines.importers.common`.
 
@@ -102,8 +105,9 @@ class ManoAxisAngleImporter(SequenceImporter):
         if orot.shape != (t, 3, 3) or opos.shape != (t, 3):
             raise SchemaError(f"{path}: object_rotation must be ({t}, 3, 3) and object_translation ({t}, 3), "
                               f"got {orot.shape} and {opos.shape}")
-        go_r, hp_r, wrist_r, err, figs, n2 = mano_hand_to_rig(FORMAT, side, go, hp, wrist, model, fit=options.get("fit", "angles"))
+        go_r, hp_r, wrist_r, err, figs, n2, shape = mano_hand_to_rig(FORMAT, side, go, hp, wrist, model,
+                                                                     fit=options.get("fit", "angles"), return_shape=True)
         motion = PeerMotion(go_r, hp_r, wrist_r, orot, opos, side, fps, static=t == 1, fit_error_mm=err, figures=figs,
-                            notes=tuple(notes + n2))
+                            notes=tuple(notes + n2), shape=shape)
         return build_result(FORMAT, motion, scene=scene, object_instance=object_instance, instruction=instruction,
                             options=options, source=str(path))

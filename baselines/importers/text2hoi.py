@@ -125,17 +125,22 @@ class Text2HOIObjImporter(SequenceImporter):
         if model is not None:
             from baselines.importers.fit import fit_rig_to_keypoints
 
-            go, hp, wrist, err = fit_rig_to_keypoints(side, mano_keypoints_from_vertices(model, verts))
-            notes.append("hand: MANO joints (J_regressor on the posed mesh) + fingertip vertices -> rig IK")
+            from baselines.importers.mano import mano_rest_points, mano_shape, mano_to_rig_rotation
+
+            prior = mano_shape(mano_to_rig_rotation(model, side)[0], mano_rest_points(model), side)
+            go, hp, wrist, err, shape = fit_rig_to_keypoints(side, mano_keypoints_from_vertices(model, verts), fit_shape=True,
+                                                             prior_mean=prior, return_shape=True)
+            notes.append("hand: MANO joints (J_regressor on the posed mesh) + fingertip vertices -> rig pose and shape fit")
         else:
             from baselines.importers.fit import fit_rig_to_mesh
 
             go, hp, wrist, err = fit_rig_to_mesh(side, verts)
+            shape = None
             notes.append("hand: rig fitted to the MANO mesh (fingertip ids + nearest-neighbour surface; no MANO file)")
         err = {**err, "object_rigid_mean": float(resid.mean())}
         motion = PeerMotion(go, hp, wrist, r, opos, side, FPS, fit_error_mm=err,
                             figures={"hands_in_file": float(len(hands))},
-                            notes=tuple(notes + [f"imported the {side} hand of {sorted(hands)}"]))
+                            notes=tuple(notes + [f"imported the {side} hand of {sorted(hands)}"]), shape=shape)
         # the peer object's origin is its bounding-box centre: put it on the scene instance's
         offset = opt_vec3(options, "object_offset")
         if offset is None:

@@ -32,6 +32,8 @@ GOAL_FREE_RELATIONS = ("lifted",)
 
 PHASES = ("approach", "grasp", "manipulation", "release", "retreat")
 HAND_SIDES = ("right", "left")
+# Length of a hand shape vector (photohoi_bench.hand.shape.HAND_SHAPE_NAMES; zeros = default rig).
+NUM_HAND_SHAPE = 33
 
 # Every failed trial carries exactly one of these (protocol runner, results store, reports).
 FAILURE_CATEGORIES = (
@@ -351,7 +353,11 @@ class HandState(Record):
     """One hand pose with MANO's parameter meaning (the project's rig, or a user's MANO file).
 
     ``hand_pose`` is 15 joints x axis-angle in MANO joint order (zeros = flat hand);
-    ``scale`` multiplies the rig's bone lengths (1 = mean adult hand).
+    ``scale`` multiplies the rig's bone lengths (1 = mean adult hand); ``shape`` (NUM_HAND_SHAPE,)
+    the hand's proportions (``photohoi_bench.hand.shape.HAND_SHAPE_NAMES``; zeros = the default
+    rig). A default shape is not written to files, so a record of the default hand reads and
+    writes exactly as before the field existed, and an old file without one loads as the
+    default hand (no schema_version bump: the field is optional and additive).
     """
 
     global_orient: np.ndarray = array_field((3,), default=np.zeros(3), doc="(3,) axis-angle")
@@ -359,6 +365,7 @@ class HandState(Record):
     transl: np.ndarray = array_field((3,), default=np.zeros(3), doc="(3,) metres")
     scale: float = 1.0
     side: str = "right"
+    shape: np.ndarray = array_field((NUM_HAND_SHAPE,), default=np.zeros(NUM_HAND_SHAPE), doc="(33,) hand shape")
 
     def validate(self) -> None:
         if self.side not in HAND_SIDES:
@@ -366,10 +373,19 @@ class HandState(Record):
         if self.scale <= 0:
             raise SchemaError("HandState.scale: must be positive")
 
+    def _tree(self) -> dict:
+        return _drop_default_shape(super()._tree())
+
+    @property
+    def has_shape(self) -> bool:
+        """True when the shape is not the default hand's."""
+        return bool(np.any(self.shape))
+
 
 @dataclass(frozen=True)
 class HandSequence(Record):
-    """A hand trajectory: per-frame MANO-meaning parameters."""
+    """A hand trajectory: per-frame MANO-meaning parameters; one ``shape`` (the person's hand,
+    as in :class:`HandState`) for the whole sequence."""
 
     global_orient: np.ndarray = array_field(("T", 3), doc="(T, 3) axis-angle")
     hand_pose: np.ndarray = array_field(("T", 45), doc="(T, 45) axis-angle per joint")
@@ -377,6 +393,7 @@ class HandSequence(Record):
     scale: float = 1.0
     side: str = "right"
     fps: float = DEFAULT_FPS
+    shape: np.ndarray = array_field((NUM_HAND_SHAPE,), default=np.zeros(NUM_HAND_SHAPE), doc="(33,) hand shape")
 
     def validate(self) -> None:
         if self.side not in HAND_SIDES:
@@ -384,12 +401,28 @@ class HandSequence(Record):
         if self.scale <= 0 or self.fps <= 0:
             raise SchemaError("HandSequence: scale and fps must be positive")
 
+    def _tree(self) -> dict:
+        return _drop_default_shape(super()._tree())
+
+    @property
+    def has_shape(self) -> bool:
+        """True when the shape is not the default hand's."""
+        return bool(np.any(self.shape))
+
     @property
     def num_frames(self) -> int:
         return len(self.transl)
 
     def state(self, frame: int) -> HandState:
-        return HandState(self.global_orient[frame], self.hand_pose[frame], self.transl[frame], self.scale, self.side)
+        return HandState(self.global_orient[frame], self.hand_pose[frame], self.transl[frame], self.scale, self.side,
+                         self.shape)
+
+
+def _drop_default_shape(tree: dict) -> dict:
+    """Hand records omit a default (all-zero) shape: files of the default hand stay as they were."""
+    if not np.any(tree.get("shape", 0.0)):
+        tree.pop("shape", None)
+    return tree
 
 
 @dataclass(frozen=True)

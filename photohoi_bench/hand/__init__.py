@@ -21,6 +21,8 @@ _SOURCES = {
     "RIG_MODEL_NAME": "export", "attach_rig": "export", "euler_to_qpos": "export", "hinge_names": "export",
     "rig_body_name": "export", "rig_model": "export", "to_mjcf": "export", "to_urdf": "export",
     "FitResult": "ik", "fit_to_keypoints": "ik",
+    "KeypointFit": "fit", "fit_keypoints": "fit",
+    "HAND_SHAPE_NAMES": "shape", "NUM_SHAPE": "shape",
     "rig_info": "info",
     "HandOutput": "kinematics", "forward": "kinematics", "forward_torch": "kinematics",
     "ManoModel": "mano_loader", "load_mano_model": "mano_loader", "mano_forward": "mano_loader",
@@ -29,7 +31,7 @@ _SOURCES = {
                              "hand_pose_to_euler_torch", "limit_penalty", "limit_penalty_torch", "make_params",
                              "mirror_params", "params_to_rot6d", "params_to_rot6d_torch", "rot6d_to_params",
                              "rot6d_to_params_torch", "sample_pose_within_limits")},
-    "Capsule": "rig", "HandRig": "rig", "default_rig": "rig",
+    "Capsule": "rig", "HandRig": "rig", "default_rig": "rig", "rig_for": "rig",
 }
 
 __all__ = sorted(_SOURCES)

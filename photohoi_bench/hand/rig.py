@@ -11,6 +11,7 @@ import numpy as np
 from photohoi_bench.core.errors import SchemaError
 from photohoi_bench.hand import anatomy, mesh
 from photohoi_bench.hand.constants import BONE_END, JOINT_NAMES, NUM_JOINTS, PARENTS, SIDES
+from photohoi_bench.hand.shape import NUM_SHAPE, THICKNESS, check_shape, deform_rest
 
 logger = logging.getLogger(__name__)
 
@@ -41,7 +42,8 @@ class HandRig:
     frames (16, 3, 3) anatomical joint frames (columns twist, spread, bend axes, in the hand
     frame), limits (16, 3, 2) radians (lo, hi) per (twist, spread, bend), euler_sequence, capsules,
     ignore_pairs (pairs of capsule indices never tested for self-collision), anchors
-    (name -> vertex ids).
+    (name -> vertex ids), shape (NUM_SHAPE,) the hand shape the buffers were built for
+    (``hand.shape.HAND_SHAPE_NAMES``; zeros = the default hand).
     """
 
     side: str
@@ -58,6 +60,7 @@ class HandRig:
     capsules: tuple[Capsule, ...]
     ignore_pairs: tuple[tuple[int, int], ...]
     anchors: dict[str, np.ndarray] = field(default_factory=dict)
+    shape: np.ndarray = field(default_factory=lambda: _readonly(np.zeros(NUM_SHAPE)))
 
     @property
     def num_vertices(self) -> int:
@@ -75,11 +78,12 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     return a
 
 
-def _build_capsules(joints: np.ndarray, tips: np.ndarray, radii: np.ndarray, scale: float, mirror: bool):
+def _build_capsules(joints: np.ndarray, tips: np.ndarray, radii: np.ndarray, scale: float, mirror: bool,
+                    palm_capsules=None):
     ends = np.concatenate([joints, tips], 0)
     reflect = MIRROR if mirror else np.eye(3)
     caps = []
-    for k, (a, b, r) in enumerate(anatomy.palm_capsules()):
+    for k, (a, b, r) in enumerate(anatomy.palm_capsules() if palm_capsules is None else palm_capsules):
         caps.append(Capsule(0, reflect @ a * scale, reflect @ b * scale, r * scale, f"palm{k}"))
     for jid in range(1, NUM_JOINTS):
         caps.append(Capsule(jid, joints[jid], ends[BONE_END[jid]], float(radii[jid]), JOINT_NAMES[jid]))
@@ -137,3 +141,57 @@ def default_rig(side: str = "right", scale: float = 1.0) -> HandRig:
         ignore_pairs=ignore,
         anchors={k: _readonly(v) for k, v in anchors.items()},
     )
+
+
+@functools.lru_cache(maxsize=64)
+def _shaped_rig(side: str, scale: float, shape: tuple[float, ...]) -> HandRig:
+    base = default_rig("right", 1.0)
+    sh = np.asarray(shape, np.float64)
+    joints, tips, vertices, radii, palm_map = deform_rest(sh, base.joints, base.tips, base.vertices, base.weights,
+                                                          base.radii)
+    thick = float(np.exp(sh[THICKNESS]))
+    palm_caps = [(palm_map(a[None])[0], palm_map(b[None])[0], r * thick) for a, b, r in anatomy.palm_capsules()]
+    faces, frames = np.array(base.faces), np.array(base.frames)
+    joints, tips, vertices, radii = joints * scale, tips * scale, vertices * scale, radii * scale
+    if side == "left":
+        joints, tips, vertices = joints @ MIRROR, tips @ MIRROR, vertices @ MIRROR
+        faces = faces[:, ::-1]
+        frames = -MIRROR[None] @ frames
+        frames[0] = np.eye(3)
+    capsules, ignore = _build_capsules(joints, tips, radii, scale, mirror=side == "left", palm_capsules=palm_caps)
+    return HandRig(
+        side=side,
+        scale=scale,
+        joints=_readonly(joints),
+        tips=_readonly(tips),
+        vertices=_readonly(vertices),
+        faces=_readonly(faces.astype(np.int64)),
+        weights=base.weights,
+        radii=_readonly(radii),
+        frames=_readonly(frames),
+        limits=base.limits,
+        euler_sequence=base.euler_sequence,
+        capsules=capsules,
+        ignore_pairs=ignore,
+        anchors=dict(base.anchors),
+        shape=_readonly(sh.copy()),
+    )
+
+
+def rig_for(side: str = "right", scale: float = 1.0, shape=None) -> HandRig:
+    """The rig of a hand of the given shape (``hand.shape``; None or zeros: ``default_rig`` itself,
+    the very same object). Cached per (side, scale, shape); read-only like ``default_rig``.
+
+    The shaped rig has the default's topology, skinning weights, joint frames, limits and anchor
+    vertex ids; its joints, tips, vertices, radii and capsules follow the shape
+    (``hand.shape.deform_rest``)."""
+    if shape is None:
+        return default_rig(side, scale)
+    sh = check_shape(shape).reshape(-1)
+    if not np.any(sh):
+        return default_rig(side, scale)
+    if side not in SIDES:
+        raise SchemaError(f"side: expected one of {SIDES}, got {side!r}")
+    if not (0.3 <= float(scale) <= 3.0):
+        raise SchemaError(f"scale: expected a hand size factor in [0.3, 3], got {scale}")
+    return _shaped_rig(side, float(scale), tuple(float(x) for x in sh))
