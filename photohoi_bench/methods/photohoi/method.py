@@ -262,7 +262,8 @@ V4_CONTACT_MAPS = 3  # contact maps drawn (z_c = 0, then z_c ~ N(0, I))
 V4_LATENTS = 2  # grasp latents per map with the wrist head's wrist (z = mu_p, then mu_p + sigma_p eps)
 V4_POWER_LATENTS = 1  # grasp latents per power placement
 V4_MAX_PRESS = 1.2  # rad: the fingers may wrap further onto the object than v1-v3's 0.6
-V4_MAX_PENETRATION_M = 0.004  # a candidate whose capsules sink deeper into the hulls is ranked last
+V4_MAX_PENETRATION_M = 0.004  # capsules sunk deeper into the hulls rank by depth before closure
+PENETRATION_BUCKET_M = 0.002
 V4_PATH_FRAMES = 8  # trajectory frames at which a candidate's hand is checked against the scene
 V4_POWER_DEPTH_M = 0.09  # the thickest object a power placement wraps (heuristic-grasp-v1's 9 cm)
 
@@ -313,8 +314,9 @@ class PhotoHOIV4(PhotoHOIMethod):
     3. the fingers pressed onto the hulls (up to ``V4_MAX_PRESS``);
     4. selection by closure, not energy: a candidate the caller's ``feasible`` test rejects (the
        hand along the planned path, at the goal and at the pre-grasp against the scene) comes
-       last; then those whose thumb or palm opposes a finger; then the Ferrari-Canny epsilon
-       (:mod:`.closure`); the energy breaks ties;
+       last; then the shallower penetration (beyond ``V4_MAX_PENETRATION_M``, in 2 mm buckets);
+       then those whose thumb or palm opposes a finger; then force closure and the Ferrari-Canny
+       epsilon (:mod:`.closure`); the energy breaks ties;
     5. the approach ``V4_MOTION``: open hand along the palm normal, digits touching at once.
     """
 
@@ -386,7 +388,10 @@ class PhotoHOIV4(PhotoHOIMethod):
         k = len(c["euler"])
         closures = c["closures"]
         ok = np.ones(k, bool) if feasible is None else np.asarray(feasible(c["euler"], c["wrist_r"], c["wrist_t"]), bool)
-        keys = [(bool(ok[i]), bool(c["depth"][i] <= V4_MAX_PENETRATION_M), closures[i].opposed, closures[i].epsilon,
+        # penetration beyond V4_MAX_PENETRATION_M ranks by its depth (buckets of PENETRATION_BUCKET_M)
+        # before closure: a hand sunk into the object "holds" by interlocking, which physics undoes
+        excess = np.floor(np.maximum(c["depth"] - V4_MAX_PENETRATION_M, 0.0) / PENETRATION_BUCKET_M)
+        keys = [(bool(ok[i]), -float(excess[i]), closures[i].opposed, closures[i].epsilon > 0, closures[i].epsilon,
                  -float(c["energies"][i])) for i in range(k)]
         best = max(range(k), key=lambda i: keys[i])
         cl = closures[best]

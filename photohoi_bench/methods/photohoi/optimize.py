@@ -151,7 +151,7 @@ def _selection(rig, stride: int, palmar_contact: bool) -> dict:
     strided = np.arange(0, rig.num_vertices, stride)
     anchors = _anchor(rig, THUMB_PADS + FINGER_PADS + ("palm_centre",))
     index = np.concatenate([strided, anchors])
-    f32 = lambda a: torch.as_tensor(np.asarray(a), dtype=torch.float32)
+    f32 = lambda a: torch.as_tensor(np.array(a), dtype=torch.float32)
     palmar = np.flatnonzero(_palmar_mask(rig)[strided]) if palmar_contact else None
     return {"n": len(strided), "vertices": f32(np.asarray(rig.vertices)[index]), "weights": f32(np.asarray(rig.weights)[index]),
             "joints": f32(rig.joints), "palmar": None if palmar is None else torch.as_tensor(palmar)}
