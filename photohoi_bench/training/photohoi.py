@@ -40,6 +40,8 @@ from photohoi_bench.training.photohoi_data import TrainingSet, batch, load_train
 
 logger = logging.getLogger(__name__)
 
+BEST_OF = 8  # prior draws of validation_figures' best-of wrist figure
+
 __all__ = ["WEIGHTS_FORMAT", "TrainConfig", "contact_ranking", "load_weights", "model_card_path", "save_weights", "train_priors"]
 
 @dataclass(frozen=True)
@@ -64,6 +66,7 @@ class TrainConfig:
     w_transl: float = 0.05
     w_hand_object: float = 0.02
     val_fraction: float = 0.1
+    augment_yaw: bool = True  # a random rotation about the vertical per item (off: a diagnostic)
     net: NetConfig = field(default_factory=NetConfig)
 
     def to_dict(self) -> dict:
@@ -98,13 +101,13 @@ def _train_contact(net, data: TrainingSet, rng, config: TrainConfig, opt, steps:
         if coarse:
             pick = pairs[rng.integers(0, len(pairs), size=config.batch)]
             shapes, action = train_shapes[pick[:, 0]], pick[:, 1]
-            b = batch(data, shapes, rng, config.points)
+            b = batch(data, shapes, rng, config.points, augment=config.augment_yaw)
             aff = np.take_along_axis(data.affordance[shapes, action], b["idx"].numpy(), 1)
             target = torch.from_numpy((aff == 2).astype(np.float32))
             act = torch.from_numpy(action.astype(np.int64))
         else:
             g = grasps[rng.integers(0, len(grasps), size=config.batch)]
-            b = batch(data, data.shape[g], rng, config.points, grasps=g)
+            b = batch(data, data.shape[g], rng, config.points, grasps=g, augment=config.augment_yaw)
             target, act = b["contact"], b["action"]
         loss, bce = _contact_loss(net, b, target, act, config)
         opt.zero_grad(set_to_none=True)
@@ -117,7 +120,8 @@ def _train_contact(net, data: TrainingSet, rng, config: TrainConfig, opt, steps:
 
 
 def _grasp_losses(rig, net: GraspCVAE, b: dict, config: TrainConfig, kl_weight: float) -> tuple[torch.Tensor, dict]:
-    out = net(b["points"], b["normals"], b["contact"], b["theta"])
+    wrist = (b["wrist_r"].transpose(1, 2).reshape(-1, 9)[:, :6], b["wrist_t"]) if net.wrist_latent else None
+    out = net(b["points"], b["normals"], b["contact"], b["theta"], wrist)
     kp_hat, kp = _rig_keypoints(rig, out["theta"]), _rig_keypoints(rig, b["theta"])
     cm2 = 1e4
     place = lambda r, t, k: torch.einsum("bij,bkj->bki", r, k) + t[:, None]
@@ -141,7 +145,7 @@ def _train_grasp(rig, net: GraspCVAE, data: TrainingSet, rng, config: TrainConfi
     ramp = max(1, int(config.kl_ramp * config.grasp_steps))
     for step in range(config.grasp_steps):
         g = grasps[rng.integers(0, len(grasps), size=config.batch)]
-        b = batch(data, data.shape[g], rng, config.points, grasps=g)
+        b = batch(data, data.shape[g], rng, config.points, grasps=g, augment=config.augment_yaw)
         loss, terms = _grasp_losses(rig, net, b, config, config.kl_grasp * min(1.0, step / ramp))
         opt.zero_grad(set_to_none=True)
         loss.backward()
@@ -205,6 +209,15 @@ def validation_figures(rig, contact: ContactCVAE, grasp: GraspCVAE, data: Traini
     r, t = grasp.wrist_pose(y, b["points"], tgt)
     kp_hat, kp = _rig_keypoints(rig, theta), _rig_keypoints(rig, b["theta"])
     cos = ((torch.einsum("bii->b", r.transpose(1, 2) @ b["wrist_r"]) - 1) / 2).clamp(-1, 1)
+    # the best of BEST_OF draws z ~ p(z | y) (what a sampling method can reach; the mode's
+    # figure for a head of y alone, which ignores z)
+    mu_p, lv_p = grasp.prior_stats(y)
+    gen = torch.Generator().manual_seed(0)
+    best_t = torch.full((len(g),), float("inf"))
+    for _ in range(BEST_OF):
+        zs = mu_p + (0.5 * lv_p).exp() * torch.randn(mu_p.shape, generator=gen)
+        _, t_s = grasp.wrist_pose(y, b["points"], tgt, zs) if grasp.wrist_latent else (r, t)
+        best_t = torch.minimum(best_t, (t_s - b["wrist_t"]).norm(dim=-1))
     return {
         "grasps": int(len(g)),
         "contact_bce": float(bce), "contact_iou": float((inter / union).mean()),
@@ -213,6 +226,7 @@ def validation_figures(rig, contact: ContactCVAE, grasp: GraspCVAE, data: Traini
         "keypoint_error_mm": float(1e3 * (kp_hat - kp).norm(dim=-1).mean()),
         "wrist_translation_error_mm": float(1e3 * (t - b["wrist_t"]).norm(dim=-1).mean()),
         "wrist_rotation_error_deg": float(np.rad2deg(torch.arccos(cos)).mean()),
+        f"wrist_translation_error_best_of_{BEST_OF}_mm": float(1e3 * best_t.mean()),
     }
 
 
@@ -332,7 +346,8 @@ def model_card(report: dict, weights_path: str | Path, command: str) -> str:
         "| :--- | ---: | ---: |",
         *[f"| {k} | {v.get(k, float('nan')):.3f} | {f.get(k, float('nan')):.3f} |"
           for k in ("contact_bce", "contact_iou", "contact_ap", "contact_topk_iou", "contact_positive_rate",
-                    "theta_error_deg", "keypoint_error_mm", "wrist_translation_error_mm", "wrist_rotation_error_deg")
+                    "theta_error_deg", "keypoint_error_mm", "wrist_translation_error_mm", "wrist_rotation_error_deg",
+                    f"wrist_translation_error_best_of_{BEST_OF}_mm")
           if k in v or k in f],  # weights trained before a figure existed have no row for it
         "",
         ("Contact figures are of the prior's mode (z = 0) against the validated map: IoU at 0.5, average precision "

@@ -29,6 +29,7 @@ __all__ = ["ContactCVAE", "GraspCVAE", "NetConfig", "POINT_SCALE", "PointEncoder
 POINT_SCALE = 0.1
 NUM_ACTIONS = 6
 THETA_DIM = 45
+WRIST_DIM = 9  # rot6d + translation
 
 
 @dataclass(frozen=True)
@@ -40,6 +41,9 @@ class NetConfig:
     contact_latent: int = 16
     grasp_latent: int = 24
     hidden: int = 256
+    #: the wrist head reads the grasp latent z too, and the posterior reads the wrist, so that z
+    #: carries the wrist's mode (a head of y alone averages the modes a contact map allows)
+    wrist_latent: bool = False
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -147,9 +151,10 @@ class GraspCVAE(nn.Module):
         # hand touches is what places the wrist
         self.mix = _mlp([c.hidden + c.point_width + 6, c.hidden, c.hidden])
         self.prior = _mlp([c.hidden, c.hidden, 2 * c.grasp_latent])
-        self.posterior = _mlp([c.hidden + THETA_DIM, c.hidden, 2 * c.grasp_latent])
+        self.wrist_latent = c.wrist_latent
+        self.posterior = _mlp([c.hidden + THETA_DIM + (WRIST_DIM if c.wrist_latent else 0), c.hidden, 2 * c.grasp_latent])
         self.decoder = _mlp([c.hidden + c.grasp_latent, c.hidden, c.hidden, THETA_DIM])
-        self.wrist = _mlp([c.hidden, c.hidden, c.hidden, 9])
+        self.wrist = _mlp([c.hidden + (c.grasp_latent if c.wrist_latent else 0), c.hidden, c.hidden, 9])
 
     def encode(self, points, normals, contact) -> torch.Tensor:
         """y (B, hidden)."""
@@ -166,21 +171,34 @@ class GraspCVAE(nn.Module):
         """theta (B, 45)."""
         return self.decoder(torch.cat([y, z], dim=-1))
 
-    def wrist_pose(self, y, points, contact) -> tuple[torch.Tensor, torch.Tensor]:
+    def wrist_pose(self, y, points, contact, z=None) -> tuple[torch.Tensor, torch.Tensor]:
         """(rotation (B, 3, 3), translation (B, 3) metres, object frame). The translation is the
         contact-weighted centroid of the points plus an offset predicted in the hand's own frame
-        (POINT_SCALE units): the wrist sits ~10 cm from the contact region, along the hand."""
-        out = self.wrist(y)
+        (POINT_SCALE units): the wrist sits ~10 cm from the contact region, along the hand.
+        With ``wrist_latent`` the head reads z (B, latent) too (default: the prior's mean)."""
+        if self.wrist_latent:
+            if z is None:
+                z, _ = self.prior_stats(y)
+            out = self.wrist(torch.cat([y, z], dim=-1))
+        else:
+            out = self.wrist(y)
         r = rot6d_to_matrix(out[:, :6])
         centre = torch.einsum("bm,bmj->bj", contact_weights(contact), points)
         return r, centre + torch.einsum("bij,bj->bi", r, out[:, 6:]) * POINT_SCALE
 
-    def forward(self, points, normals, contact, theta) -> dict[str, torch.Tensor]:
-        """Training pass: decoded theta from the posterior, KL(q || p), the wrist prediction."""
+    def forward(self, points, normals, contact, theta, wrist=None) -> dict[str, torch.Tensor]:
+        """Training pass: decoded theta from the posterior, KL(q || p), the wrist prediction;
+        ``wrist`` (rot6d (B, 6), translation (B, 3) m, object frame) feeds the posterior when
+        ``wrist_latent`` is set."""
         y = self.encode(points, normals, contact)
         mu_p, lv_p = self.prior_stats(y)
-        mu_q, lv_q = self.posterior(torch.cat([y, theta], dim=-1)).chunk(2, dim=-1)
+        post_in = [y, theta]
+        if self.wrist_latent:
+            if wrist is None:
+                raise ValueError("a GraspCVAE with wrist_latent trains on the true wrist (wrist=(r6d (B, 6), t (B, 3)))")
+            post_in.append(torch.cat([wrist[0], wrist[1] / POINT_SCALE], dim=-1))
+        mu_q, lv_q = self.posterior(torch.cat(post_in, dim=-1)).chunk(2, dim=-1)
         lv_q = lv_q.clamp(-8.0, 4.0)
         z = mu_q + torch.randn_like(mu_q) * (0.5 * lv_q).exp()
-        r, t = self.wrist_pose(y, points, contact)
+        r, t = self.wrist_pose(y, points, contact, z if self.wrist_latent else None)
         return {"theta": self.decode(z, y), "kl": kl_normal(mu_q, lv_q, mu_p, lv_p), "wrist_r": r, "wrist_t": t}
