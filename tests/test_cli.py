@@ -96,16 +96,18 @@ def test_hand_info_json(capsys):
 
 def test_hand_fit_round_trip(capsys, tmp_path):
     from photohoi_bench.core.types import HandState
-    from photohoi_bench.hand import default_rig, forward, make_params, sample_pose_within_limits
+    from photohoi_bench.hand import default_rig, forward, make_params, rig_for, sample_pose_within_limits
 
     rig = default_rig()
     pose = sample_pose_within_limits(rig, np.random.default_rng(3), 1, 0.1)
     target = forward(rig, make_params(hand_pose=pose)).keypoints[0]
     kp_file = tmp_path / "kp.json"
     kp_file.write_text(json.dumps({"keypoints": (target * 1000).tolist(), "unit": "mm"}))
-    code, doc = run_json(capsys, "hand", "fit", "--keypoints", str(kp_file))
+    # keypoints of the rig itself: the shape prior centred on the rig's anatomy (the default, mano, is for MANO's)
+    code, doc = run_json(capsys, "hand", "fit", "--keypoints", str(kp_file), "--prior", "rig")
     assert code == 0 and doc["mean_error_mm"] < 2.0
     state = HandState.load_json(doc["out"])
+    rig = rig_for(state.side, 1.0, state.shape)  # the fitted hand's proportions
     refit = forward(rig, make_params(hand_pose=state.hand_pose[None], global_orient=state.global_orient[None], transl=state.transl[None])).keypoints[0]
     assert np.abs(refit - target).max() < 5e-3
 

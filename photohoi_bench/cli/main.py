@@ -243,17 +243,17 @@ def _checked(check, command):
 def cmd_hand_fit(args) -> int:
     import numpy as np
 
-    from photohoi_bench.core.types import HandState
-    from photohoi_bench.hand import default_rig, fit_to_keypoints
+    from photohoi_bench.hand.fit import fit_keypoints
 
     kp = _read_keypoints(Path(args.keypoints))
-    fit = fit_to_keypoints(default_rig(side=args.side), kp, fit_scale=args.fit_scale)
-    params = fit.params.to_numpy()
-    state = HandState(params.global_orient[0], params.hand_pose[0], params.transl[0], float(params.scale[0]), args.side)
+    fit = fit_keypoints(kp, args.side, fit_shape=not args.no_shape, fit_scale=args.fit_scale, prior_mean=args.prior)
+    state = fit.states[0]
     out = Path(args.out) if args.out else Path(args.keypoints).with_suffix(".hand.json")
     state.save_json(out)
-    residual = np.asarray(fit.residual)[0]
-    doc = {"out": str(out), "mean_error_mm": float(residual.mean() * 1e3), "max_error_mm": float(residual.max() * 1e3), "per_keypoint_error_mm": (residual * 1e3).round(3).tolist()}
+    residual = np.asarray(fit.errors)[0]
+    doc = {"out": str(out), "mean_error_mm": float(residual.mean() * 1e3), "max_error_mm": float(residual.max() * 1e3),
+           "per_keypoint_error_mm": (residual * 1e3).round(3).tolist(), "scale": float(state.scale),
+           "shape_fitted": not args.no_shape, "shape_prior": args.prior, "seconds": round(fit.seconds, 3)}
     if args.json:
         _emit_json(doc)
     else:
@@ -904,6 +904,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--keypoints", required=True, help=".json {'keypoints': 21x3, 'unit': 'm'} or .npy (21x3, metres)")
     p.add_argument("--side", choices=["right", "left"], default="right", help="which hand (default right)")
     p.add_argument("--fit-scale", action="store_true", help="also fit the hand size (default: mean adult hand)")
+    p.add_argument("--no-shape", action="store_true",
+                   help="keep the default hand's proportions (default: fit the 33 shape parameters, docs/hand.md)")
+    p.add_argument("--prior", choices=["mano", "rig"], default="mano",
+                   help="centre of the shape prior: mano (keypoints computed from MANO, most datasets; default) or rig "
+                        "(the rig's own anatomy)")
     p.add_argument("--out", help="output HandState JSON (default: next to the keypoints file)")
     p.add_argument("--json", action="store_true", help=JSON_HELP)
     p.set_defaults(func=_checked(_check_hand_fit_args, cmd_hand_fit))
