@@ -284,3 +284,24 @@ def test_run_recordings_share_their_meshes(tmp_path):
     assert len(RrdReader(merged).recordings()) == 1  # one recording: the viewer shows meshes and motion together
     ents = _entities(merged)
     assert "world/scene/table" in ents and "world/sim/objects/block-1" in ents and "static" in ents["world/hand"]
+
+
+def test_pose_keyframes_bound_the_shown_pose():
+    """An object at rest costs one sample; wherever it is shown (latest-at), it is within the
+    tolerance of its true pose at the centre and at the lever points."""
+    from photohoi_bench.geometry.rotations import axis_angle_to_matrix
+    from photohoi_bench.viz.trial_log import OBJECT_LEVER_M, OBJECT_POSE_TOL_M, pose_keyframes
+
+    T = 300
+    s = np.clip((np.arange(T) - 100) / 100.0, 0, 1)  # rests, moves 20 cm while turning 90 degrees, rests
+    pos = np.stack([0.2 * s, np.zeros(T), np.full(T, 0.75)], 1)
+    rot = axis_angle_to_matrix(np.stack([np.zeros(T), np.zeros(T), 0.5 * np.pi * s], 1))
+    keep = pose_keyframes(pos, rot)
+    assert keep[0] == 0 and len(keep) < 120  # ~1 per moving sample at most, 1 for each rest
+    assert len(pose_keyframes(np.tile(pos[:1], (T, 1)), np.tile(rot[:1], (T, 1, 1)))) == 1
+    for k in range(T):
+        j = keep[keep <= k].max()
+        for axis in range(2):
+            err = np.linalg.norm((pos[j] + OBJECT_LEVER_M * rot[j][:, axis]) - (pos[k] + OBJECT_LEVER_M * rot[k][:, axis]))
+            assert err <= OBJECT_POSE_TOL_M + 1e-12
+        assert np.linalg.norm(pos[j] - pos[k]) <= OBJECT_POSE_TOL_M + 1e-12

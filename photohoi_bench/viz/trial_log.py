@@ -90,6 +90,11 @@ HAND_KEYFRAME_TOL_M = 5e-4
 #: while the fingers move (grasp closing, release: ~0.4 s each) their shape is logged at most at
 #: this rate (a decimated time series); the pose where they come to rest is always logged exactly
 HAND_KEYFRAME_MAX_FPS = 10.0
+#: an object's pose is logged when it moved more than this (m) at its centre or at
+#: OBJECT_LEVER_M from it since the last logged pose: objects at rest cost one sample, not one
+#: per physics record
+OBJECT_POSE_TOL_M = 5e-4
+OBJECT_LEVER_M = 0.1
 #: a vertex whose skinning weight on the wrist is at least this moves rigidly with the wrist: the
 #: palm, logged once (in the run's assets) and carried by the wrist transform
 PALM_WEIGHT_MIN = 1.0 - 1e-9
@@ -231,9 +236,26 @@ def read_assets_pointer(path: str | os.PathLike) -> dict | None:
     return None
 
 
-def _object_transform_columns(rr, positions: np.ndarray, rotations: np.ndarray, scale: float):
-    n = len(positions)
-    return rr.Transform3D.columns(translation=positions, mat3x3=rotations, scale=np.full((n, 3), float(scale)))
+def pose_keyframes(positions: np.ndarray, rotations: np.ndarray, tol_m: float = OBJECT_POSE_TOL_M) -> np.ndarray:
+    """Indices of the samples to log of a rigid pose track ((T, 3), (T, 3, 3)): the rule of
+    :func:`hand_keyframes` on the centre and two points OBJECT_LEVER_M away along the body's
+    axes, so the shown pose is never off by more than ``tol_m`` there."""
+    p = np.asarray(positions, dtype=np.float64)
+    if len(p) == 0:
+        return np.zeros(0, dtype=np.int64)
+    R = np.asarray(rotations, dtype=np.float64)
+    pts = np.stack([p, p + OBJECT_LEVER_M * R[:, :, 0], p + OBJECT_LEVER_M * R[:, :, 1]], axis=1)
+    return hand_keyframes(pts, tol_m)
+
+
+def _send_object_poses(rec, rr, path: str, times: np.ndarray, fps: float, positions, rotations, scale: float) -> None:
+    """The pose track at its keyframes (:func:`pose_keyframes`), scale in every row."""
+    keep = pose_keyframes(positions, rotations)
+    if len(keep) == 0:
+        return
+    pos, rot = np.asarray(positions)[keep], np.asarray(rotations)[keep]
+    rec.send_columns(path, indexes=_time_columns(rr, np.asarray(times)[keep], fps),
+                     columns=rr.Transform3D.columns(translation=pos, mat3x3=rot, scale=np.full((len(keep), 3), float(scale))))
 
 
 def _log_trial_scene(rec, statics: _Statics, scene: Scene, skip: Iterable[str]) -> None:
@@ -464,8 +486,7 @@ def _log_sequence(rec, statics: _Statics, scene: Scene, sequence: HOISequence, h
     except Exception as exc:  # noqa: BLE001 - an object the library cannot build: poses still logged
         logger.warning("trial recording: no mesh for planned object %s (%s)", traj.instance_id, exc)
     t_all = np.arange(traj.num_frames) / float(traj.fps)
-    rec.send_columns(ENTITY["planned_object"], indexes=_time_columns(rr, t_all, fps),
-                     columns=_object_transform_columns(rr, traj.positions, traj.rotation_matrices, scale))
+    _send_object_poses(rec, rr, ENTITY["planned_object"], t_all, fps, traj.positions, traj.rotation_matrices, scale)
     rec.log(ENTITY["planned_path"], rr.LineStrips3D([traj.positions], colors=[PLANNED_PATH_RGBA8]), static=True)
     rec.send_columns(f"{ENTITY['height']}/planned", indexes=_time_columns(rr, t_all, fps),
                      columns=rr.Scalars.columns(scalars=traj.positions[:, 2]))
@@ -494,7 +515,7 @@ def _log_replay(rec, statics: _Statics, scene: Scene, replay: ReplayResult, fps:
         except Exception as exc:  # noqa: BLE001
             logger.warning("trial recording: no mesh for simulated object %s (%s)", oid, exc)
         mats = _quat_to_matrix(quat) if len(quat) else np.zeros((0, 3, 3))  # (T, 4) -> (T, 3, 3) at once
-        rec.send_columns(path, indexes=idx, columns=_object_transform_columns(rr, pos, mats, scale))
+        _send_object_poses(rec, rr, path, replay.times, fps, pos, mats, scale)
     rec.log(ENTITY["sim_object_path"], rr.LineStrips3D([replay.object_positions], colors=[SIM_PATH_RGBA8]), static=True)
     rec.log(ENTITY["sim_wrist_path"], rr.LineStrips3D([replay.wrist_positions], colors=[WRIST_RGBA8]), static=True)
     rec.log(ENTITY["sim_wrist"], rr.Points3D.from_fields(radii=[WRIST_RADIUS_M], colors=[WRIST_RGBA8]), static=True)
