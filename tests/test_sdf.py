@@ -187,3 +187,61 @@ def test_ycb_grid_is_exact_near_surface(ycb_dir: Path) -> None:
     assert np.abs(err).max() < pitch / 10
     band = np.abs(signed) < 3 * pitch
     assert np.abs(err[band]).max() < 1e-5  # exact (float32) in the band
+
+
+def test_degenerate_triangles_reduce_to_their_edges() -> None:
+    rng = np.random.default_rng(7)
+    a, b = rng.normal(size=(2, 3))
+    p = rng.normal(size=(300, 3)) * 2
+    seg = a + np.linspace(0, 1, 20001)[:, None] * (b - a)
+    brute = np.linalg.norm(p[:, None] - seg[None], axis=2).min(axis=1)
+    rep = lambda x: np.repeat(x[None], len(p), 0)  # noqa: E731
+    for tri in ((a, a, b), (a, b, b), (a, b, a + 2 * (b - a) / 3), (a, a, a)):
+        d = point_triangle_distance(p, *(rep(x) for x in tri))
+        ref = brute if tri[2] is not a else np.linalg.norm(p - a, axis=1)
+        np.testing.assert_allclose(d, ref, atol=1e-4)
+
+
+def _sliver_cylinder() -> trimesh.Trimesh:
+    """A low-poly cylinder: its caps are fans of 96 slivers (the case version 1 was slow on)."""
+    c = trimesh.creation.cylinder(radius=0.03, height=0.1, sections=96)
+    return trimesh.Trimesh(c.vertices, c.faces, process=False)
+
+
+def test_low_poly_grid_matches_brute_force_everywhere() -> None:
+    mesh = _sliver_cylinder()
+    assert mesh.is_watertight
+    pitch = 0.004
+    g = build_sdf(mesh, pitch=pitch, use_cache=False)
+    gp = g.grid_points().reshape(-1, 3)
+    idx = np.random.default_rng(8).choice(len(gp), 400, replace=False)
+    tri = mesh.vertices[mesh.faces]
+    exact = np.array([point_triangle_distance(np.repeat(gp[i][None], len(tri), 0), tri[:, 0], tri[:, 1], tri[:, 2]).min() for i in idx])
+    inside = winding_number(np.asarray(mesh.vertices), np.asarray(mesh.faces), gp[idx]) > 0.5
+    signed = np.where(inside, -exact, exact)
+    err = np.abs(g.values.ravel()[idx] - signed)
+    band = np.abs(signed) <= 3 * pitch
+    assert band.any() and (~band).any()
+    assert err[band].max() < 1e-6  # exact in the band (float32)
+    assert err.max() < pitch / 20  # and near-exact beyond it
+    # the far values are distances to actual triangles: never below the true distance
+    assert np.all(np.abs(g.values.ravel()[idx]) >= exact - 1e-6)
+
+
+def test_cache_key_names_the_algorithm(_tmp_cache: Path) -> None:
+    """A grid cached by another algorithm version is never served: the version is in the key."""
+    from photohoi_bench.core.cache import cache_key
+    from photohoi_bench.geometry.mesh_io import mesh_digest
+
+    box = trimesh.creation.box((0.05, 0.04, 0.03))
+    mesh = trimesh.Trimesh(box.vertices, box.faces, process=False)
+    pitch, padding = 0.005, 0.015
+    stale = SDFGrid(origin=np.zeros(3), pitch=pitch, values=np.full((3, 3, 3), 7.0, dtype=np.float32))
+    for version in (1, sdf_mod.SDF_ALGORITHM_VERSION + 1):
+        key = cache_key(mesh_digest(mesh), {"kind": "sdf", "format": 1, "algorithm": version, "pitch": pitch, "padding": padding})
+        stale.save(_tmp_cache / "sdf" / f"{key}.npz")
+    old_key = cache_key(mesh_digest(mesh), {"kind": "sdf", "format": 1, "pitch": pitch, "padding": padding})  # version 1's key
+    stale.save(_tmp_cache / "sdf" / f"{old_key}.npz")
+    g = build_sdf(mesh, pitch=pitch, padding=padding)
+    assert g.values.max() < 1.0 and g.values.min() < 0
+    assert len(list((_tmp_cache / "sdf").glob("*.npz"))) == 4

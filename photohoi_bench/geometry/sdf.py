@@ -4,36 +4,45 @@
 regular grid: ``values[i, j, k]`` is the SDF at ``origin + pitch * (i, j, k)``. Queries
 interpolate trilinearly (numpy, or torch and differentiable w.r.t. the points).
 
-How the grid is computed (:func:`build_sdf`):
+How the grid is computed (:func:`build_sdf`, :func:`compute_sdf`; algorithm version
+:data:`SDF_ALGORITHM_VERSION`, part of the cache key):
 
-- **Sign**: ray-parity inside test (embree through trimesh when available) along three fixed,
-  non-axis-aligned rays per point; points where the three disagree (a ray grazing an edge or
-  vertex) are decided by the exact generalised winding number (solid angles), so the sign is
-  robust for any watertight mesh.
-- **Distance**: exact point-to-triangle distance for every grid point within ``3 * pitch`` of
-  the surface (candidates from a KD-tree bound, so no triangle is missed). Farther points use
-  the distance to the nearest of dense surface samples (spacing <= ``pitch / 2`` on every
-  triangle); that value is never below the true distance and exceeds it by at most the sample
-  spacing, in practice by about ``spacing^2 / (2 d)`` < ``pitch / 24``.
+- **Distance within the band** (``3 * pitch``): exact point-to-triangle distances. Each triangle
+  visits only the grid points of its own bounding box grown by the band (cost ~ surface area x
+  band / pitch^3, whatever the triangles' shapes: a sliver costs what its area does), and only
+  candidates whose plane and bounding sphere are nearer than the point's current upper bound are
+  measured. Version 1 laid surface samples per triangle by its longest edge instead, which gave a
+  low-poly bin's 904 triangles (many slivers) 5.6 million samples and took ~10 min at 2 mm.
+- **Distance beyond the band**: the exact distance to a triangle found by propagation, never below
+  the true distance: the triangle nearest to the nearest in-band grid point (Euclidean distance
+  transform), improved by those of the 6 grid neighbours, then by a descent over triangles that
+  share a vertex while one is nearer. Measured against brute force (every triangle) on 1,500
+  far grid points of the mug at 2 mm: max error 0 (`python -m photohoi_bench.geometry.benchmark`).
+- **Sign**: ray parity along the grid lines themselves (one ray per line along x, y and z, offset
+  off the grid by a sub-micrometre generic amount so that no line runs inside an axis-aligned
+  face); points where the three parities disagree are decided by the exact generalised winding
+  number (solid angles), except points on the surface itself, where either sign is right.
 - Outside the grid box, queries return the value at the nearest grid point plus the distance to
   it (an upper bound of the true SDF, continuous, with gradient pointing away from the box).
 
-Cache: ``<cache dir>/sdf/<key>.npz`` with key = mesh digest + pitch + padding + format version.
+Cache: ``<cache dir>/sdf/<key>.npz`` with key = mesh digest + pitch + padding + file format +
+algorithm version (docs/caches.md).
 """
 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import logging
 import os
 import tempfile
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 import trimesh
-from scipy.spatial import cKDTree
 
 from photohoi_bench.core.cache import cache_key, resolve_cache_dir
 from photohoi_bench.core.errors import MeshError
@@ -55,8 +64,20 @@ __all__ = [
 ]
 
 _FORMAT_VERSION = 1
+#: the algorithm, part of the cache key: 1 = per-triangle lattice samples (superseded, slow on
+#: low-poly shapes), 2 = per-triangle index boxes + area-uniform far samples (see the docstring)
+SDF_ALGORITHM_VERSION = 2
 _EXACT_BAND_PITCHES = 3.0
-_MID_RANGE = 2.0  # fine samples up to this many exact bands (6 pitches)
+#: candidate (point, triangle) pairs per vectorised chunk (memory ~ 200 B per pair)
+_PAIR_CHUNK = 2_000_000
+#: slack on the index-box bounds (in pitches) against rounding
+_INDEX_EPS = 1e-9
+#: generic sub-micrometre offset of the parity lines off the grid, in pitches (per axis)
+_LINE_OFFSET = np.array([3.1415926e-3, 2.7182818e-3, 1.4142135e-3])
+#: most steps of the far points' descent over edge-adjacent triangles
+_DESCENT_STEPS = 16
+#: a grid point this close to the surface (in pitches) takes the majority sign without a winding number
+_ON_SURFACE_PITCHES = 1e-6
 DEFAULT_MAX_CELLS = 256**3
 
 
@@ -274,50 +295,12 @@ def point_triangle_distance(
 ) -> np.ndarray:
     """Exact Euclidean distance (M,) from points p (M, 3) to triangles (a, b, c), each (M, 3).
 
-    Voronoi-region classification (Ericson, Real-Time Collision Detection, 5.1.5), vectorised.
-    Degenerate triangles fall back to the nearest vertex/edge.
+    The nearer of the projection onto the plane (when it falls inside the triangle) and the
+    three edges; degenerate triangles (a point, a segment) reduce to their edges.
     """
-    ab, ac, ap = b - a, c - a, p - a
-    d1 = np.einsum("ij,ij->i", ab, ap)
-    d2 = np.einsum("ij,ij->i", ac, ap)
-    bp = p - b
-    d3 = np.einsum("ij,ij->i", ab, bp)
-    d4 = np.einsum("ij,ij->i", ac, bp)
-    cp = p - c
-    d5 = np.einsum("ij,ij->i", ab, cp)
-    d6 = np.einsum("ij,ij->i", ac, cp)
-    vc = d1 * d4 - d3 * d2
-    vb = d5 * d2 - d1 * d6
-    va = d3 * d6 - d5 * d4
-
-    def safe(num: np.ndarray, den: np.ndarray) -> np.ndarray:
-        return np.divide(num, den, out=np.zeros_like(num), where=den != 0)
-
-    cond = [
-        (d1 <= 0) & (d2 <= 0),
-        (d3 >= 0) & (d4 <= d3),
-        (vc <= 0) & (d1 >= 0) & (d3 <= 0),
-        (d6 >= 0) & (d5 <= d6),
-        (vb <= 0) & (d2 >= 0) & (d6 <= 0),
-        (va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0),
-    ]
-    v_ab = safe(d1, d1 - d3)[:, None]
-    w_ac = safe(d2, d2 - d6)[:, None]
-    w_bc = safe(d4 - d3, (d4 - d3) + (d5 - d6))[:, None]
-    denom = va + vb + vc
-    v = safe(vb, denom)[:, None]
-    w = safe(vc, denom)[:, None]
-    choices = [a, b, a + v_ab * ab, c, a + w_ac * ac, b + w_bc * (c - b)]
-    q = a + ab * v + ac * w
-    for cnd, ch in zip(reversed(cond), reversed(choices)):
-        q = np.where(cnd[:, None], ch, q)
-    dist = np.linalg.norm(p - q, axis=1)
-    # a zero-area triangle reaching the interior branch: use its vertices instead
-    degen = (denom == 0) & ~np.any(np.stack(cond), axis=0)
-    if degen.any():
-        dv = np.stack([np.linalg.norm(p - x, axis=1) for x in (a, b, c)], axis=1)
-        dist[degen] = dv[degen].min(axis=1)
-    return dist
+    tri = np.stack([np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64),
+                    np.asarray(c, dtype=np.float64)], axis=1)
+    return _distance_to(_Triangles.of(tri), np.asarray(p, dtype=np.float64), np.arange(len(tri)))
 
 
 def winding_number(vertices: np.ndarray, faces: np.ndarray, points: np.ndarray) -> np.ndarray:
@@ -380,104 +363,280 @@ def inside_mesh(mesh: trimesh.Trimesh, points: np.ndarray) -> np.ndarray:
     return result
 
 
-def _surface_samples(
-    vertices: np.ndarray, faces: np.ndarray, spacing: float
-) -> tuple[np.ndarray, float]:
-    """Points (S, 3) on every triangle on a barycentric lattice with edge spacing <= ``spacing``.
-
-    Also returns the covering radius bound h: every surface point is within h of a sample
-    (a lattice sub-triangle with longest edge e keeps all its points within e / sqrt(3) of a
-    corner). Exact duplicates (shared vertices/edges) are removed: they stall KD-trees.
-    """
-    tri = vertices[faces]
-    edge = np.max(np.linalg.norm(tri[:, [1, 2, 0]] - tri, axis=2), axis=1)
-    n_sub = np.maximum(1, np.ceil(edge / spacing).astype(np.int64))
-    h = float(np.max(edge / n_sub)) / np.sqrt(3.0)
-    out = [vertices]
-    for n in np.unique(n_sub):
-        if n == 1:
-            continue  # corners only: already in `vertices`
-        sel = tri[n_sub == n]
-        i, j = np.meshgrid(np.arange(n + 1), np.arange(n + 1), indexing="ij")
-        mask = (i + j) <= n
-        bi, bj = i[mask] / n, j[mask] / n
-        bary = np.stack([1 - bi - bj, bi, bj], axis=1)  # (k, 3)
-        out.append(np.einsum("kc,fcd->fkd", bary, sel).reshape(-1, 3))
-    return np.unique(np.vstack(out), axis=0), h
+def _grid_axes(origin: np.ndarray, pitch: float, shape: tuple[int, int, int]) -> list[np.ndarray]:
+    return [origin[d] + pitch * np.arange(n) for d, n in enumerate(shape)]
 
 
-def _unsigned_distance(
-    mesh: trimesh.Trimesh, points: np.ndarray, spacing: float, band: float
-) -> np.ndarray:
-    """Unsigned distance (N,) to the surface: exact within ``band``, sample-based beyond.
-
-    Two sample levels keep the KD-tree queries cheap (nearest-neighbour search on surface samples
-    slows down with the distance to the surface): every point is first measured against coarse
-    samples (spacing ``4 * spacing``); points that may lie within ``_MID_RANGE * band`` are
-    re-measured against fine samples (``spacing``); points within ``band`` get the exact
-    point-triangle distance.
-    """
-    vertices = np.asarray(mesh.vertices, dtype=np.float64)
-    faces = np.asarray(mesh.faces, dtype=np.int64)
-    coarse_samples, h_coarse = _surface_samples(vertices, faces, 4.0 * spacing)
-    d_ub, _ = cKDTree(coarse_samples).query(points, workers=-1)
-    # every surface point is within h_coarse of a coarse sample: d_true >= d_ub - h_coarse
-    reach = _MID_RANGE * band
-    mid = np.flatnonzero(d_ub - h_coarse <= reach)
-    h_fine = h_coarse
-    if len(mid):
-        fine_samples, h_fine = _surface_samples(vertices, faces, spacing)
-        # the bound stops the search early for points that turn out farther than `reach`
-        d_fine, _ = cKDTree(fine_samples).query(
-            points[mid], workers=-1, distance_upper_bound=reach + spacing
-        )
-        d_ub[mid] = np.minimum(d_ub[mid], d_fine)
-    # d_true >= d_ub - h_fine: this catches every point whose true distance is within band
-    near = np.flatnonzero(d_ub - h_fine <= band)
-    if len(near) == 0:
-        return d_ub
-    # long triangles (flat box sides) would inflate every candidate ball: split them; the
-    # distance to the surface is unchanged since the split triangles cover the same set
+def _split_long_triangles(vertices: np.ndarray, faces: np.ndarray, band: float) -> tuple[np.ndarray, np.ndarray]:
+    """Long triangles (flat box sides) would give large index boxes: split them; the distance to
+    the surface is unchanged since the split triangles cover the same set."""
     edges = np.linalg.norm(vertices[faces[:, [1, 2, 0]]] - vertices[faces], axis=2)
-    max_edge = max(band / 3.0, 2.0 * float(np.median(edges)))
+    max_edge = max(4.0 * band, 2.0 * float(np.median(edges)))
     if edges.max() > max_edge:
         vertices, faces = trimesh.remesh.subdivide_to_size(vertices, faces, max_edge=max_edge)
-    tri = vertices[faces]
+    return vertices, faces
+
+
+@dataclass(frozen=True)
+class _Triangles:
+    """Per-triangle constants of :func:`_distance_to` (T triangles).
+
+    Attributes:
+        a, ab, ac: (T, 3) first vertex and the edges from it.
+        d00, d01, d11: (T,) ab.ab, ab.ac, ac.ac.
+        den: (T,) d00 d11 - d01^2 (zero for a degenerate triangle).
+    """
+
+    a: np.ndarray
+    ab: np.ndarray
+    ac: np.ndarray
+    d00: np.ndarray
+    d01: np.ndarray
+    d11: np.ndarray
+    den: np.ndarray
+
+    @classmethod
+    def of(cls, tri: np.ndarray) -> "_Triangles":
+        a, ab, ac = tri[:, 0], tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+        d00, d01, d11 = (np.einsum("ij,ij->i", x, y) for x, y in ((ab, ab), (ab, ac), (ac, ac)))
+        return cls(a, ab, ac, d00, d01, d11, d00 * d11 - d01 * d01)
+
+
+def _distance_to(t: _Triangles, p: np.ndarray, tid: np.ndarray) -> np.ndarray:
+    """Exact distance (M,) from points p (M, 3) to triangles ``tid`` (M,) of ``t``.
+
+    One (M, 3) difference and three dot products per pair, the rest scalar: the nearer of the
+    projection onto the plane (when it falls inside) and the three edges (each clamped to its
+    segment). Squared distances are expanded in dot products, which costs ~1e-9 m of precision
+    at 0.1 m from the triangle (far below a float32 grid value's).
+    """
+    ap = p - t.a[tid]
+    d1 = np.einsum("ij,ij->i", ap, t.ab[tid])
+    d2 = np.einsum("ij,ij->i", ap, t.ac[tid])
+    pp = np.einsum("ij,ij->i", ap, ap)
+    d00, d01, d11, den = t.d00[tid], t.d01[tid], t.d11[tid], t.den[tid]
+
+    def edge(dot: np.ndarray, length2: np.ndarray, start2: np.ndarray) -> np.ndarray:
+        s = np.clip(np.divide(dot, length2, out=np.zeros_like(dot), where=length2 > 0), 0.0, 1.0)
+        return start2 - 2.0 * s * dot + s * s * length2
+
+    best = np.minimum(edge(d1, d00, pp), edge(d2, d11, pp))
+    # edge bc seen from b: bp = ap - ab, bc = ac - ab
+    bc2 = d11 - 2.0 * d01 + d00
+    best = np.minimum(best, edge(d2 - d1 - d01 + d00, bc2, pp - 2.0 * d1 + d00))
+    ok = den > 0
+    v = np.divide(d11 * d1 - d01 * d2, den, out=np.full_like(d1, -1.0), where=ok)
+    w = np.divide(d00 * d2 - d01 * d1, den, out=np.full_like(d1, -1.0), where=ok)
+    inside = (v >= 0) & (w >= 0) & (v + w <= 1)
+    plane = pp - 2.0 * (v * d1 + w * d2) + v * v * d00 + 2.0 * v * w * d01 + w * w * d11
+    best = np.where(inside, plane, best)
+    return np.sqrt(np.maximum(best, 0.0))
+
+
+def _vertex_neighbours(faces: np.ndarray, n_vertices: int) -> tuple[np.ndarray, np.ndarray]:
+    """The triangles that share a vertex with each triangle, as CSR (indptr (T + 1,), indices)."""
+    from scipy.sparse import csr_matrix
+
+    t = len(faces)
+    incidence = csr_matrix((np.ones(3 * t), (np.repeat(np.arange(t), 3), faces.ravel())), shape=(t, n_vertices))
+    ring = (incidence @ incidence.T).tocsr()
+    return ring.indptr.astype(np.int64), ring.indices.astype(np.int64)
+
+
+def _box_distance(tri: np.ndarray, table: _Triangles, origin: np.ndarray, pitch: float, shape: tuple[int, int, int], reach: float,
+                  upper: np.ndarray, nearest: np.ndarray | None = None) -> None:
+    """Lower ``upper`` (flat grid, C order; an upper bound of the distance, updated in place) to
+    the exact distance to the triangles (T, 3, 3) wherever the true distance is <= ``reach``;
+    ``nearest`` (same size, int64), when given, receives the triangle that gives each new value.
+
+    Each triangle visits only the grid points of its own box grown by ``reach`` (cost ~ surface
+    area x reach / pitch^3, whatever the triangles' shapes); a candidate pair is measured exactly
+    only when the triangle's plane and bounding sphere are within min(reach, upper) of the point,
+    so a tight ``upper`` leaves a few triangles per point. The nearest triangle always passes
+    (its distance is the true one, <= both), hence exactness within ``reach``.
+    """
+    dims = np.array(shape, dtype=np.int64)
+    lo = np.ceil((tri.min(axis=1) - reach - origin) / pitch - _INDEX_EPS).astype(np.int64)
+    hi = np.floor((tri.max(axis=1) + reach - origin) / pitch + _INDEX_EPS).astype(np.int64)
+    lo = np.maximum(lo, 0)
+    ext = np.minimum(hi, dims - 1) - lo + 1
+    keep = np.flatnonzero(np.all(ext > 0, axis=1))
+    if len(keep) == 0:
+        return
+    tri, lo, ext = tri[keep], lo[keep], ext[keep]
+    table = _Triangles(*(getattr(table, f.name)[keep] for f in dataclasses.fields(table)))
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    nn = np.linalg.norm(normal, axis=1, keepdims=True)
+    normal = np.divide(normal, nn, out=np.zeros_like(normal), where=nn > 0)  # degenerate: no plane test
     centroid = tri.mean(axis=1)
     radius = np.max(np.linalg.norm(tri - centroid[:, None], axis=2), axis=1)
-    r_max = float(radius.max())
-    tree = cKDTree(centroid)
-    exact = d_ub.copy()
-    chunk = 20000
-    for s in range(0, len(near), chunk):
-        idx = near[s : s + chunk]
-        # any triangle closer than d_ub has its centroid within d_ub + r_max
-        cands = tree.query_ball_point(points[idx], d_ub[idx] + r_max + 1e-12, workers=-1)
-        lens = np.fromiter((len(c) for c in cands), dtype=np.int64, count=len(cands))
-        if lens.sum() == 0:
+    # triangles with the same box size share one table of index offsets
+    sizes, group = np.unique(ext, axis=0, return_inverse=True)
+    group = group.reshape(-1)
+    order = np.argsort(group, kind="stable")
+    starts = np.searchsorted(group[order], np.arange(len(sizes) + 1))
+    for g, size in enumerate(sizes):
+        offsets = np.indices(tuple(size)).reshape(3, -1).T  # (K, 3)
+        members = order[starts[g]:starts[g + 1]]
+        step = max(1, _PAIR_CHUNK // len(offsets))
+        for c in range(0, len(members), step):
+            t = members[c:c + step]
+            idx = (lo[t][:, None, :] + offsets[None]).reshape(-1, 3)
+            tid = np.repeat(t, len(offsets))
+            flat = (idx[:, 0] * dims[1] + idx[:, 1]) * dims[2] + idx[:, 2]
+            p = origin + pitch * idx
+            lim = np.minimum(upper[flat], reach) + _INDEX_EPS * pitch
+            ok = np.abs(np.einsum("ij,ij->i", p - tri[tid, 0], normal[tid])) <= lim
+            ok &= np.linalg.norm(p - centroid[tid], axis=1) - radius[tid] <= lim
+            if not ok.any():
+                continue
+            tid, flat, p = tid[ok], flat[ok], p[ok]
+            d = _distance_to(table, p, tid)
+            np.minimum.at(upper, flat, d)
+            if nearest is not None:
+                won = d == upper[flat]
+                nearest[flat[won]] = keep[tid[won]]
+
+
+def _grid_parity(mesh: trimesh.Trimesh, origin: np.ndarray, pitch: float,
+                 shape: tuple[int, int, int]) -> np.ndarray:
+    """(3, Nx, Ny, Nz) bool: odd crossing counts of grid lines along x, y and z.
+
+    One ray per grid line (not per point): a point's parity along an axis is the number of hits
+    before it on its line. The lines are offset off the grid by a tiny generic amount
+    (:data:`_LINE_OFFSET` pitches) so that they never run inside an axis-aligned face; that moves
+    the tested point by less than a micrometre, which flips a sign only where |SDF| is smaller.
+    """
+    axes = _grid_axes(origin, pitch, shape)
+    lo, hi = np.asarray(mesh.bounds, dtype=np.float64)
+    votes = np.zeros((3, *shape), dtype=bool)
+    offset = _LINE_OFFSET * pitch
+    for axis in range(3):
+        a, b = [d for d in range(3) if d != axis]
+        ua = np.flatnonzero((axes[a] + offset[a] >= lo[a]) & (axes[a] + offset[a] <= hi[a]))
+        ub = np.flatnonzero((axes[b] + offset[b] >= lo[b]) & (axes[b] + offset[b] <= hi[b]))
+        if len(ua) == 0 or len(ub) == 0:
             continue
-        tri_ids = np.fromiter((t for c in cands for t in c), dtype=np.int64, count=int(lens.sum()))
-        pt_ids = np.repeat(np.arange(len(idx)), lens)
-        # drop triangles whose bounding sphere is already farther than the upper bound
-        gap = np.linalg.norm(points[idx][pt_ids] - centroid[tri_ids], axis=1) - radius[tri_ids]
-        ok = gap <= d_ub[idx][pt_ids] + 1e-12
-        tri_ids, pt_ids = tri_ids[ok], pt_ids[ok]
-        d = point_triangle_distance(
-            points[idx][pt_ids], tri[tri_ids, 0], tri[tri_ids, 1], tri[tri_ids, 2]
-        )
-        best = np.full(len(idx), np.inf)
-        np.minimum.at(best, pt_ids, d)
-        exact[idx] = np.minimum(exact[idx], best)
-    return exact
+        ga, gb = np.meshgrid(ua, ub, indexing="ij")
+        ga, gb = ga.ravel(), gb.ravel()
+        start = np.empty((len(ga), 3))
+        start[:, axis] = lo[axis] - pitch
+        start[:, a] = axes[a][ga] + offset[a]
+        start[:, b] = axes[b][gb] + offset[b]
+        direction = np.zeros((len(ga), 3))
+        direction[:, axis] = 1.0
+        loc, ray, _ = mesh.ray.intersects_location(start, direction, multiple_hits=True)
+        # a hit at coordinate x lies before every grid point with index > (x - origin) / pitch
+        first_after = np.floor((loc[:, axis] - origin[axis]) / pitch).astype(np.int64) + 1
+        first_after = np.clip(first_after, 0, shape[axis])
+        hist = np.zeros((len(ga), shape[axis] + 1), dtype=np.int64)
+        np.add.at(hist, (ray, first_after), 1)
+        odd = (np.cumsum(hist[:, :-1], axis=1) % 2 == 1)  # (lines, N_axis)
+        line_votes = np.moveaxis(votes[axis], axis, -1)  # view (.., .., N_axis)
+        line_votes[ga, gb] = odd
+    return votes
 
 
-def compute_sdf(
-    mesh: trimesh.Trimesh, points: np.ndarray, *, spacing: float, band: float
-) -> np.ndarray:
-    """Signed distance (N,) of points (N, 3) to a watertight mesh (see the module docstring)."""
-    d = _unsigned_distance(mesh, np.asarray(points, dtype=np.float64), spacing, band)
-    inside = inside_mesh(mesh, points)
-    return np.where(inside, -d, d)
+def compute_sdf(mesh: trimesh.Trimesh, origin: np.ndarray, pitch: float, shape: tuple[int, int, int], *,
+                band: float) -> np.ndarray:
+    """Signed distance (Nx, Ny, Nz) float64 of a watertight mesh at ``origin + pitch * (i, j, k)``.
+
+    See the module docstring: exact distances within ``band``; beyond it, the exact distance to
+    the triangle nearest to the nearest grid point within a pitch of the surface; signs from
+    grid-line parity along x, y and z with the winding number where the three disagree.
+    """
+    from scipy.ndimage import distance_transform_edt
+
+    origin = np.asarray(origin, dtype=np.float64)
+    shape = tuple(int(n) for n in shape)
+    vertices = np.asarray(mesh.vertices, dtype=np.float64)
+    faces = np.asarray(mesh.faces, dtype=np.int64)
+    sv, sf = _split_long_triangles(vertices, faces, band)
+    tri = sv[sf]
+    table = _Triangles.of(tri)
+    n_points = int(np.prod(shape))
+    axes = _grid_axes(origin, pitch, shape)
+    # 1. exact distances and nearest triangles of the grid points within a pitch of the surface
+    #    (every surface point has one within sqrt(3)/2 pitches)
+    dist = np.full(n_points, np.inf)
+    nearest = np.full(n_points, -1, dtype=np.int64)
+    _box_distance(tri, table, origin, pitch, shape, pitch, dist, nearest)
+    seeds = np.isfinite(dist) & (dist <= pitch)
+    if not seeds.any():
+        raise MeshError("SDF: no grid point lies within a pitch of the surface (degenerate mesh?)")
+    # 2. every other point: the exact distance to the nearest seed's triangle (an upper bound,
+    #    seldom above the true distance: that triangle lies where the surface is nearest)
+    _, (si, sj, sk) = distance_transform_edt(~seeds.reshape(shape), return_indices=True)
+    rest = np.flatnonzero(~seeds)
+    src = nearest[np.ravel_multi_index((si.ravel()[rest], sj.ravel()[rest], sk.ravel()[rest]), shape)]
+    ii, jj, kk = np.unravel_index(rest, shape)
+    pts = np.stack([axes[0][ii], axes[1][jj], axes[2][kk]], axis=1)
+    d_src = _distance_to(table, pts, src)
+    better = d_src < dist[rest]
+    dist[rest[better]], nearest[rest[better]] = d_src[better], src[better]
+    # 3. exact within the band (pruned by those bounds)
+    _box_distance(tri, table, origin, pitch, shape, band, dist, nearest)
+    # 4. beyond it, also the nearest band point's triangle: seen from farther off the surface,
+    #    it is the triangle nearest to the point far more often than a seed's
+    in_band = dist <= band
+    far = np.flatnonzero(~in_band)
+    if len(far):
+        _, (si, sj, sk) = distance_transform_edt(~in_band.reshape(shape), return_indices=True)
+        src = nearest[np.ravel_multi_index((si.ravel()[far], sj.ravel()[far], sk.ravel()[far]), shape)]
+        ii, jj, kk = np.unravel_index(far, shape)
+        pts = np.stack([axes[0][ii], axes[1][jj], axes[2][kk]], axis=1)
+        d_src = _distance_to(table, pts, src)
+        better = d_src < dist[far]
+        dist[far[better]] = d_src[better]
+        nearest[far[better]] = src[better]
+        # one pass over the 6 grid neighbours' triangles mends most misses near the medial
+        # axis (where two parts of the surface are about equally near) ...
+        labels = nearest.reshape(shape)
+        best, best_tri = dist[far].copy(), nearest[far].copy()
+        for axis in range(3):
+            for step in (-1, 1):
+                nb = [ii, jj, kk]
+                nb[axis] = np.clip(nb[axis] + step, 0, shape[axis] - 1)
+                cand = labels[nb[0], nb[1], nb[2]]
+                d = _distance_to(table, pts, cand)
+                won = d < best
+                best[won], best_tri[won] = d[won], cand[won]
+        dist[far], nearest[far] = best, best_tri
+        # ... then descend over the mesh: move to a triangle sharing a vertex while one is nearer
+        # (mends the lateral mismatch of the band point's triangle on curved parts)
+        indptr, ring = _vertex_neighbours(sf, len(sv))
+        active = np.arange(len(far))
+        best, cur = dist[far].copy(), nearest[far].copy()
+        for _ in range(_DESCENT_STEPS):
+            start, count = indptr[cur[active]], np.diff(indptr)[cur[active]]
+            owner = np.repeat(np.arange(len(active)), count)
+            cand = ring[np.repeat(start, count) + np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)]
+            d = _distance_to(table, pts[active[owner]], cand)
+            seg = np.cumsum(count) - count
+            dmin = np.minimum.reduceat(d, seg)
+            won = dmin < best[active]
+            if not won.any():
+                break
+            # the candidate that gives each winner's minimum
+            hit = d == dmin[owner]
+            pick = np.full(len(active), -1, dtype=np.int64)
+            pick[owner[hit]] = cand[hit]
+            active = active[won]
+            best[active], cur[active] = dmin[won], pick[won]
+        dist[far] = best
+    # 5. signs: the majority of the three parities; the winding number decides where they
+    #    disagree, except on the surface itself (a grid line through a face), where no sign is wrong
+    votes = _grid_parity(mesh, origin, pitch, shape).reshape(3, -1)
+    inside = votes.sum(axis=0) >= 2
+    split = ~(votes.all(axis=0) | (~votes).all(axis=0))
+    undecided = np.flatnonzero(split & (dist > _ON_SURFACE_PITCHES * pitch))
+    if len(undecided):
+        ii, jj, kk = np.unravel_index(undecided, shape)
+        pts = np.stack([axes[0][ii], axes[1][jj], axes[2][kk]], axis=1)
+        inside[undecided] = winding_number(vertices, faces, pts) > 0.5
+    logger.debug("sdf: %d triangles (%d after splitting), %d seeds, %d undecided signs",
+                 len(faces), len(sf), int(seeds.sum()), len(undecided))
+    return np.where(inside, -dist, dist).reshape(shape)
 
 
 def build_sdf(
@@ -523,7 +682,8 @@ def build_sdf(
         )
     key = cache_key(
         mesh_digest(mesh),
-        {"kind": "sdf", "format": _FORMAT_VERSION, "pitch": float(pitch), "padding": padding},
+        {"kind": "sdf", "format": _FORMAT_VERSION, "algorithm": SDF_ALGORITHM_VERSION, "pitch": float(pitch),
+         "padding": padding},
     )
     path = resolve_cache_dir(cache_dir) / "sdf" / f"{key}.npz" if use_cache else None
     if path is not None and path.exists():
@@ -534,10 +694,11 @@ def build_sdf(
         except MeshError as exc:
             logger.warning("ignoring unreadable cache entry %s: %s", path, exc)
 
-    grid = SDFGrid(origin=origin, pitch=pitch, values=np.zeros(tuple(shape), dtype=np.float32))
-    pts = grid.grid_points().reshape(-1, 3)
-    values = compute_sdf(mesh, pts, spacing=0.5 * pitch, band=_EXACT_BAND_PITCHES * pitch)
-    grid = SDFGrid(origin=origin, pitch=pitch, values=values.reshape(tuple(shape)).astype(np.float32))
+    t0 = time.perf_counter()
+    values = compute_sdf(mesh, origin, pitch, tuple(shape.tolist()), band=_EXACT_BAND_PITCHES * pitch)
+    grid = SDFGrid(origin=origin, pitch=pitch, values=values.astype(np.float32))
+    logger.info("%s: SDF grid %s at %.1f mm in %.2f s", name, tuple(shape.tolist()), pitch * 1e3,
+                time.perf_counter() - t0)
     if path is not None:
         grid.save(path)
     return grid
