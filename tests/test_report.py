@@ -195,7 +195,8 @@ def test_results_json_keys(df, meta, report):
                          "summary", "tables", "per_object", "failures"]
     assert doc["schema_version"] == 1 and doc["n_trials"] == len(df)
     assert set(doc["run"]) == {"run_id", "protocol", "seed", "git_commit", "resumed_at_commits", "started", "finished",
-                           "versions", "config"}
+                           "versions", "config", "judge_version"}
+    assert doc["run"]["judge_version"]  # the judge's version, or "unrecorded (...)" for an older run
     assert doc["methods"] == agg.order_methods(METHODS)
     assert set(doc["metrics"]) == set(agg.REPORT_METRICS)
     assert set(doc["metrics"]["iv_cm3"]) == {"label", "unit", "higher_is_better", "description"}

@@ -8,7 +8,8 @@ transaction committed, and a resumed run skips them (:meth:`ResultsStore.complet
 Tables
     ``runs``: run_id (TEXT, primary key), protocol, methods (JSON list), seed (protocol seed),
     trials_per_object, objects (JSON list), config (JSON: executor, workers, record, timeout,
-    randomisation, ...), versions (JSON: photohoi-bench, python, numpy, torch, mujoco, platform),
+    randomisation, ..., judge_version: ``sim.grip.JUDGE_VERSION`` at creation), versions (JSON:
+    photohoi-bench, python, numpy, torch, mujoco, platform),
     git_commit (TEXT, with ``+dirty`` when the tree has changes), created_at, started_at,
     finished_at (ISO 8601 UTC; finished_at NULL until every trial is stored), status
     (``running`` | ``finished`` | ``interrupted``).
@@ -159,6 +160,15 @@ class StoreNotFoundError(PhotoHOIError, FileNotFoundError):
         return str(self.args[0]) if self.args else ""
 
 
+def judge_version(config: dict) -> str:
+    """The judge version recorded in a run's stored config (``sim.grip.JUDGE_VERSION``), or
+    ``sim.grip.JUDGE_UNRECORDED`` for runs stored before it was recorded."""
+    from photohoi_bench.sim.grip import JUDGE_UNRECORDED
+
+    v = (config or {}).get("judge_version")
+    return str(v) if v else JUDGE_UNRECORDED
+
+
 def check_store_file(path: str | os.PathLike) -> Path:
     """``path`` if it is an existing SQLite file; else StoreNotFoundError, or PhotoHOIError naming
     the file when it is something else (a YAML file given as ``--db``, an empty file). Reads 16
@@ -276,7 +286,11 @@ class ResultsStore:
 
     def create_run(self, run_id: str, *, protocol: str, methods: Iterable[str], seed: int, trials_per_object: int,
                    objects: Iterable[str], config: dict, versions: dict, git_commit: str | None) -> None:
+        from photohoi_bench.sim.grip import JUDGE_VERSION
+
         now = utc_now()
+        # the judge that scores this run, recorded at its creation (the replays' own configs name it too)
+        config = {**config, "judge_version": config.get("judge_version", JUDGE_VERSION)}
         with self.transaction() as c:
             if c.execute("SELECT 1 FROM runs WHERE run_id = ?", (run_id,)).fetchone():
                 raise PhotoHOIError(f"run {run_id!r} already exists in {self.path} (use --resume {run_id})")
@@ -296,6 +310,7 @@ class ResultsStore:
         d = dict(row)
         for k in ("methods", "objects", "config", "versions"):
             d[k] = json.loads(d[k])
+        d["judge_version"] = judge_version(d["config"])
         return d
 
     def runs(self) -> list[dict]:

@@ -94,7 +94,18 @@ def _run_block(meta: dict) -> dict:
         "finished": _meta_get(meta, "finished", "finished_at"),
         "resumed_at_commits": list(meta.get("resumed_at_commits") or ()),
         "versions": meta.get("versions") or {}, "config": meta.get("config") or {},
+        "judge_version": judge_version_of(meta),
     })
+
+
+def judge_version_of(meta: dict) -> str:
+    """The judge (``sim.grip.JUDGE_VERSION``) a run was judged by: from its meta or its stored
+    config; runs stored before the version was recorded say so."""
+    from photohoi_bench.sim.grip import JUDGE_UNRECORDED
+
+    meta = meta or {}
+    v = _meta_get(meta, "judge_version", default=None) or _meta_get(meta.get("config") or {}, "judge_version", default=None)
+    return str(v) if v else JUDGE_UNRECORDED
 
 
 # ----------------------------------------------------------------------------------------------
@@ -111,7 +122,8 @@ def results_json(df: pd.DataFrame, meta: dict, *, resamples: int = agg.BOOTSTRAP
     """The aggregate figures of a run as a JSON-ready dict (stable keys, ``schema_version`` 1).
 
     Keys: ``schema_version``; ``run`` {run_id, protocol, seed, git_commit, started, finished,
-    versions, config}; ``n_trials``; ``methods`` (report order); ``objects``; ``metrics``
+    versions, config, judge_version (``sim.grip.JUDGE_VERSION`` of the run, or "unrecorded ..."
+    for a run stored before it was recorded)}; ``n_trials``; ``methods`` (report order); ``objects``; ``metrics``
     {name: {label, unit, higher_is_better, description}}; ``bootstrap`` {method, resamples,
     confidence, seed}; ``policy`` {rates, geometric}; ``summary`` {method: {n_trials, metrics:
     {metric: {mean, ci_low, ci_high, n}}}}; ``tables`` {real_photo: {methods, metrics},
@@ -249,7 +261,7 @@ def _meta_rows(df: pd.DataFrame, meta: dict) -> list[tuple[str, str]]:
                                    f"{m.get('started_at')} to {m.get('finished_at')}; {m.get('status')}")
         for m in (meta or {}).get("runs", ())] + (
         [("trials compared", str(meta["common_trials"]))] if (meta or {}).get("common_trials") else []) + [
-        ("IV definition", _iv_text(meta))]
+        ("IV definition", _iv_text(meta)), ("judge", judge_version_of(meta))]
 
 
 def _iv_text(meta: dict) -> str:

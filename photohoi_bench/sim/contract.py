@@ -41,10 +41,16 @@ class SimConfig:
         finger_gain_scale / finger_force_scale: multipliers on the rig's human-hand servo
             gains and torque caps (see :mod:`photohoi_bench.hand.export`: MCP 1.5, PIP 0.8,
             DIP 0.4 N m, ...). 1.0 = as the rig states.
-        grip_bias: flexion (rad) added to every ``_bend`` hinge target while the sequence is in
-            its grasp/manipulation phases: a kinematic pose cannot encode squeeze force, so,
-            like DexGraspNet's 1 mm pre-squeeze, the judge commands the servos slightly past
-            the posed contact. Ramped over ``grip_ramp_time``.
+        grip_*: the judge's grip controller (:mod:`photohoi_bench.sim.grip`, which documents
+            them; engaged in the sequence's grasp/manipulation phases, ramped over
+            ``grip_ramp_time``). ``grip_mode`` "contact" (judge-v2): close each finger chain
+            until its contact force reaches ``grip_force_n + grip_load_share m g``, at
+            ``grip_rate`` rad/s, by at most ``grip_max_extra`` past the pose (``grip_max_open``
+            back), re-read every ``grip_tick_steps`` steps; ``grip_thumb_opposition`` closes
+            the thumb towards the fingers; ``grip_backout`` (static tests) first opens fingers
+            posed inside the object and moves the hand out by at most
+            ``grip_palm_backout_max_m``. ``grip_mode`` "bias" (judge-v1): a fixed
+            ``grip_bias`` (rad) on every ``_bend`` hinge.
         weld_timeconst (s) / weld_dampratio / weld_solimp: the soft weld from the mocap target
             to the wrist (MuJoCo solref/solimp). PyBullet: a fixed constraint with force limit
             ``wrist_max_force`` (N).
@@ -70,8 +76,21 @@ class SimConfig:
     rolling_friction: float = 0.0001
     finger_gain_scale: float = 1.0
     finger_force_scale: float = 1.0
+    grip_mode: str = "contact"
     grip_bias: float = 0.12
     grip_ramp_time: float = 0.2
+    grip_force_n: float = 2.0
+    grip_load_share: float = 0.5
+    grip_release_ratio: float = 0.0
+    grip_rate: float = 2.0
+    grip_max_extra: float = 0.35
+    grip_max_open: float = 0.35
+    grip_tick_steps: int = 5
+    grip_thumb_opposition: bool = False
+    grip_backout: bool = False
+    grip_backout_fingers: bool = True
+    grip_backout_tol_m: float = 0.001
+    grip_palm_backout_max_m: float = 0.01
     weld_timeconst: float = 0.01
     weld_dampratio: float = 1.0
     weld_solimp: tuple[float, float, float] = (0.95, 0.99, 0.001)
@@ -94,7 +113,9 @@ class SimConfig:
             raise ValueError("SimConfig.settle_time must be >= 0")
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        from photohoi_bench.sim.grip import JUDGE_VERSION
+
+        return asdict(self) | {"judge_version": JUDGE_VERSION}
 
 
 @dataclass(frozen=True)

@@ -81,6 +81,8 @@ __all__ = [
     "SHAKE_TOLERANCE_M",
     "hold_test",
     "lift_and_shake_test",
+    "PickupResult",
+    "pickup_test",
 ]
 
 #: backends that implement the grasp tests
@@ -110,6 +112,22 @@ SHAKE_DROPPED_M = 0.10
 #: lift-and-shake: sampling interval of the object's wrist-frame position (physics steps)
 SHAKE_SAMPLE_STEPS = 10
 BEND_SUFFIX = "_bend"
+#: tabletop pick-up: the hand starts this far back along its approach (m) ...
+PICKUP_BACKOFF_M = 0.03
+#: ... with every hinge at this share of its grasp angle (the open pre-shape; a pre-shape much
+#: more open than 0.8 sweeps the fingers through the object's neighbourhood and knocks it over)
+PICKUP_PRESHAPE = 0.8
+#: pick-up timeline (s): approach, closing to the grasp, lift, hold at the top
+PICKUP_APPROACH_S = 0.5
+PICKUP_CLOSE_S = 0.3
+PICKUP_LIFT_S = 0.5
+PICKUP_HOLD_S = 1.0
+#: pick-up: lift height of the wrist (m) and how much of it the object may lag (m)
+PICKUP_LIFT_M = 0.10
+PICKUP_TOLERANCE_M = 0.02
+#: pick-up: the table's top height (m; the scene's floor is at 0) and side (m)
+PICKUP_TABLE_TOP = 0.75
+PICKUP_TABLE_SIZE_M = 0.6
 
 
 @dataclass(frozen=True)
@@ -233,7 +251,13 @@ def _hand_targets(rig, params):
         raise SchemaError("params: contains NaN or infinite values")
     scale = float(p.scale[0])
     if not np.isclose(scale, 1.0):
-        rig = default_rig(rig.side, float(rig.scale) * scale)
+        shape = getattr(rig, "shape", None)
+        if shape is not None and np.any(shape):  # a fitted hand shape (hand.shape) is kept
+            from photohoi_bench.hand.rig import rig_for
+
+            rig = rig_for(rig.side, float(rig.scale) * scale, shape)
+        else:
+            rig = default_rig(rig.side, float(rig.scale) * scale)
     quat = rot.axis_angle_to_quat(p.global_orient[0])
     fingers = euler_to_qpos(rig, hand_pose_to_euler(rig, p.hand_pose))[0]
     return rig, np.asarray(p.transl[0], dtype=np.float64), np.asarray(quat, dtype=np.float64), np.asarray(fingers)
@@ -256,10 +280,13 @@ def _build(rig, params, object_geometry, object_pose, config: SimConfig, frictio
 
 
 class _Runner:
-    """Thin stepping helpers over a built MujocoBackend (no per-step recording)."""
+    """Thin stepping helpers over a built MujocoBackend (no per-step recording); the finger
+    servos go through the judge's grip controller (:mod:`photohoi_bench.sim.grip`)."""
 
     def __init__(self, sim, config: SimConfig) -> None:
         import mujoco
+
+        from photohoi_bench.sim.grip import backout_penetration, make_grip
 
         self._mj = mujoco
         self.sim = sim
@@ -271,6 +298,15 @@ class _Runner:
         self.mass = float(self.m.body_mass[self.body])
         self.bend = np.array([n.endswith(BEND_SUFFIX) for n in sim.hinge_names], dtype=np.float64)
         self.fingers0 = sim.physics_scene.fingers0.copy()
+        self.backout: dict = {}
+        if config.grip_backout:
+            # the fingers start at the object's surface; their servo targets stay the posed grasp
+            _, shift, self.backout = backout_penetration(sim, config, self.fingers0)
+            self.backout["wrist_shift_m"] = shift.tolist()
+        self.posed = self.fingers0.copy()
+        self.grip = make_grip(sim, config, self.mass)
+        self.lo, self.hi = self.m.actuator_ctrlrange[:, 0].copy(), self.m.actuator_ctrlrange[:, 1].copy()
+        self.weight = 0.0
         self.steps = 0
         self.diverged, self.message = False, ""
 
@@ -282,15 +318,21 @@ class _Runner:
     def contacts(self) -> int:
         return int(self.sim.contacts().hand_object)
 
-    def run(self, n: int, fingers: np.ndarray | None = None, wrist_pos: np.ndarray | None = None) -> bool:
-        """Step n times; per-step finger targets (n, J) and wrist positions (n, 3) or held."""
+    def run(self, n: int, fingers: np.ndarray | None = None, wrist_pos: np.ndarray | None = None,
+            weight: np.ndarray | None = None) -> bool:
+        """Step n times; per-step posed finger targets (n, J), wrist positions (n, 3) and grip
+        engagement (n,) in [0, 1], or each held at its last value."""
         m, d, step = self.m, self.d, self._mj.mj_step
         k = self.mocap
+        grip, lo, hi = self.grip, self.lo, self.hi
         for i in range(n):
             if fingers is not None:
-                d.ctrl[:] = fingers[i]
+                self.posed = fingers[i]
+            if weight is not None:
+                self.weight = float(weight[i])
             if wrist_pos is not None:
                 d.mocap_pos[k] = wrist_pos[i]
+            d.ctrl[:] = np.clip(grip.targets(self.posed, self.weight), lo, hi)
             step(m, d)
         self.steps += n
         why = self.sim.check_divergence()
@@ -299,22 +341,30 @@ class _Runner:
             return False
         return True
 
-    def squeeze(self) -> tuple[np.ndarray, float, int]:
-        """Gravity-free pre-squeeze (module docstring); returns (squeezed targets, object
-        displacement during it, contacts at its end)."""
+    def engage(self) -> bool:
+        """Ramp the grip in over ``grip_ramp_time`` and hold ``SQUEEZE_SETTLE_S`` (the posed
+        targets held)."""
         c = self.config
-        dt = c.timestep
-        n_ramp = max(1, int(round(c.grip_ramp_time / dt)))
-        n_hold = int(round(SQUEEZE_SETTLE_S / dt))
-        ramp = np.minimum((np.arange(n_ramp) + 1) / n_ramp, 1.0)
-        targets = self.fingers0[None] + c.grip_bias * ramp[:, None] * self.bend[None]
-        lo, hi = self.m.actuator_ctrlrange[:, 0], self.m.actuator_ctrlrange[:, 1]
-        targets = np.clip(targets, lo, hi)
+        n_ramp = max(1, int(round(c.grip_ramp_time / c.timestep)))
+        n_hold = int(round(SQUEEZE_SETTLE_S / c.timestep))
+        if not self.run(n_ramp, weight=np.minimum((np.arange(n_ramp) + 1) / n_ramp, 1.0)):
+            return False
+        return self.run(n_hold)
+
+    def squeeze(self) -> tuple[float, int]:
+        """Gravity-free pre-squeeze (module docstring); returns (object displacement during it,
+        contacts at its end)."""
         p0 = self.d.xipos[self.body].copy()
-        self.run(n_ramp, targets)
-        if not self.diverged:
-            self.run(n_hold)
-        return targets[-1], float(np.linalg.norm(self.d.xipos[self.body] - p0)), self.contacts()
+        self.engage()
+        return float(np.linalg.norm(self.d.xipos[self.body] - p0)), self.contacts()
+
+    def save(self) -> tuple:
+        return _save(self.d), self.grip.state(), self.posed.copy(), self.weight
+
+    def restore(self, state: tuple) -> None:
+        _restore(self._mj, self.m, self.d, state[0])
+        self.grip.restore(state[1])
+        self.posed, self.weight = state[2].copy(), state[3]
 
 
 def _save(d) -> dict:
@@ -356,22 +406,20 @@ def hold_test(rig, params, object_geometry, object_pose, *, backend: str = "mujo
     sim = _build(rig, params, object_geometry, object_pose, config, friction, backend, hulls)
     build_s = _time.perf_counter() - wall0
     try:
-        import mujoco
-
         r = _Runner(sim, config)
         m, d = r.m, r.d
         m.opt.gravity[:] = 0.0  # the hand is weightless; the object's weight is an applied force
-        squeezed, squeeze_disp, squeeze_contacts = r.squeeze()
+        squeeze_disp, squeeze_contacts = r.squeeze()
         n = len(HOLD_DIRECTIONS)
         disp = np.full(n, np.inf)
         contact = np.zeros(n, dtype=bool)
         if not r.diverged:
-            state = _save(d)
+            state = r.save()
             p_start = r.com_in_wrist()
             n_hold = int(round(HOLD_DURATION_S / config.timestep))
             weight = r.mass * config.gravity
             for k, direction in enumerate(HOLD_DIRECTIONS):
-                _restore(mujoco, m, d, state)
+                r.restore(state)
                 d.xfrc_applied[r.body, :3] = weight * direction
                 if not r.run(n_hold):
                     break
@@ -433,7 +481,7 @@ def lift_and_shake_test(rig, params, object_geometry, object_pose, *, backend: s
         m, d = r.m, r.d
         g = m.opt.gravity.copy()
         m.opt.gravity[:] = 0.0
-        _, squeeze_disp, _ = r.squeeze()
+        squeeze_disp, _ = r.squeeze()
         m.opt.gravity[:] = g
         path, n_lift = _shake_path(d.mocap_pos[r.mocap].copy(), config.timestep)
         p0 = r.com_in_wrist()
@@ -467,6 +515,178 @@ def lift_and_shake_test(rig, params, object_geometry, object_pose, *, backend: s
         )
     finally:
         sim.close()
+
+
+@dataclass(frozen=True)
+class PickupResult:
+    """Outcome of :func:`pickup_test` (SI units).
+
+    Attributes:
+        passed: at the end the object's centre of mass is at least ``min_rise_m`` above its
+            rest, touches the hand and not the table.
+        rise_m: the centre of mass's height above its rest at the end.
+        contact_at_end / table_contact_at_end: hand-object and object-table contact at the end.
+        approach_displacement_m: how far the object moved while the hand approached with its
+            open pre-shape: a large value means the hand knocked it.
+        grasp_displacement_m: how far it had moved from its rest when the grip was engaged
+            (after the closing, before the lift).
+        max_slip_m: largest wrist-frame centre-of-mass displacement during lift and hold, from
+            where it was when the lift began.
+        mass_kg, diverged, message, timing: as :class:`HoldTestResult`.
+    """
+
+    passed: bool
+    rise_m: float
+    contact_at_end: bool
+    table_contact_at_end: bool
+    approach_displacement_m: float
+    grasp_displacement_m: float
+    max_slip_m: float
+    mass_kg: float
+    min_rise_m: float = PICKUP_LIFT_M - PICKUP_TOLERANCE_M
+    diverged: bool = False
+    message: str = ""
+    timing: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        return {
+            "passed": bool(self.passed),
+            "rise_m": float(self.rise_m),
+            "contact_at_end": bool(self.contact_at_end),
+            "table_contact_at_end": bool(self.table_contact_at_end),
+            "approach_displacement_m": float(self.approach_displacement_m),
+            "grasp_displacement_m": float(self.grasp_displacement_m),
+            "max_slip_m": float(self.max_slip_m),
+            "mass_kg": float(self.mass_kg),
+            "min_rise_m": float(self.min_rise_m),
+            "diverged": bool(self.diverged),
+            "message": self.message,
+            "timing": dict(self.timing),
+        }
+
+
+def approach_direction(rig, params, object_geometry, object_pose) -> np.ndarray:
+    """(3,) unit direction along which the hand of ``params`` approaches the object: from the
+    palm centre (mean of the wrist and the four MCP keypoints) to the object's centre of mass,
+    never upwards (a hand is not brought up from under the table)."""
+    from photohoi_bench.hand import forward
+    from photohoi_bench.hand.constants import KEYPOINT_NAMES
+
+    palm = [KEYPOINT_NAMES.index(n) for n in ("wrist", "index_mcp", "middle_mcp", "ring_mcp", "pinky_mcp")]
+    kp = forward(rig, params.to_numpy()).keypoints[0]
+    pose = _check_pose(object_pose)
+    com = pose[:3, :3] @ np.asarray(object_geometry.mesh.center_mass) + pose[:3, 3]
+    a = com - kp[palm].mean(0)
+    a[2] = min(a[2], 0.0)
+    n = np.linalg.norm(a)
+    return a / n if n > 1e-9 else np.array([0.0, 0.0, -1.0])
+
+
+def pickup_test(rig, params, object_geometry, object_pose, *, backend: str = "mujoco", config: SimConfig | None = None,
+                friction: float = 1.0, hulls=None, table_height: float | None = None,
+                approach=None) -> PickupResult:
+    """Tabletop pick-up: the object rests on a table at ``object_pose`` (4, 4) (the table top at
+    its lowest point unless ``table_height`` is given); the hand starts ``PICKUP_BACKOFF_M``
+    back along ``approach`` (default :func:`approach_direction`) from its grasp ``params`` (world
+    frame, at the object's rest pose) with the open pre-shape (every hinge at
+    ``PICKUP_PRESHAPE`` of its grasp angle), moves in (min-jerk, ``PICKUP_APPROACH_S``), closes
+    to the grasp (``PICKUP_CLOSE_S``), engages the judge's grip, lifts ``PICKUP_LIFT_M`` in
+    ``PICKUP_LIFT_S`` and holds ``PICKUP_HOLD_S``; gravity acts on the object throughout and the
+    weld carries the hand. With ``SimConfig.grip_backout`` the grasp is first corrected out of
+    the object (:func:`~photohoi_bench.sim.grip.backout_penetration`) at the grasp pose.
+    Passes when the object ends at least ``PICKUP_LIFT_M - PICKUP_TOLERANCE_M`` above its rest,
+    touching the hand and not the table."""
+    from photohoi_bench.core.types import SupportSurface
+    from photohoi_bench.sim.controls import min_jerk
+    from photohoi_bench.sim.mujoco_backend import MujocoBackend
+    from photohoi_bench.sim.scene_model import PhysicsScene, geometry_body_spec
+
+    config = config or SimConfig()
+    if backend not in GRASP_TEST_BACKENDS:
+        raise SchemaError(f"backend: the grasp tests are implemented for {GRASP_TEST_BACKENDS}, got {backend!r}")
+    if not (np.isfinite(friction) and friction > 0):
+        raise SchemaError(f"friction: expected a positive coefficient, got {friction}")
+    wall0 = _time.perf_counter()
+    pose = _check_pose(object_pose).copy()
+    a = approach_direction(rig, params, object_geometry, pose) if approach is None else np.asarray(approach, float)
+    a = a / np.linalg.norm(a)
+    verts = object_geometry.mesh.vertices @ pose[:3, :3].T + pose[:3, 3]
+    top = float(verts[:, 2].min()) if table_height is None else float(table_height)
+    # the table top at PICKUP_TABLE_TOP (the MuJoCo scene has a floor at z = 0)
+    lift = np.array([0.0, 0.0, PICKUP_TABLE_TOP - top])
+    pose[:3, 3] += lift
+    rig, wpos, wquat, fingers = _hand_targets(rig, params)
+    wpos = wpos + lift
+    body = geometry_body_spec("object", object_geometry.mesh, object_geometry.density_kg_m3, pose[:3, :3], pose[:3, 3],
+                              config, hulls)
+    xy = verts[:, :2].mean(0)
+    support = SupportSurface(center_xy=xy, size=np.array([PICKUP_TABLE_SIZE_M, PICKUP_TABLE_SIZE_M]), top_height=PICKUP_TABLE_TOP)
+    sim = MujocoBackend(PhysicsScene(support, body, (), rig, wpos, wquat, fingers, float(friction)), config)
+    build_s = _time.perf_counter() - wall0
+    try:
+        import mujoco
+
+        r = _Runner(sim, config)  # backs the grasp out of the object (at the grasp pose) if configured
+        m, d = r.m, r.d
+        free = r.grip.hand.free_qadr if hasattr(r.grip, "hand") else _free_qadr(sim)
+        grasp_wrist = d.mocap_pos[r.mocap].copy()
+        grasp = r.fingers0.copy()
+        pre = PICKUP_PRESHAPE * grasp
+        start = grasp_wrist - PICKUP_BACKOFF_M * a
+        # teleport the hand to its start (weld pose and hinge angles), object untouched
+        d.qpos[free:free + 3] += start - grasp_wrist
+        d.mocap_pos[r.mocap] = start
+        d.qpos[sim._hinge_qadr] = pre
+        d.qvel[:] = 0.0
+        mujoco.mj_forward(m, d)
+        p_rest = d.xipos[r.body].copy()
+        dt = config.timestep
+        n_app = int(round(PICKUP_APPROACH_S / dt))
+        n_close = int(round(PICKUP_CLOSE_S / dt))
+        s = min_jerk((np.arange(n_app) + 1) / n_app)
+        ok = r.run(n_app, fingers=np.tile(pre, (n_app, 1)), wrist_pos=start + np.outer(s, grasp_wrist - start))
+        approach_disp = float(np.linalg.norm(d.xipos[r.body] - p_rest))
+        s = min_jerk((np.arange(n_close) + 1) / n_close)
+        ok = ok and r.run(n_close, fingers=pre + np.outer(s, grasp - pre))
+        ok = ok and r.engage()
+        close_disp = float(np.linalg.norm(d.xipos[r.body] - p_rest))
+        n_lift = int(round(PICKUP_LIFT_S / dt))
+        n_hold = int(round(PICKUP_HOLD_S / dt))
+        s = min_jerk((np.arange(n_lift) + 1) / n_lift)
+        top_wrist = grasp_wrist + np.array([0.0, 0.0, PICKUP_LIFT_M])
+        p0 = r.com_in_wrist()
+        slip = 0.0
+        path = np.vstack([grasp_wrist + np.outer(s, top_wrist - grasp_wrist), np.tile(top_wrist, (n_hold, 1))])
+        i = 0
+        while ok and i < len(path):
+            j = min(len(path), i + SHAKE_SAMPLE_STEPS)
+            ok = r.run(j - i, wrist_pos=path[i:j])
+            slip = max(slip, float(np.linalg.norm(r.com_in_wrist() - p0)))
+            i = j
+        rise = float(d.xipos[r.body][2] - p_rest[2]) if not r.diverged else float("nan")
+        c = sim.contacts() if not r.diverged else None
+        contact = bool(c is not None and c.hand_object > 0)
+        on_table = bool(c is not None and c.object_support > 0)
+        min_rise = PICKUP_LIFT_M - PICKUP_TOLERANCE_M
+        return PickupResult(
+            passed=bool(not r.diverged and contact and not on_table and rise >= min_rise),
+            rise_m=rise, contact_at_end=contact, table_contact_at_end=on_table, approach_displacement_m=approach_disp,
+            grasp_displacement_m=close_disp,
+            max_slip_m=slip, mass_kg=r.mass, diverged=r.diverged, message=r.message,
+            timing={"build_s": build_s, "sim_s": _time.perf_counter() - wall0 - build_s,
+                    "wall_s": _time.perf_counter() - wall0, "steps": r.steps})
+    finally:
+        sim.close()
+
+
+def _free_qadr(sim) -> int:
+    import mujoco
+
+    m = sim.model
+    for j in range(m.njnt):
+        if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE and m.jnt_bodyid[j] == sim._wrist_body:
+            return int(m.jnt_qposadr[j])
+    raise RuntimeError("the hand has no free joint")
 
 
 def state_params(state):

@@ -2,8 +2,12 @@
 
 The wrist target is interpolated from the frames to every physics step (position linearly,
 orientation by SLERP), finger hinge targets linearly. While the sequence is in its grasp or
-manipulation phases the judge adds ``SimConfig.grip_bias`` of flexion to the bend hinges (a
-posed contact carries no squeeze force; see :class:`~photohoi_bench.sim.contract.SimConfig`).
+manipulation phases the judge's grip controller (:mod:`photohoi_bench.sim.grip`, the same one
+as the static grasp tests and the data engine's validation) turns the posed finger targets into
+a grip (a posed contact carries no squeeze force): on MuJoCo each finger chain closes until its
+contact force reaches the grip force, within bounds; engaged and released over
+``SimConfig.grip_ramp_time``. The judge's version (:data:`~photohoi_bench.sim.grip.JUDGE_VERSION`)
+is recorded in ``ReplayResult.config["judge_version"]``.
 After the last frame the hand is held at its last pose for ``settle_time``. Every
 ``record_dt`` the simulated object, hand and other-object poses and the contacts are recorded,
 and events are detected (:data:`EVENT_RULES`). A diverging simulation stops the replay and
@@ -44,7 +48,6 @@ EVENT_RULES = {
 }
 
 GRIP_PHASES = ("grasp", "manipulation")
-BEND_SUFFIX = "_bend"
 
 
 # ---- targets (pure) ------------------------------------------------------------------------
@@ -84,22 +87,33 @@ def grip_interval(sequence: HOISequence) -> tuple[float | None, float | None]:
     return min(s for s, _ in frames) / fps, max(e for _, e in frames) / fps
 
 
+def step_times(sequence: HOISequence, config: SimConfig) -> tuple[np.ndarray, float]:
+    """(n,) the end time (s) of every physics step of the replay (sequence, then settling) and
+    the time at which the sequence ends."""
+    seq_end = (sequence.num_frames - 1) / sequence.hand.fps
+    n_steps = int(round(seq_end / config.timestep)) + int(round(config.settle_time / config.timestep))
+    return (np.arange(n_steps) + 1) * config.timestep, seq_end
+
+
+def grip_weights(sequence: HOISequence, config: SimConfig) -> np.ndarray:
+    """(n,) per-step engagement in [0, 1] of the judge's grip (:func:`grip_envelope` over the
+    grasp + manipulation phases)."""
+    t, _ = step_times(sequence, config)
+    start, end = grip_interval(sequence)
+    return grip_envelope(t, start, end, config.grip_ramp_time)
+
+
 def step_targets(sequence: HOISequence, rig, hinge_names, config: SimConfig) -> tuple[StepTargets, float]:
     """Per-physics-step hand targets for the whole replay (sequence, then settling) and the
-    time (s) at which the sequence ends."""
+    time (s) at which the sequence ends. The fingers are the POSED targets: the grip controller
+    (:func:`photohoi_bench.sim.grip.make_grip`, weights :func:`grip_weights`) acts on them
+    during the replay."""
     from photohoi_bench.sim.scene_model import wrist_targets
 
     pos, quat, fingers = wrist_targets(sequence, rig)
-    fps = sequence.hand.fps
-    seq_end = (sequence.num_frames - 1) / fps
-    n_steps = int(round(seq_end / config.timestep)) + int(round(config.settle_time / config.timestep))
     # the target of step i is the pose at the end of that step
-    t = (np.arange(n_steps) + 1) * config.timestep
-    p, q, g = interpolate_frames(t, fps, pos, quat, fingers)
-    start, end = grip_interval(sequence)
-    env = grip_envelope(t, start, end, config.grip_ramp_time)
-    bend = np.array([n.endswith(BEND_SUFFIX) for n in hinge_names], dtype=np.float64)
-    g = g + config.grip_bias * env[:, None] * bend[None, :]
+    t, seq_end = step_times(sequence, config)
+    p, q, g = interpolate_frames(t, sequence.hand.fps, pos, quat, fingers)
     return StepTargets(p, q, g), seq_end
 
 
@@ -164,6 +178,14 @@ class EventDetector:
                 self._emit("settled", t, f"{t - self.sequence_end:.2f} s after the sequence")
 
 
+def _object_mass(sim: Backend) -> float:
+    """The interaction object's simulated mass (kg), where the backend exposes it (else 0)."""
+    try:
+        return float(sim.model.body_mass[sim._obj_body])  # MuJoCo
+    except AttributeError:
+        return 0.0
+
+
 # ---- replay --------------------------------------------------------------------------------
 
 
@@ -191,9 +213,14 @@ def replay(scene: Scene, sequence: HOISequence, *, backend: str = "mujoco", cond
 def _run(sim: Backend, sequence: HOISequence, config: SimConfig, build_s: float, wall0: float) -> ReplayResult:
     from photohoi_bench.hand import default_rig
 
+    from photohoi_bench.sim.grip import make_grip
+
     rig = default_rig(sequence.hand.side, float(sequence.hand.scale))
     targets, seq_end = step_targets(sequence, rig, sim.hinge_names, config)
+    weights = grip_weights(sequence, config)
+    grip = make_grip(sim, config, _object_mass(sim))
     every = max(1, int(round(config.record_dt / config.timestep)))
+    tick = max(1, int(config.grip_tick_steps))
     record_dt = every * config.timestep
     s0 = sim.state()
     det = EventDetector(float(s0.object_pos[2]), sim.other_ids, sequence.task.goal_object, seq_end)
@@ -217,11 +244,16 @@ def _run(sim: Backend, sequence: HOISequence, config: SimConfig, build_s: float,
     n = len(targets)
     i = 0
     t_step0 = _time.perf_counter()
+    next_record = every
     while i < n and not diverged:
-        j = min(n, i + every)
-        sim.step(StepTargets(targets.wrist_pos[i:j], targets.wrist_quat[i:j], targets.fingers[i:j]))
+        # chunks end at every grip tick and every record: the grip reads contacts at chunk starts
+        j = min(n, next_record, (i // tick + 1) * tick)
+        fingers = np.array([grip.targets(targets.fingers[k], weights[k]) for k in range(i, j)])
+        sim.step(StepTargets(targets.wrist_pos[i:j], targets.wrist_quat[i:j], fingers))
         i = j
-        record(i * config.timestep)
+        if i == next_record or i == n:
+            record(i * config.timestep)
+            next_record += every
     step_s = _time.perf_counter() - t_step0
     k = len(sim.other_ids)
     cfg = config.to_dict()

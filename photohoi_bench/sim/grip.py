@@ -1,0 +1,328 @@
+"""The judge's grip controller: how the rig's finger servos turn a kinematic grasp into a grip.
+
+A kinematic grasp pose (a method's output or a person's captured hand) encodes no squeeze force,
+and real labels are off by millimetres: some fingers hover a few mm off the surface, others
+start inside the object. Every physics test of the judge (the replay of the protocol, the hold
+test, lift-and-shake and the tabletop pick-up of :mod:`photohoi_bench.sim.grasp_tests`, the data
+engine's validation through them) drives the finger servos through this one controller, so that
+every method and every human grasp is gripped alike. Its settings are fields of
+:class:`~photohoi_bench.sim.contract.SimConfig` (``grip_*``); changing the controller or its
+defaults bumps :data:`JUDGE_VERSION`, which is recorded with every replay and report.
+
+Modes (``SimConfig.grip_mode``):
+
+- ``"bias"`` (judge-v1): every ``_bend`` hinge target is raised by a fixed ``grip_bias``
+  (0.12 rad) while the grip is engaged, open loop (like DexGraspNet's validator, which moves
+  its joint targets past the contact along the contact normals; Wang et al., ICRA 2023,
+  ``isaac_validator``).
+- ``"contact"`` (judge-v2, the default): close until contact, under human torque caps. Each
+  finger chain (index, middle, ring, pinky, thumb) carries one scalar ``extra`` (rad) along its
+  closing direction (its flexion hinges; for the thumb also the twist/spread hinges, weighted
+  by how much each moves the thumb tip towards the fingers' centroid: thumb opposition). Every
+  ``grip_tick_steps`` physics steps the chain's summed normal contact force on the object is
+  read: below ``grip_force_n + grip_load_share x m g`` (m the object's mass: people scale grip
+  force with the load they feel, Johansson & Westling 1984) the chain keeps closing at
+  ``grip_rate`` rad/s; with ``grip_release_ratio`` > 0, above that many times the target force
+  it opens at the same rate (force regulation; 0 = never opens, the default). ``extra`` stays in [``-grip_max_open``, ``grip_max_extra``]: the bound on the
+  closing is what keeps a loose or an offset grasp from being closed onto the object by the
+  judge (a finger at most ~0.35 rad past its pose, about 1-2 cm of fingertip travel), the
+  opening lets a finger posed inside the object back off towards its surface. The servos keep
+  their human torque caps (``hand.export``: MCP 1.5, PIP 0.8, DIP 0.4 N m ...), so no chain
+  squeezes harder than a hand can.
+- Back-out of initial penetration (``grip_backout``, the static tests only, where the hand is
+  spawned at the grasp pose rather than closing onto the object): before the first physics
+  step, every finger chain whose capsules start more than ``grip_backout_tol_m`` inside the
+  object is opened (its flexion scaled down by bisection) to the least flexion that removes the
+  penetration, and the whole hand is moved out of the object along the deepest palm contact's
+  normal by at most ``grip_palm_backout_max_m``. Without it MuJoCo resolves a mm-deep overlap in
+  one step and throws the object (D-Grasp, Christen et al. CVPR 2022, and ManipTrans, Li et al.
+  CVPR 2025, likewise start their controllers from a pose corrected to the surface).
+
+The closed loop needs the engine's per-geom contacts: it runs on the MuJoCo backend. A backend
+without them (PyBullet) falls back to the ``"bias"`` grip (logged once per replay).
+
+The choice of the default was measured on the human grasps of ``../shared/data/human-grasps``
+(``python -m photohoi_bench.metrics.human_calibration``; figures in
+``reports/calibration/human-grasps-*.md`` and ``docs/judge.md``).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import numpy as np
+
+logger = logging.getLogger(__name__)
+
+__all__ = ["CHAINS", "GRIP_MODES", "JUDGE_VERSION", "GripController", "backout_penetration", "chain_of_name",
+           "make_grip", "open_loop_bias"]
+
+#: version of the judge (grip controller + its settings); recorded in every replay, store and report
+JUDGE_VERSION = "judge-v2"
+#: the judge's version label for results stored before versions were recorded
+JUDGE_UNRECORDED = "unrecorded (before judge-v2)"
+GRIP_MODES = ("bias", "contact")
+CHAINS = ("index", "middle", "ring", "pinky", "thumb")
+BEND_SUFFIX = "_bend"
+#: bisection steps of the finger back-out (2^-8 of the flexion: < 0.01 rad)
+BACKOUT_BISECTIONS = 8
+#: palm back-out: translations tried (each along the deepest palm contact's normal)
+PALM_BACKOUT_STEPS = 6
+
+
+def chain_of_name(name: str) -> int:
+    """Index in :data:`CHAINS` of a hinge / body / geom name of the rig, or -1 (palm, wrist)."""
+    # the rig's names carry the finger's word after a prefix ("hand/index1_bend", "hand_right_thumb2")
+    for k, c in enumerate(CHAINS):
+        if c in name:
+            return k
+    return -1
+
+
+def open_loop_bias(hinge_names, bias: float) -> np.ndarray:
+    """(J,) the judge-v1 grip: ``bias`` on every ``_bend`` hinge, 0 elsewhere."""
+    return bias * np.array([n.endswith(BEND_SUFFIX) for n in hinge_names], dtype=np.float64)
+
+
+@dataclass
+class _MjHand:
+    """Indices of the rig in a compiled MuJoCo model (built once per controller)."""
+
+    hinge_qadr: np.ndarray  # (J,)
+    hinge_dof: np.ndarray  # (J,)
+    hinge_chain: np.ndarray  # (J,) chain index, -1 none
+    geom_chain: np.ndarray  # (ngeom,) chain index of a hand geom, 5 = palm, -1 not the hand
+    object_geoms: np.ndarray  # (ngeom,) bool
+    free_qadr: int  # the hand's free joint qpos address (-1 if none)
+    tip_bodies: np.ndarray  # (5,) distal body of each chain
+
+
+PALM = len(CHAINS)
+
+
+def _mj_hand(sim) -> _MjHand:
+    import mujoco
+
+    m = sim.model
+    hinges = sim.hinge_names
+    jnt = mujoco.mjtObj.mjOBJ_JOINT
+    jid = [mujoco.mj_name2id(m, jnt, h) for h in hinges]
+    wrist = sim._wrist_body
+    root = m.body_rootid[m.geom_bodyid]
+    hand_root = m.body_rootid[wrist]
+    gchain = np.full(m.ngeom, -1, dtype=np.int64)
+    for g in range(m.ngeom):
+        if root[g] != hand_root or m.geom_contype[g] == 0 and m.geom_conaffinity[g] == 0:
+            continue
+        b = m.geom_bodyid[g]
+        c = chain_of_name(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) or "")
+        gchain[g] = PALM if c < 0 else c
+    obj = m.geom_bodyid == sim._obj_body
+    free = -1
+    for j in range(m.njnt):
+        if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE and m.jnt_bodyid[j] == wrist:
+            free = int(m.jnt_qposadr[j])
+    tips = []
+    for c in CHAINS:
+        ids = [b for b in range(m.nbody) if chain_of_name(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) or "")
+               == CHAINS.index(c)]
+        tips.append(max(ids) if ids else wrist)  # deepest body of the chain (bodies are in tree order)
+    return _MjHand(np.array([m.jnt_qposadr[j] for j in jid]), np.array([m.jnt_dofadr[j] for j in jid]),
+                   np.array([chain_of_name(h) for h in hinges]), gchain, obj, free, np.array(tips))
+
+
+def _chain_contacts(m, d, hand: _MjHand, force: bool, buf: np.ndarray):
+    """Per chain (6: five fingers + palm): summed normal force (N) if ``force``, and deepest
+    penetration (m, >= 0) of hand-object contacts now."""
+    import mujoco
+
+    f = np.zeros(PALM + 1)
+    depth = np.zeros(PALM + 1)
+    normal = np.zeros((PALM + 1, 3))
+    for i in range(d.ncon):
+        con = d.contact[i]
+        g1, g2 = con.geom1, con.geom2
+        if hand.object_geoms[g1] and hand.geom_chain[g2] >= 0:
+            c, sign = hand.geom_chain[g2], 1.0  # normal points from geom1 (object) to geom2 (hand)
+        elif hand.object_geoms[g2] and hand.geom_chain[g1] >= 0:
+            c, sign = hand.geom_chain[g1], -1.0
+        else:
+            continue
+        if force:
+            mujoco.mj_contactForce(m, d, i, buf)
+            f[c] += buf[0]
+        if -con.dist > depth[c]:
+            depth[c] = -con.dist
+            normal[c] = sign * con.frame[:3]  # direction that moves the hand out of the object
+    return f, depth, normal
+
+
+def _closing_directions(m, d, hand: _MjHand, hinge_names, thumb_opposition: bool) -> np.ndarray:
+    """(5, J) closing direction of every chain: +1 on its flexion hinges; the thumb's other
+    hinges weighted by how much they move its tip towards the finger tips' centroid."""
+    import mujoco
+
+    dirs = np.zeros((len(CHAINS), len(hinge_names)))
+    bend = np.array([n.endswith(BEND_SUFFIX) for n in hinge_names])
+    for c in range(len(CHAINS)):
+        dirs[c, (hand.hinge_chain == c) & bend] = 1.0
+    if thumb_opposition:
+        t = CHAINS.index("thumb")
+        tip = hand.tip_bodies[t]
+        centroid = np.mean([d.xpos[b] for b in hand.tip_bodies[:t]], axis=0)
+        u = centroid - d.xpos[tip]
+        if np.linalg.norm(u) > 1e-6:
+            jacp = np.zeros((3, m.nv))
+            mujoco.mj_jacBody(m, d, jacp, None, tip)
+            k = np.flatnonzero(hand.hinge_chain == t)
+            g = jacp[:, hand.hinge_dof[k]].T @ (u / np.linalg.norm(u))  # (n_thumb,) tip speed towards it
+            if np.abs(g).max() > 1e-9:
+                g = g / np.abs(g).max()
+                # flexion hinges keep closing at full weight; the others follow the gradient
+                dirs[t, k] = np.where(bend[k], 1.0, g)
+    return dirs
+
+
+def backout_penetration(sim, config, fingers: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict]:
+    """Kinematic back-out of initial penetration (module docstring) of a MuJoCo backend whose hand
+    sits at its build pose with hinge angles ``fingers`` (J,). Moves the hand in ``sim.data``
+    (hinge qpos opened to the surface, the whole hand and its mocap target shifted out) and
+    returns (the opened hinge angles (J,), the wrist shift (3,) m, a summary dict: per-chain
+    penetration before/after in m). The servo targets are the caller's: the judge keeps the
+    posed angles, so a finger that started inside squeezes from the surface."""
+    import mujoco
+
+    m, d = sim.model, sim.data
+    hand = _mj_hand(sim)
+    buf = np.zeros(6)
+    bend = np.array([n.endswith(BEND_SUFFIX) for n in sim.hinge_names])
+    q = np.asarray(fingers, dtype=np.float64).copy()
+    lo, hi = m.jnt_range[[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, h) for h in sim.hinge_names]].T
+
+    def probe(qq: np.ndarray):
+        d.qpos[hand.hinge_qadr] = qq
+        mujoco.mj_forward(m, d)
+        return _chain_contacts(m, d, hand, False, buf)
+
+    _, depth0, _ = probe(q)
+    tol = config.grip_backout_tol_m
+    for c in range(len(CHAINS) if config.grip_backout_fingers else 0):
+        if depth0[c] <= tol:
+            continue
+        sel = (hand.hinge_chain == c) & bend
+        base = q.copy()
+        good, bad = 0.0, 1.0  # flexion fraction kept: 0 = straight (assumed free), 1 = as posed
+        best = None
+        for _ in range(BACKOUT_BISECTIONS):
+            mid = 0.5 * (good + bad)
+            trial = base.copy()
+            trial[sel] = np.clip(base[sel] * mid, lo[sel], hi[sel])
+            _, dep, _ = probe(trial)
+            if dep[c] <= tol:
+                good, best = mid, trial
+            else:
+                bad = mid
+        if best is None:  # straight still penetrates (the palm is in the object): keep the least-deep
+            trial = base.copy()
+            trial[sel] = np.clip(0.0, lo[sel], hi[sel])
+            _, dep, _ = probe(trial)
+            best = trial if dep[c] < depth0[c] else base
+        q = best
+    shift = np.zeros(3)
+    if config.grip_palm_backout_max_m > 0 and hand.free_qadr >= 0:
+        for _ in range(PALM_BACKOUT_STEPS):
+            _, dep, nrm = probe(q)
+            k = int(np.argmax(dep))
+            room = config.grip_palm_backout_max_m - np.linalg.norm(shift)
+            if dep[k] <= tol or room <= 0:
+                break
+            step = nrm[k] * min(dep[k], room)
+            shift += step
+            d.qpos[hand.free_qadr:hand.free_qadr + 3] += step
+            d.mocap_pos[sim._mocap] += step
+    _, depth1, _ = probe(q)
+    d.qvel[:] = 0.0
+    mujoco.mj_forward(m, d)
+    return q, shift, {"penetration_before_m": depth0.tolist(), "penetration_after_m": depth1.tolist()}
+
+
+class GripController:
+    """Closed-loop ``"contact"`` grip of one MuJoCo simulation (module docstring).
+
+    Call :meth:`targets` once per physics step with the posed hinge targets (J,) and the grip's
+    engagement ``weight`` in [0, 1] (0 outside the grasp phases, ramps at their ends); it returns
+    the servo targets. The chains' state updates every ``grip_tick_steps`` steps.
+    """
+
+    def __init__(self, sim, config, object_mass_kg: float) -> None:
+        self.m, self.d = sim.model, sim.data
+        self.config = config
+        self.hand = _mj_hand(sim)
+        self.hinge_names = tuple(sim.hinge_names)
+        self.force_target = config.grip_force_n + config.grip_load_share * object_mass_kg * config.gravity
+        self.extra = np.zeros(len(CHAINS))
+        self.dirs: np.ndarray | None = None
+        self._k = 0
+        self._buf = np.zeros(6)
+        self.lo = self.m.actuator_ctrlrange[:, 0].copy()
+        self.hi = self.m.actuator_ctrlrange[:, 1].copy()
+        self.last_force = np.zeros(len(CHAINS))
+
+    def state(self) -> tuple:
+        return self.extra.copy(), None if self.dirs is None else self.dirs.copy(), self._k
+
+    def restore(self, state: tuple) -> None:
+        self.extra, dirs, self._k = state[0].copy(), state[1], state[2]
+        self.dirs = None if dirs is None else dirs.copy()
+
+    def targets(self, posed: np.ndarray, weight: float) -> np.ndarray:
+        c = self.config
+        tick = self._k % c.grip_tick_steps == 0
+        self._k += 1
+        if weight <= 0.0:
+            self.extra[:] = 0.0
+            self.dirs = None
+            return posed
+        if self.dirs is None:  # directions fixed when the grip engages
+            self.dirs = _closing_directions(self.m, self.d, self.hand, self.hinge_names, c.grip_thumb_opposition)
+        if tick:
+            f, _, _ = _chain_contacts(self.m, self.d, self.hand, True, self._buf)
+            f = f[:len(CHAINS)]
+            self.last_force = f
+            dq = c.grip_rate * c.timestep * c.grip_tick_steps
+            closing = f < self.force_target
+            opening = (c.grip_release_ratio > 0) & (f > c.grip_release_ratio * self.force_target)
+            self.extra = np.clip(self.extra + dq * closing - dq * opening, -c.grip_max_open, c.grip_max_extra)
+        out = posed + weight * (self.extra @ self.dirs)
+        return np.clip(out, self.lo, self.hi)
+
+
+class _BiasGrip:
+    """The open-loop judge-v1 grip (also the fallback of backends without contact access)."""
+
+    def __init__(self, hinge_names, config) -> None:
+        self.bias = open_loop_bias(hinge_names, config.grip_bias)
+        self.last_force = np.zeros(len(CHAINS))
+
+    def state(self) -> tuple:
+        return ()
+
+    def restore(self, state: tuple) -> None:
+        pass
+
+    def targets(self, posed: np.ndarray, weight: float) -> np.ndarray:
+        return posed + weight * self.bias
+
+
+def make_grip(sim, config, object_mass_kg: float):
+    """The grip controller of ``config.grip_mode`` for a built backend (closed loop on MuJoCo,
+    the ``"bias"`` grip elsewhere)."""
+    if config.grip_mode not in GRIP_MODES:
+        raise ValueError(f"SimConfig.grip_mode: expected one of {GRIP_MODES}, got {config.grip_mode!r}")
+    if config.grip_mode == "contact":
+        if getattr(sim, "name", "") == "mujoco":
+            return GripController(sim, config, object_mass_kg)
+        logger.info("backend %s has no per-geom contact access: using the open-loop 'bias' grip",
+                    getattr(sim, "name", "?"))
+    return _BiasGrip(sim.hinge_names, config)

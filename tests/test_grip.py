@@ -1,0 +1,107 @@
+"""The judge's grip controller (sim/grip.py): it holds a known-good grasp, it does not rescue
+broken ones, and the judge's version travels with every replay."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from photohoi_bench.objects import build_object
+from photohoi_bench.sim.contract import SimConfig
+from photohoi_bench.sim.controls import control_scene, scripted_grasp_and_carry
+from photohoi_bench.sim.grasp_tests import hold_test, pickup_test, state_params
+from photohoi_bench.sim.grip import CHAINS, JUDGE_UNRECORDED, JUDGE_VERSION, chain_of_name, open_loop_bias
+
+pytest.importorskip("mujoco")
+
+TARGET = np.array([0.30, 0.0, 0.75])
+
+
+def _grasp(variant: str):
+    """(rig, params, geometry, pose) of the scripted can grasp of ``variant`` at the end of its
+    grasp phase (fingers closed, the object on the table)."""
+    scene = control_scene("can")
+    seq = scripted_grasp_and_carry(scene, "obj", TARGET, variant=variant)
+    rig, params = state_params(seq.hand.state(seq.phase("grasp").end - 1))
+    return rig, params, build_object("can"), scene.object("obj").pose.rigid.matrix
+
+
+@pytest.fixture(scope="module")
+def good():
+    return _grasp("good")
+
+
+def test_chain_names_of_the_rig():
+    from photohoi_bench.hand import default_rig, hinge_names
+
+    names = hinge_names(default_rig())
+    chains = [chain_of_name(n) for n in names]
+    assert set(chains) == set(range(len(CHAINS)))  # every hinge belongs to a finger
+    assert chain_of_name("hand/thumb2_bend") == CHAINS.index("thumb")
+    assert chain_of_name("hand/") == -1  # the palm
+    bias = open_loop_bias(names, 0.12)
+    assert np.allclose(bias[[n.endswith("_bend") for n in names]], 0.12) and bias.sum() == pytest.approx(0.12 * sum(
+        n.endswith("_bend") for n in names))
+
+
+def test_default_grip_is_the_closed_loop_one():
+    c = SimConfig()
+    assert c.grip_mode == "contact"
+    assert c.to_dict()["judge_version"] == JUDGE_VERSION
+
+
+def test_contact_grip_holds_and_picks_up_the_good_grasp(good):
+    rig, params, geom, pose = good
+    hold = hold_test(rig, params, geom, pose)
+    assert hold.passed, hold.to_dict()
+    pick = pickup_test(rig, params, geom, pose)
+    assert pick.passed, pick.to_dict()
+    assert pick.rise_m > pick.min_rise_m and not pick.table_contact_at_end
+
+
+@pytest.mark.parametrize("variant", ["offset", "loose"])
+def test_contact_grip_does_not_rescue_a_broken_grasp(variant):
+    rig, params, geom, pose = _grasp(variant)
+    hold = hold_test(rig, params, geom, pose, fail_fast=True)
+    assert not hold.passed, hold.to_dict()
+    pick = pickup_test(rig, params, geom, pose)
+    assert not pick.passed, pick.to_dict()
+
+
+def test_closing_stops_at_the_bound(good):
+    """With no object to stop them (the hand's grasp far from the can), the chains close by at
+    most ``grip_max_extra``: the judge never closes a hand further than that."""
+    rig, params, geom, pose = good
+    far = pose.copy()
+    far[:3, 3] += np.array([0.5, 0.5, 0.0])
+    cfg = replace(SimConfig(), grip_max_extra=0.2)
+    res = hold_test(rig, params, geom, far, config=cfg, fail_fast=True)
+    assert not res.passed and res.squeeze_contacts == 0
+
+
+def test_replay_records_the_judge_version():
+    from photohoi_bench.core.types import TrialConditions
+    from photohoi_bench.sim.controls import static_hand_sequence
+    from photohoi_bench.sim.replay import replay
+
+    scene = control_scene("can")
+    res = replay(scene, static_hand_sequence(scene, frames=3), conditions=TrialConditions(),
+                 config=SimConfig(settle_time=0.0))
+    assert res.config["judge_version"] == JUDGE_VERSION
+
+
+def test_store_and_report_carry_the_judge_version(tmp_path):
+    from photohoi_bench.protocol.store import ResultsStore, judge_version
+    from photohoi_bench.report.build import judge_version_of
+
+    with ResultsStore(tmp_path / "r.sqlite") as store:
+        store.create_run("r1", protocol="p", methods=["m"], seed=0, trials_per_object=1, objects=["can"],
+                         config={"workers": 1}, versions={}, git_commit=None)
+        run = store.run("r1")
+    assert run["config"]["judge_version"] == JUDGE_VERSION and run["judge_version"] == JUDGE_VERSION
+    assert judge_version_of(run) == JUDGE_VERSION
+    # a run stored before the judge was versioned stays readable and says so
+    assert judge_version({"workers": 1}) == JUDGE_UNRECORDED
+    assert judge_version_of({"run_id": "old", "config": {}}) == JUDGE_UNRECORDED
