@@ -44,9 +44,11 @@ import numpy as np
 from photohoi_bench.hand.constants import FINGER_JOINTS
 from photohoi_bench.hand.grasping import _BEND_MAX, _THUMB_BEND_MAX, HullBounds, hull_bounds, hull_sdf, posed_capsules
 
-__all__ = ["CloseConfig", "HullSet", "capsule_clearance", "close_onto_hulls", "contact_figures", "hull_set"]
+__all__ = ["CloseConfig", "DIGITS", "HullSet", "capsule_clearance", "close_onto_hulls", "contact_figures", "hull_set"]
 
 FINGERS = tuple(FINGER_JOINTS)  # index, middle, pinky, ring, thumb (MANO order)
+#: digit order of ``contact_figures``'s ``digit_contacts``: the keypoints' (thumb first)
+DIGITS = ("thumb", "index", "middle", "ring", "pinky")
 #: facet normals are clustered on this grid of their components (hull_set)
 NORMAL_QUANTUM = 0.05
 _DIRS = np.random.default_rng(0).normal(size=(256, 3))
@@ -362,7 +364,8 @@ def contact_figures(rig, euler: np.ndarray, rot: np.ndarray, transl: np.ndarray,
     ``capsule_clearance_m`` (B, C) of every collision capsule from the object's hulls (the support
     plane is left out); ``hull_penetration_m`` (B,) the deepest capsule inside a hull;
     ``capsule_contacts`` (B,) capsules within ``contact_distance``; ``thumb_contact`` /
-    ``palm_contact`` / ``finger_contacts`` (B,) which of them; ``opposition`` (B,) the residual
+    ``palm_contact`` / ``finger_contacts`` (B,) which of them; ``digit_contacts`` (B, 5) bool,
+    whether any capsule of each digit touches, in :data:`DIGITS` order (thumb first); ``opposition`` (B,) the residual
     ``min || sum_i w_i n_i ||`` over convex weights w of the contacts' outward hull normals n_i (0:
     the contact normals can balance each other without friction; 1: they all face one way, the
     squeeze pushes the object out).
@@ -407,5 +410,6 @@ def contact_figures(rig, euler: np.ndarray, rot: np.ndarray, transl: np.ndarray,
         "thumb_contact": (touch & thumb[None]).any(1),
         "palm_contact": (touch & palm[None]).any(1),
         "finger_contacts": (touch & ~thumb[None] & ~palm[None]).sum(1).astype(np.int64),
+        "digit_contacts": np.stack([(touch & np.isin(joint, FINGER_JOINTS[f])[None]).any(1) for f in DIGITS], 1),
         "opposition": opp,
     }

@@ -68,26 +68,30 @@ from photohoi_bench.core.types import ACTIONS
 from photohoi_bench.datagen.corpus import ShapeSpec, build_corpus, build_shape
 from photohoi_bench.datagen.energy import TERM_NAMES
 from photohoi_bench.datagen.labels import contact_map, sample_surface
-from photohoi_bench.datagen.closing import _resolve_self, hull_set
+from photohoi_bench.datagen.closing import _resolve_self, close_onto_hulls, hull_set
 from photohoi_bench.geometry import rotations as rot
 from photohoi_bench.datagen.synthesis import (
     GraspProblem, OptConfig, OptResult, candidate_figures, close_grasps, optimise_grasp_groups, optimise_pair_groups,
     passes_prefilter, prefilter_failures,
 )
 from photohoi_bench.objects.affordance import AFFORDANCE_AVOID, AFFORDANCE_TARGET, affordance_classes, applicable_actions
+from photohoi_bench.datagen.grasp_types import PUSH_TYPE, TYPE_PLANS, select_grasp_type
 from photohoi_bench.datagen.pairs import PairConfig
 from photohoi_bench.datagen.wraps import WrapConfig, support_plane, wrap_candidates
 
 logger = logging.getLogger(__name__)
 
 __all__ = [
-    "DATASET_FORMAT", "DATASET_VERSION", "DatasetError", "GENERATION_LOG", "GeneratorConfig", "Manifest", "STAGES",
-    "dataset_stats", "generate_dataset", "generation_summary", "load_shard", "process_shape", "shape_order",
-    "shard_counts",
+    "DATASET_FORMAT", "DATASET_VERSION", "DATASET_VERSIONS", "DatasetError", "GENERATION_LOG", "GeneratorConfig",
+    "Manifest", "STAGES", "V2", "V3", "dataset_stats", "generate_dataset", "generation_summary", "grasps_v3_config",
+    "load_shard", "process_shape", "shape_order", "shard_counts",
 ]
 
 DATASET_FORMAT = "photohoi-grasps"
 DATASET_VERSION = "1.0"
+#: generator versions (``GeneratorConfig.version``); v2 is the default so that its shards regenerate
+V2, V3 = "grasps-v2", "grasps-v3"
+DATASET_VERSIONS = (V2, V3)
 MANIFEST = "manifest.json"
 GENERATION_LOG = "generation_log.jsonl"  # one line per generate session (wall time, throughput)
 SHARD_DIR = "shards"
@@ -107,6 +111,14 @@ class GeneratorConfig:
     shape's SDF grid (the energy's E_pen and the kept grasps' ID). n_points: M surface samples. corpus_*: corpus sizes
     (``build_corpus``). object_filter: restrict to these object ids (``"mug"``,
     ``"primitive:box"``); empty = all. friction: of the grasp tests. cache_dir: SDF/CoACD cache.
+
+    version: the dataset version. ``"grasps-v2"`` (the default, so that v2 shards regenerate):
+    candidates from every source on every shape, validated by the hold and lift-and-shake tests
+    floating in the air. ``"grasps-v3"`` (:func:`grasps_v3_config`): the grasp type of each shape
+    chosen from its parts and geometry (:mod:`~photohoi_bench.datagen.grasp_types`) decides the
+    sources, their contact templates and target parts; validated on a table (the tabletop
+    pick-up from the approach pre-shape with the judge's grip, then lift-and-shake) at
+    ``friction`` and the object's mass x ``mass_factor``.
     """
 
     seed: int = 0
@@ -123,6 +135,14 @@ class GeneratorConfig:
     object_filter: tuple[str, ...] = ()
     friction: float = 1.0
     cache_dir: str | None = None
+    version: str = "grasps-v2"
+    mass_factor: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.version not in DATASET_VERSIONS:
+            raise DatasetError(f"GeneratorConfig.version: {self.version!r} not in {DATASET_VERSIONS}")
+        if self.version == V2 and self.mass_factor != 1.0:
+            raise DatasetError("GeneratorConfig.mass_factor: grasps-v2 validates at the object's own mass (1.0)")
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -131,7 +151,26 @@ class GeneratorConfig:
         d["pair"] = self.pair.to_dict()
         d["object_filter"] = list(self.object_filter)
         d.pop("cache_dir")  # where the cache lives does not change the data
+        if self.version == V2:
+            # v2 manifests were written before these fields: a v2 config keeps its old dict
+            d.pop("version")
+            d.pop("mass_factor")
         return d
+
+
+def grasps_v3_config(**overrides) -> GeneratorConfig:
+    """The grasps-v3 generator config: grasp types per shape, validated at the hard corner of the
+    protocol's randomisation (its lowest friction and heaviest mass factor,
+    ``protocol.spec.Randomization``). ``overrides``: other GeneratorConfig fields."""
+    from photohoi_bench.protocol.spec import Randomization
+
+    corner = Randomization()
+    base = {"version": V3, "friction": float(corner.friction_range[0]), "mass_factor": float(corner.mass_range[1]),
+            # a shape uses two of the three sources (its type decides which): fewer of each than v2
+            "grasps_per_shape": 16, "pairs_per_shape": 32, "wraps_per_shape": 32,
+            # a wrap's palm must touch (a capsule within the contact distance): place it no farther off
+            "wrap": replace(WrapConfig(), palm_gap=(WrapConfig().palm_gap[0], OptConfig().hull_contact_distance))}
+    return GeneratorConfig(**(base | overrides))
 
 
 @dataclass
@@ -240,7 +279,9 @@ def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, valid
 
     torch.set_num_threads(1)
     clock = _StageClock(timings)
-    validator = validator or _physics_validator(config.friction, _sim_config(config))
+    if validator is None:
+        validator = (_tabletop_validator(config.friction, config.mass_factor, _sim_config(config))
+                     if config.version == V3 else _physics_validator(config.friction, _sim_config(config)))
     rig = default_rig()
     geom = build_shape(spec)
     obj = prepare_object(geom.mesh, sdf_pitch=config.sdf_pitch, cache_dir=config.cache_dir, name=spec.shape_id)
@@ -255,27 +296,33 @@ def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, valid
     classes = {a: affordance_classes(a, pts, nrm, parts, geom.part_names, _grasp_parts(spec)) for a in ACTIONS}
     actions = applicable_actions(spec.object_id, classes)
     counts = {k: np.zeros(len(ACTIONS), dtype=np.int64) for k in ("attempted", "prefiltered", "held", "kept")}
-    kept: dict[str, list] = {k: [] for k in ("params", "action", "template", "terms", "energy", "fig", "hold", "shake")}
-    groups, group_action = [], []
+    kept: dict[str, list] = {k: [] for k in ("params", "action", "template", "terms", "energy", "fig", "hold", "shake",
+                                             "type")}
+    v3 = config.version == V3
+    shape_type, action_type, targets = _type_plan(spec, geom, parts, classes, actions, v3)
+    groups, group_action, group_templates = [], [], []
     for action, n in zip(actions, _split(config.grasps_per_shape, max(1, len(actions)))):
         if n == 0:
             continue
-        groups.append((classes[action] == AFFORDANCE_TARGET, classes[action] == AFFORDANCE_AVOID, n, action == "push"))
+        groups.append((targets[action], classes[action] == AFFORDANCE_AVOID, n, action == "push"))
         group_action.append(ACTIONS.index(action))
-    batches = []  # (OptResult, per-candidate action index, pre-filter settings)
+        plan = TYPE_PLANS.get(action_type[action])
+        group_templates.append(plan.templates if plan is not None else None)
+    batches = []  # (OptResult, per-candidate action index, pre-filter settings, source)
     if groups:
-        res = optimise_grasp_groups(rig, problem, groups, rng, config.opt, hulls=hulls)
+        res = optimise_grasp_groups(rig, problem, groups, rng, config.opt, hulls=hulls,
+                                    group_templates=group_templates if v3 else None)
         clock.mark("optimise")
         res = close_grasps(rig, problem, res, groups, hulls, config.opt)
         clock.mark("close")
         batches.append((res, np.concatenate([np.full(g[2], a) for g, a in zip(groups, group_action)]), config.opt,
                         "optimised"))
-    grasp_actions = [a for a in actions if a != "push"]
+    grasp_actions = [a for a in actions if a != "push" and (not v3 or TYPE_PLANS[action_type[a]].pairs)]
     if config.pairs_per_shape > 0 and grasp_actions:
         pair_groups, pair_action = [], []
         for action, n in zip(grasp_actions, _split(config.pairs_per_shape, len(grasp_actions))):
             if n:
-                pair_groups.append((classes[action] == AFFORDANCE_TARGET, classes[action] == AFFORDANCE_AVOID, n, False))
+                pair_groups.append((targets[action], classes[action] == AFFORDANCE_AVOID, n, False))
                 pair_action.append(ACTIONS.index(action))
         res, made, dropped = optimise_pair_groups(rig, problem, pair_groups, rng, config.opt, config.pair, hulls=hulls)
         # requested pairs without a partner point count as attempted (their action's), like dropped wraps
@@ -289,9 +336,11 @@ def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, valid
             res = close_grasps(rig, problem, res, made, hulls, config.opt)
             batches.append((res, np.concatenate([np.full(m[2], a) for m, a in zip(made, pair_action)]), config.opt, "pair"))
         clock.mark("pairs")
-    if config.wraps_per_shape > 0 and actions:
-        res = _wrap_batch(rig, spec, geom, problem, classes, actions, config, rng, counts, hulls,
-                          None if rejections is None else rejections.setdefault("wrap", Counter()))
+    wrap_actions = [a for a in actions if not v3 or _wraps_for(a, shape_type, action_type)]
+    if config.wraps_per_shape > 0 and wrap_actions:
+        res = _wrap_batch(rig, spec, geom, problem, classes, wrap_actions, config, rng, counts, hulls,
+                          None if rejections is None else rejections.setdefault("wrap", Counter()),
+                          targets=targets if v3 else None)
         if res is not None:
             # the opposition test predicts the hold test of optimised candidates, not of wraps
             # (6 of 7 cup wraps held with opposition up to 0.75): physics decides for them
@@ -302,8 +351,17 @@ def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, valid
         ok = passes_prefilter(fig, prefilter)
         why = None if rejections is None else rejections.setdefault(source, Counter())
         if why is not None:
-            why["prefilter_rejected"] += int((~ok).sum())
             why.update({reason: int(failed.sum()) for reason, failed in prefilter_failures(fig, prefilter).items()})
+        cand_type = [action_type[ACTIONS[int(a)]] for a in cand_action]
+        if v3:
+            # a wrap is a power grasp: its palm must be on the object
+            palmless = np.array([TYPE_PLANS[t].require_palm if t in TYPE_PLANS else False for t in cand_type]) \
+                & ~fig["palm_contact"]
+            if why is not None:
+                why["no_palm_contact"] += int(palmless.sum())
+            ok = ok & ~palmless
+        if why is not None:
+            why["prefilter_rejected"] += int((~ok).sum())
         clock.mark("figures")
         np.add.at(counts["attempted"], cand_action, 1)
         np.add.at(counts["prefiltered"], cand_action[ok], 1)
@@ -314,7 +372,7 @@ def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, valid
             counts["held"][a] += int(hold.passed)
             if not (hold.passed and shake is not None and shake.passed):
                 if why is not None:
-                    why["shake_test" if hold.passed else "hold_test"] += 1
+                    why[("pickup_test" if v3 else "hold_test") if not hold.passed else "shake_test"] += 1
                 continue
             counts["kept"][a] += 1
             kept["params"].append(p)
@@ -325,6 +383,7 @@ def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, valid
             kept["fig"].append({k: v[b] for k, v in fig.items()})
             kept["hold"].append(hold)
             kept["shake"].append(shake)
+            kept["type"].append(cand_type[b])
         clock.mark("physics")
     k = len(kept["params"])
     m = config.n_points
@@ -372,18 +431,71 @@ def process_shape(spec: ShapeSpec, index: int, config: GeneratorConfig, *, valid
         "palm_in_contact": np.array([f["palm_in_contact"] for f in fig], dtype=bool),
         "max_penetration_m": np.array([f["max_penetration_m"] for f in fig], dtype=np.float64),
         "capsule_penetration_m": np.array([f["capsule_penetration_m"] for f in fig], dtype=np.float64),
-        "hold_displacement_m": np.array([h.per_direction_displacement_m for h in kept["hold"]], dtype=np.float64).reshape(k, 6),
-        "squeeze_displacement_m": np.array([h.squeeze_displacement_m for h in kept["hold"]], dtype=np.float64),
-        "squeeze_contacts": np.array([h.squeeze_contacts for h in kept["hold"]], dtype=np.int64),
         "shake_max_displacement_m": np.array([s.max_displacement_m for s in kept["shake"]], dtype=np.float64),
         "shake_final_displacement_m": np.array([s.final_displacement_m for s in kept["shake"]], dtype=np.float64),
     })
+    if not v3:
+        out.update({
+            "hold_displacement_m": np.array([h.per_direction_displacement_m for h in kept["hold"]], dtype=np.float64).reshape(k, 6),
+            "squeeze_displacement_m": np.array([h.squeeze_displacement_m for h in kept["hold"]], dtype=np.float64),
+            "squeeze_contacts": np.array([h.squeeze_contacts for h in kept["hold"]], dtype=np.int64),
+        })
+    else:  # the first test is the tabletop pick-up: there are no hold-test figures
+        pick = kept["hold"]
+        out.update({
+            "shape_grasp_type": np.array(shape_type),
+            "grasp_type": np.array(kept["type"], dtype="<U16"),
+            "digits_in_contact": np.array([f["digit_contacts"] for f in fig], dtype=bool).reshape(k, 5),
+            "palm_capsule_contact": np.array([f["palm_contact"] for f in fig], dtype=bool),
+            "pickup_rise_m": np.array([r.rise_m for r in pick], dtype=np.float64),
+            "pickup_approach_displacement_m": np.array([r.approach_displacement_m for r in pick], dtype=np.float64),
+            "pickup_grasp_displacement_m": np.array([r.grasp_displacement_m for r in pick], dtype=np.float64),
+            "pickup_max_slip_m": np.array([r.max_slip_m for r in pick], dtype=np.float64),
+            "validation_friction": np.array(config.friction), "validation_mass_factor": np.array(config.mass_factor),
+            "validation_mass_kg": np.array(geom.mass_kg * config.mass_factor),
+        })
     clock.mark("labels")
     return out
 
 
+def _type_plan(spec: ShapeSpec, geom, parts: np.ndarray, classes: dict, actions, v3: bool):
+    """(shape's grasp type or "", action -> grasp type or "", action -> (M,) target mask).
+
+    v2: no types, the action's targets. v3: push candidates are of type ``PUSH_TYPE``; the other
+    actions get the shape's type (:func:`~photohoi_bench.datagen.grasp_types.select_grasp_type`)
+    with the action's targets narrowed to the type's parts; an action whose targets hold none of
+    them (a mug's hand-over leaves the handle free) takes the type of the shape without its
+    handle, on its own targets."""
+    targets = {a: classes[a] == AFFORDANCE_TARGET for a in ACTIONS}
+    if not v3:
+        return "", {a: "" for a in ACTIONS}, targets
+    grasp_parts = _grasp_parts(spec)
+    shape_type = select_grasp_type(geom, grasp_parts)
+    names = np.array(geom.part_names)[parts]
+    types = {}
+    for a in ACTIONS:
+        if a == "push":
+            types[a] = PUSH_TYPE
+            continue
+        t = shape_type
+        narrowed = targets[a] & np.isin(names, TYPE_PLANS[t].parts) if TYPE_PLANS[t].parts else targets[a]
+        if not narrowed.any():
+            t = select_grasp_type(geom, grasp_parts, exclude_handle=True)
+            narrowed = targets[a] & np.isin(names, TYPE_PLANS[t].parts) if TYPE_PLANS[t].parts else targets[a]
+            if not narrowed.any():
+                narrowed = targets[a]
+        types[a], targets[a] = t, narrowed
+    return shape_type, types, targets
+
+
+def _wraps_for(action: str, shape_type: str, action_type: dict) -> bool:
+    """v3: scripted wraps for the actions whose type uses them, and for push on a shape a hand wraps."""
+    t = shape_type if action == "push" else action_type[action]
+    return bool(TYPE_PLANS[t].wraps) if t in TYPE_PLANS else False
+
+
 def _wrap_batch(rig, spec: ShapeSpec, geom, problem: GraspProblem, classes: dict, actions, config: GeneratorConfig,
-                rng: np.random.Generator, counts: dict, hulls, dropped: Counter | None = None):
+                rng: np.random.Generator, counts: dict, hulls, dropped: Counter | None = None, targets: dict | None = None):
     """The scripted wrap candidates of every applicable action as one OptResult (energy terms
     are not optimised: history/terms hold NaN) and their action indices; draws dropped before
     physics count as attempted (and, by reason, in ``dropped`` as ``"dropped:<reason>"``)."""
@@ -398,8 +510,8 @@ def _wrap_batch(rig, spec: ShapeSpec, geom, problem: GraspProblem, classes: dict
     for action, n in zip(actions, _split(config.wraps_per_shape, len(actions))):
         if n == 0:
             continue
-        c = wrap_candidates(rig, verts, planes, problem.points, problem.normals, classes[action] == AFFORDANCE_TARGET,
-                            n, rng, config.wrap)
+        target = classes[action] == AFFORDANCE_TARGET if targets is None else targets[action]
+        c = wrap_candidates(rig, verts, planes, problem.points, problem.normals, target, n, rng, config.wrap)
         a = ACTIONS.index(action)
         counts["attempted"][a] += sum(c.dropped.values())
         if dropped is not None:
@@ -411,12 +523,37 @@ def _wrap_batch(rig, spec: ShapeSpec, geom, problem: GraspProblem, classes: dict
     euler = np.concatenate([c.euler for c, _ in parts])
     go = np.concatenate([c.global_orient for c, _ in parts])
     tr = np.concatenate([c.transl for c, _ in parts])
-    # close_fingers closes each finger alone: open the ones that closed into a neighbour
-    euler = _resolve_self(rig, euler, rot.axis_angle_to_matrix(go), tr, hulls, config.opt.close)
+    if config.version == V3:
+        euler, tr = _palm_first(rig, body, rot.axis_angle_to_matrix(go), tr, hulls, config.opt.close)
+    else:
+        # close_fingers closes each finger alone: open the ones that closed into a neighbour
+        euler = _resolve_self(rig, euler, rot.axis_angle_to_matrix(go), tr, hulls, config.opt.close)
     params = make_params(euler_to_hand_pose(rig, euler), go, tr)
     n = len(euler)
     res = OptResult(params, euler, tuple(t for c, _ in parts for t in c.templates), np.full((1, n), np.nan), {})
     return res, np.concatenate([np.full(len(c.templates), a) for c, a in parts])
+
+
+def _palm_first(rig, body, wrist_r: np.ndarray, wrist_t: np.ndarray, hulls, close) -> tuple[np.ndarray, np.ndarray]:
+    """grasps-v3 power grasps: (euler (n, 15, 3), wrist positions (n, 3)) of n wraps re-closed
+    palm first. The flat hand moves along its palm normal until its palm capsules are
+    ``close.palm_gap`` from the object's hulls (no other capsule closer than ``close.finger_gap``;
+    curled fingers would touch first and hold the palm off), then every finger closes onto the
+    hulls and the support (``closing``'s step 3 and self-collision pass)."""
+    from photohoi_bench.datagen.closing import _cap_meta, _close, _open, capsule_clearance
+    from photohoi_bench.hand.constants import FINGER_JOINTS
+
+    obj = hull_set(body.hull_vertices, body.hull_faces, table=False)
+    lim = rig.limits[1:]
+    flat = np.broadcast_to(np.clip(np.zeros((15, 3)), lim[..., 0], lim[..., 1]), (len(wrist_t), 15, 3)).copy()
+    clear = capsule_clearance(rig, flat, wrist_r, wrist_t, obj)  # (n, C)
+    joint = _cap_meta(rig)[0]
+    palm, thumb = joint == 0, np.isin(joint, FINGER_JOINTS["thumb"])
+    shift = np.minimum(clear[:, palm].min(1) - close.palm_gap, clear[:, ~palm & ~thumb].min(1) - close.finger_gap)
+    wrist_t = wrist_t + shift[:, None] * -wrist_r[:, :, 1]  # along the palm normal (hand -y)
+    # the thumb (in front of the flat palm) opens out of the object first, then everything closes
+    euler = _close(rig, _open(rig, flat, wrist_r, wrist_t, hulls, close), wrist_r, wrist_t, hulls, close)
+    return _resolve_self(rig, euler, wrist_r, wrist_t, hulls, close), wrist_t
 
 
 def _sim_config(config: GeneratorConfig):
@@ -433,6 +570,23 @@ def _collision_hulls(spec: ShapeSpec, geom, config: GeneratorConfig):
 
     body = geometry_body_spec(spec.shape_id, geom.mesh, geom.density_kg_m3, np.eye(3), np.zeros(3), _sim_config(config))
     return hull_set(body.hull_vertices, body.hull_faces, config.opt.close.table_clearance)
+
+
+def _tabletop_validator(friction: float, mass_factor: float, sim_config):
+    """grasps-v3: the grasp as the protocol uses it. The object rests on a table; the hand comes
+    in from the approach pre-shape, closes, engages the judge's grip and lifts
+    (``sim.grasp_tests.pickup_test``); a grasp that picked the object up is then carried:
+    lift-and-shake (10 cm up, 2 cm at 2 Hz along x and y). Both at ``friction`` and the object's
+    mass x ``mass_factor`` (its density scaled: mass and inertia scale together)."""
+    def validate(rig, params, geom):
+        from photohoi_bench.sim.grasp_tests import lift_and_shake_test, pickup_test
+
+        heavy = replace(geom, density_kg_m3=geom.density_kg_m3 * mass_factor)
+        pick = pickup_test(rig, params, heavy, np.eye(4), friction=friction, config=sim_config)
+        if not pick.passed:
+            return pick, None
+        return pick, lift_and_shake_test(rig, params, heavy, np.eye(4), friction=friction, config=sim_config)
+    return validate
 
 
 def _physics_validator(friction: float, sim_config):

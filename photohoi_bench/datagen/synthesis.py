@@ -361,14 +361,18 @@ Group = tuple
 
 def optimise_grasp_groups(rig, problem: GraspProblem, groups: list[Group], rng: np.random.Generator,
                           config: OptConfig = OptConfig(), dtype: torch.dtype = torch.float32,
-                          hulls: HullSet | None = None) -> OptResult:
+                          hulls: HullSet | None = None,
+                          group_templates: list[tuple[str, ...] | None] | None = None) -> OptResult:
     """Optimise several groups of candidates (one per action: target and avoid masks over
     ``problem.points``, a count, push or not) in one batch; the result lists them group by group.
-    Each group draws its initialisations and then its templates from ``rng``, in group order."""
+    Each group draws its initialisations and then its templates from ``rng``, in group order:
+    from ``group_templates[g]`` where given (names of ``CONTACT_TEMPLATES``), else from the push
+    or grasp templates."""
     inits, templates, actives, gof = [], [], [], []
     for g, (target, avoid, n, push) in enumerate(groups):
         inits.append(_initial(rig, problem, target, n, rng, config))
-        t, a = _templates_and_active(PUSH_TEMPLATES if push else GRASP_TEMPLATES, n, rng)
+        names = group_templates[g] if group_templates is not None and group_templates[g] else None
+        t, a = _templates_and_active(names or (PUSH_TEMPLATES if push else GRASP_TEMPLATES), n, rng)
         templates.extend(t)
         actives.append(a)
         gof.append(np.full(n, g, dtype=np.int64))
