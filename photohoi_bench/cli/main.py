@@ -656,8 +656,11 @@ def cmd_data_generate(args) -> int:
     from dataclasses import replace
 
     from photohoi_bench.datagen import GeneratorConfig, generate_dataset
+    from photohoi_bench.datagen.dataset import V3, grasps_v3_config
 
-    config = GeneratorConfig()
+    config = grasps_v3_config() if args.version == V3 else GeneratorConfig()
+    if args.grasps_per_shape is None:
+        args.grasps_per_shape = config.grasps_per_shape
     if args.wraps_per_shape is not None:
         config = replace(config, wraps_per_shape=args.wraps_per_shape)
     if args.pairs_per_shape is not None:
@@ -926,7 +929,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = data.add_parser("generate", help="generate a physics-validated grasp dataset (resumable, deterministic for a seed)")
     p.add_argument("--out", required=True, help="dataset folder (NPZ shards + manifest.json)")
     p.add_argument("--shapes", type=int, default=500, help="shapes of the corpus to use")
-    p.add_argument("--grasps-per-shape", type=int, default=32, help="candidates optimised per shape")
+    p.add_argument("--version", choices=("grasps-v2", "grasps-v3"), default="grasps-v2",
+                   help="generator version: grasps-v2 (default; every source, hold test in the air) or grasps-v3 "
+                        "(grasp type per shape, tabletop pick-up at the protocol's lowest friction and heaviest mass)")
+    p.add_argument("--grasps-per-shape", type=int, default=None,
+                   help="candidates optimised per shape (default: the version's, 32 for v2, 16 for v3)")
     p.add_argument("--wraps-per-shape", type=int, default=None,
                    help="scripted wrap candidates per shape (default: the generator's, 32)")
     p.add_argument("--pairs-per-shape", type=int, default=None,

@@ -864,7 +864,12 @@ def dataset_stats(dir: str | os.PathLike) -> dict:
             "templates": {t: tmpl.count(t) for t in sorted(set(tmpl))},
         }
     c = man.counts
-    return {
+    extra = {}
+    if man.config.get("version") == V3:
+        from photohoi_bench.datagen.mix import dataset_mix
+
+        extra["grasp_mix"] = dataset_mix(root)  # palm share and digits in contact, overall and per grasp type
+    return extra | {
         "generation": generation_summary(root),
         "format": man.format, "version": man.version, "shapes": c["shapes"], "shapes_with_grasps": c["shapes_with_grasps"],
         "attempted": c["attempted"], "prefiltered": c["prefiltered"], "held": c["held"], "kept": c["kept"],
