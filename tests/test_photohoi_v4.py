@@ -146,3 +146,29 @@ def test_photohoi_v4_is_registered_on_v3s_weights():
     m = METHODS.get("photohoi-v4")()
     assert m.name == "photohoi-v4" and m.weights.endswith("photohoi-v3.npz")
     assert m.optim.w_opp > 0 and m.optim.w_palm > 0 and m.motion.synchronous_close and m.motion.preshape_fraction == 0.0
+
+
+def test_next_training_recipe_runs_and_reports_the_best_of_draws_wrist():
+    from test_photohoi import TINY, _toy_set
+
+    from photohoi_bench.training.photohoi import BEST_OF, train_priors
+
+    cfg = replace(TINY, contact_pretrain_steps=20, contact_finetune_steps=20, grasp_steps=40, decoded_contact_share=1.0,
+                  net=replace(TINY.net, wrist_latent=True))
+    contact, grasp, report = train_priors("toy", cfg, data=_toy_set())
+    assert grasp.wrist_latent
+    fit = report["training_fit"]
+    best = fit[f"wrist_translation_error_best_of_{BEST_OF}_mm"]
+    assert np.isfinite(best) and best > 0
+    assert report["config"]["decoded_contact_share"] == 1.0 and report["config"]["net"]["wrist_latent"] is True
+
+
+def test_best_of_draws_equals_the_mode_for_a_head_that_ignores_z():
+    from test_photohoi import SMALL as TEST_NET, TINY, _toy_set
+
+    from photohoi_bench.methods.photohoi.networks import ContactCVAE
+    from photohoi_bench.training.photohoi import BEST_OF, validation_figures
+
+    torch.manual_seed(0)
+    f = validation_figures(default_rig(), ContactCVAE(TEST_NET), GraspCVAE(TEST_NET), _toy_set(), TINY, False)
+    assert f[f"wrist_translation_error_best_of_{BEST_OF}_mm"] == pytest.approx(f["wrist_translation_error_mm"], rel=1e-5)

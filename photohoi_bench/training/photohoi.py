@@ -28,13 +28,13 @@ from __future__ import annotations
 import json
 import logging
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from photohoi_bench.methods.photohoi.networks import ContactCVAE, GraspCVAE, NetConfig
+from photohoi_bench.methods.photohoi.networks import ContactCVAE, GraspCVAE, NetConfig, geometry_input
 from photohoi_bench.methods.photohoi.weights_io import WEIGHTS_FORMAT, load_weights, model_card_path, save_weights
 from photohoi_bench.training.photohoi_data import TrainingSet, batch, load_training_set
 
@@ -67,12 +67,20 @@ class TrainConfig:
     w_hand_object: float = 0.02
     val_fraction: float = 0.1
     augment_yaw: bool = True  # a random rotation about the vertical per item (off: a diagnostic)
+    #: share of the grasp prior's items conditioned on the contact prior's decoded map of their
+    #: own contact (:func:`decoded_contact`) instead of the true map (0: v1-v3's training)
+    decoded_contact_share: float = 0.0
     net: NetConfig = field(default_factory=NetConfig)
 
     def to_dict(self) -> dict:
         d = asdict(self)
         d["net"] = self.net.to_dict()
         return d
+
+
+#: the recipe for the next full training run (issue 19 "Priors"; not yet trained at scale): the
+#: wrist head reads the latent, and half the grasp prior's items see decoded contact maps
+NEXT_TRAIN = replace(TrainConfig(), decoded_contact_share=0.5, net=NetConfig(wrist_latent=True))
 
 
 def _rig_keypoints(rig, theta: torch.Tensor) -> torch.Tensor:
@@ -140,12 +148,26 @@ def _grasp_losses(rig, net: GraspCVAE, b: dict, config: TrainConfig, kl_weight: 
     return total, terms
 
 
-def _train_grasp(rig, net: GraspCVAE, data: TrainingSet, rng, config: TrainConfig, opt, log: list) -> None:
+@torch.no_grad()
+def decoded_contact(contact_net: ContactCVAE, b: dict) -> torch.Tensor:
+    """(B, P) the contact prior's decoder output for each item's own map (the posterior's mean
+    latent): a map as smooth and as calibrated as the ones the method is given, still of this grasp."""
+    f, g, e = contact_net.condition(b["points"], b["normals"], b["action"])
+    _, stats = contact_net.posterior(torch.cat([geometry_input(b["points"], b["normals"]), b["contact"][..., None]], dim=-1))
+    mu, _ = stats.chunk(2, dim=-1)
+    return torch.sigmoid(contact_net.decode(f, g, e, mu))
+
+
+def _train_grasp(rig, net: GraspCVAE, data: TrainingSet, rng, config: TrainConfig, opt, log: list,
+                 contact_net: ContactCVAE | None = None) -> None:
     grasps = data.grasp_split(False)
     ramp = max(1, int(config.kl_ramp * config.grasp_steps))
     for step in range(config.grasp_steps):
         g = grasps[rng.integers(0, len(grasps), size=config.batch)]
         b = batch(data, data.shape[g], rng, config.points, grasps=g, augment=config.augment_yaw)
+        if config.decoded_contact_share > 0 and contact_net is not None:
+            swap = torch.from_numpy(rng.random(len(g)) < config.decoded_contact_share)
+            b["contact"] = torch.where(swap[:, None], decoded_contact(contact_net, b), b["contact"])
         loss, terms = _grasp_losses(rig, net, b, config, config.kl_grasp * min(1.0, step / ramp))
         opt.zero_grad(set_to_none=True)
         loss.backward()
@@ -251,7 +273,8 @@ def train_priors(dataset_dir: str | Path, config: TrainConfig = TrainConfig(), *
     opt = torch.optim.Adam(contact.parameters(), lr=0.5 * config.lr)
     _train_contact(contact, data, rng, config, opt, config.contact_finetune_steps, coarse=False, log=log)
     opt = torch.optim.Adam(grasp.parameters(), lr=config.lr)
-    _train_grasp(rig, grasp, data, rng, config, opt, log)
+    contact.eval()
+    _train_grasp(rig, grasp, data, rng, config, opt, log, contact)
     contact.eval()
     grasp.eval()
     report = {
