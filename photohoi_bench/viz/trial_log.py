@@ -101,7 +101,7 @@ PALM_WEIGHT_MIN = 1.0 - 1e-9
 #: measured size of one recorded protocol trial (MB): the .rrd and the trial's artefacts (npz,
 #: json), mean of 20 heuristic-grasp-v1 trials of real-photo-v1 (docs/cli.md, "Recordings");
 #: ``run`` prints its disk estimate from it
-RECORDED_TRIAL_MB = 0.52
+RECORDED_TRIAL_MB = 0.50
 
 #: text-log level of each simulator event kind
 _EVENT_LEVEL = {"drop": "WARN", "collision": "WARN", "divergence": "ERROR"}
