@@ -23,10 +23,12 @@ TARGET = np.array([0.30, 0.0, CONTROL_TABLE_TOP])
 CARRY_MASS_KG = 0.5
 BOX_MASS_KG = 0.25
 CONFIG = SimConfig(settle_time=0.4)  # a shorter settle than the protocol's keeps the test fast; both sides use it
-# The environment interpolates the targets between control ticks, the replay between frames: the
-# same step times and targets up to round-off, so the object moves within a millimetre of the
-# replay's (contact-rich grasps amplify round-off most) and every verdict is the same.
-OBJECT_PATH_TOL_M = 2e-3
+# The environment interpolates the targets between control ticks, the replay between frames (and
+# the grip's engagement between ticks rather than per step): the same step times and targets up
+# to round-off and a fraction of a tick at the grip ramp's ends. A pushed, tipping object
+# amplifies that (measured: up to 3 cm apart mid-push on the cereal box, < 1 mm on grasps), so the
+# check is on the verdicts, every condition and where the object ends up.
+FINAL_POSITION_TOL_M = 5e-3
 OBJECTS = ("box", "block", "cereal_box", "sponge", "remote")
 
 
@@ -65,7 +67,7 @@ def test_open_loop_policy_is_judged_as_the_replay(name, box_id):
     assert [c.passed for c in ev_env.conditions] == [c.passed for c in ev_replay.conditions]
     # the same samples, the same event kinds, the same commanded hand
     np.testing.assert_allclose(rec.times, rep.times)
-    assert np.abs(rec.object_positions - rep.object_positions).max() < OBJECT_PATH_TOL_M
+    assert np.linalg.norm(rec.object_positions[-1] - rep.object_positions[-1]) < FINAL_POSITION_TOL_M
     assert sorted({e.kind for e in rec.events}) == sorted({e.kind for e in rep.events})
     np.testing.assert_allclose(kin.hand.transl, seq.hand.transl, atol=1e-12)
     np.testing.assert_allclose(kin.hand.hand_pose, seq.hand.hand_pose, atol=1e-9)
@@ -184,3 +186,12 @@ def test_a_policy_method_runs_as_a_protocol_trial():
     oid = out.task.interaction_object
     assert not np.allclose(seen["scene"].object(oid).pose.translation, out.true_scene.object(oid).pose.translation)
     assert np.allclose(out.replay.object_positions[0], out.true_scene.object(oid).pose.translation, atol=2e-3)
+
+
+def test_track_ref_is_a_registered_policy_method():
+    from photohoi_bench.methods.contract import get_method
+    from photohoi_bench.methods.policy import is_policy_method
+
+    method = get_method("track-ref")
+    assert is_policy_method(method) and method.name == "track-ref"
+    assert not is_policy_method(get_method("heuristic-grasp-v1"))

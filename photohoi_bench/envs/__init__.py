@@ -12,11 +12,11 @@ This stage sits above ``sim/``: a policy method never imports it, it only sees o
 from __future__ import annotations
 
 from photohoi_bench.envs.trial_env import (
-    DEFAULT_CONTROL_HZ, DEFAULT_DURATION_S, HandStart, TrialEnv, make_action, split_action,
+    DEFAULT_CONTROL_HZ, DEFAULT_DURATION_S, HandStart, TrialEnv, home_hand_start, make_action, split_action,
 )
 
-__all__ = ["DEFAULT_CONTROL_HZ", "DEFAULT_DURATION_S", "HandStart", "TrialEnv", "make_action", "run_episode",
-           "split_action"]
+__all__ = ["DEFAULT_CONTROL_HZ", "DEFAULT_DURATION_S", "HandStart", "TrialEnv", "home_hand_start", "make_action",
+           "run_episode", "split_action"]
 
 
 def run_episode(env: TrialEnv, policy, max_steps: int | None = None):

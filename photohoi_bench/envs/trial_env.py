@@ -300,12 +300,12 @@ class TrialEnv(dm_env.Environment):
         n = d.ncon
         if n == 0:
             return out
-        geoms = np.asarray(d.contact.geom[:n])
-        obj = self.sim._geom_cat == 1  # the interaction object's geoms
-        for g1, g2 in geoms:
-            for a, b in ((g1, g2), (g2, g1)):
-                if self._geom_chain[a] >= 0 and obj[b]:
-                    out[self._geom_chain[a]] = 1.0
+        geoms = np.asarray(d.contact.geom[:n])  # (n, 2)
+        chain = self._geom_chain[geoms]
+        obj = self.sim._geom_cat[geoms] == 1  # the interaction object's geoms
+        for hand_side, obj_side in ((0, 1), (1, 0)):
+            hit = (chain[:, hand_side] >= 0) & obj[:, obj_side]
+            out[chain[hit, hand_side]] = 1.0
         return out
 
     def observation_spec(self) -> dict[str, specs.Array]:

@@ -68,11 +68,13 @@ class Method(abc.ABC):
 
 
 def get_method(name: str) -> Method:
-    """An instance of the method registered as ``name`` (did-you-mean error if unknown)."""
+    """An instance of the method registered as ``name`` (did-you-mean error if unknown): a
+    :class:`Method`, or a :class:`~photohoi_bench.methods.policy.PolicyMethod`."""
+    from photohoi_bench.methods.policy import PolicyMethod
     from photohoi_bench.methods.registry import METHODS
 
     entry = METHODS.get(name)
     method = entry() if isinstance(entry, type) else entry
-    if not isinstance(method, Method):
+    if not isinstance(method, (Method, PolicyMethod)):
         raise TypeError(f"method {name!r}: the registry entry is {type(method).__name__}, not a photohoi_bench Method")
     return method
