@@ -185,11 +185,10 @@ def rig_for(side: str = "right", scale: float = 1.0, shape=None) -> HandRig:
     The shaped rig has the default's topology, skinning weights, joint frames, limits and anchor
     vertex ids; its joints, tips, vertices, radii and capsules follow the shape
     (``hand.shape.deform_rest``)."""
-    if shape is None:
-        return default_rig(side, scale)
+    if shape is None or not np.any(check_shape(shape)):
+        # the same cache entry as the usual default_rig(side) call when the scale is 1
+        return default_rig(side) if float(scale) == 1.0 else default_rig(side, scale)
     sh = check_shape(shape).reshape(-1)
-    if not np.any(sh):
-        return default_rig(side, scale)
     if side not in SIDES:
         raise SchemaError(f"side: expected one of {SIDES}, got {side!r}")
     if not (0.3 <= float(scale) <= 3.0):
