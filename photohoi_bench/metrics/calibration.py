@@ -1,7 +1,7 @@
 """Calibration of the judge (TSR / SCR) against randomised scripted controls.
 
-    python -m photohoi_bench.metrics.calibration --trials 240 --backends mujoco,pybullet --seed 0 \\
-        [--workers 2] [--kinds good,sunk] [--json] [--out FILE.md]
+    python -m photohoi_bench.metrics.calibration --trials 200 --backends mujoco,pybullet --seed 0 \\
+        [--workers 2] [--kinds good,sunk] [--objects can,bottle,box] [--json] [--out FILE.md]
 
 Every trial is a scripted grasp-and-carry (:func:`photohoi_bench.sim.controls
 .scripted_grasp_and_carry`) of one control kind, replayed on every requested backend (the same
@@ -12,14 +12,17 @@ MuJoCo and PyBullet agree on TSR and SCR.
 Trial draws (deterministic for a seed; drawn up front in the parent, so the worker count does not
 change them):
 
-- kind: a balanced, shuffled assignment of :data:`KINDS` (``trials / 6`` each, the remainder
-  spread over the first kinds);
-- object: ``can`` (6.6 cm x 12.2 cm cylinder, 0.37 kg), ``bottle`` (6.5 x 20.5 cm, 0.52 kg) or a box
-  (density 1000 kg/m^3): half of the boxes the 5 x 5 x 10 cm control box, the others with
-  horizontal sides in BOX_SIDE_RANGE_M (4-6.5 cm: the scripted power grasp wraps at most
-  7.5 cm along the approach axis, ``controls.MAX_GRASP_DEPTH``, and the fingers reach around
-  about 7 cm) and height in BOX_HEIGHT_RANGE_M (8-14 cm: the fingers' band needs the object to
-  reach above the table clearance of the lowest capsule), rounded to BOX_DIM_STEP_M;
+- (object, kind): a balanced, shuffled assignment of the grid ``objects`` x :data:`KINDS` (with the
+  default, the 20 library objects x 10 kinds = 200 cells: ``--trials 200`` runs each once; the
+  remainder of other counts is spread over the first cells);
+- object: by default every library object (``photohoi-bench ls objects``). Objects wider than
+  FIT_WIDTH_M across their thinner horizontal axis are scaled down to it (the scripted side power
+  grasp wraps at most 7.5 cm along the approach axis, ``controls.MAX_GRASP_DEPTH``): mug 0.85,
+  cup 0.88, jar 0.88, bowl 0.44, bin 0.31, tray 0.26, plate 0.27; the scale is in the report.
+  ``box`` (not a library id) is a mesh of density 1000 kg/m^3: half of the boxes the
+  5 x 5 x 10 cm control box, the others with horizontal sides in BOX_SIDE_RANGE_M (4-6.5 cm)
+  and height in BOX_HEIGHT_RANGE_M (8-14 cm: the fingers' band needs the object to reach above
+  the table clearance of the lowest capsule), rounded to BOX_DIM_STEP_M;
 - the object's scene pose: position jitter within OBJECT_XY_JITTER_M of the table centre, yaw
   uniform in [-pi, pi); the target TARGET_XY (+ TARGET_XY_JITTER_M); the control plans from
   this scene (it is the scene the method sees, so a good control is not made wrong by it);
@@ -28,12 +31,18 @@ change them):
   it, as seen from the camera), a block ``obstacle`` away from the path, or, for
   ``through_obstacle``, on the path's midpoint (the hand then approaches across the path, so
   that the carried object, not the hand, runs into the block; automatic approach if the object
-  is too thick that way).
+  is too thick that way); for ``wrong_object``, a copy ``neighbour`` of the object NEIGHBOUR_OFFSET_M
+  away (same yaw and scale) and the obstacle at WRONG_OBJECT_OBSTACLE_XY.
 
 Expected verdicts (:data:`EXPECTED`): ``good`` TSR and SCR true; ``offset`` and ``loose`` TSR false
 (never grasped); ``drop_from_height`` TSR false (dropped, not set down); ``sunk`` SCR false
-(hand-object penetration); ``through_obstacle`` SCR false (collision). Only the expected fields
-are compared; a trial whose replay or judging raises counts as wrong.
+(hand-object penetration); ``through_obstacle`` SCR false (collision); ``one_sided`` and
+``off_2cm`` TSR false (nothing opposes the palm / never touched); ``fingers_through`` SCR false
+(penetration); ``wrong_object`` TSR and SCR false (the task object is never carried, the hand
+touches another object). Only the expected fields are compared; a trial whose replay or judging
+raises counts as wrong, except that a control the scripted grasp cannot build on an object (a
+``SchemaError`` from the script, e.g. a flat object it cannot reach) is reported as
+``not scripted`` and left out of the rates.
 """
 
 from __future__ import annotations
@@ -54,7 +63,8 @@ logger = logging.getLogger(__name__)
 __all__ = ["EXPECTED", "KINDS", "CalibrationReport", "TrialDraw", "TrialOutcome", "draw_trials", "run_calibration",
            "run_trial"]
 
-KINDS = ("good", "offset", "sunk", "through_obstacle", "drop_from_height", "loose")
+KINDS = ("good", "offset", "sunk", "through_obstacle", "drop_from_height", "loose", "one_sided", "off_2cm",
+         "fingers_through", "wrong_object")
 #: expected (TSR, SCR) per kind; None = not judged for that kind
 EXPECTED: dict[str, tuple[bool | None, bool | None]] = {
     "good": (True, True),
@@ -63,8 +73,18 @@ EXPECTED: dict[str, tuple[bool | None, bool | None]] = {
     "sunk": (None, False),
     "through_obstacle": (None, False),
     "drop_from_height": (False, None),
+    "one_sided": (False, None),
+    "off_2cm": (False, None),
+    "fingers_through": (None, False),
+    "wrong_object": (False, False),
 }
-OBJECTS = ("can", "bottle", "box")
+#: the objects of the calibration before it covered the library (``--objects can,bottle,box``)
+LEGACY_OBJECTS = ("can", "bottle", "box")
+#: objects wider than this across their thinner horizontal axis are scaled down to it (m)
+FIT_WIDTH_M = 0.07
+#: ``wrong_object``: where the grasped copy stands from the task object, and the obstacle
+NEIGHBOUR_OFFSET_M = (0.0, 0.25)
+WRONG_OBJECT_OBSTACLE_XY = (-0.25, -0.25)
 DEFAULT_BOX_DIMS_M = (0.05, 0.05, 0.10)
 #: share of the box draws that use DEFAULT_BOX_DIMS_M
 DEFAULT_BOX_SHARE = 0.5
@@ -94,6 +114,7 @@ class TrialDraw:
     target_xy: tuple[float, float]
     friction: float
     mass_factor: float
+    object_scale: float = 1.0
 
 
 @dataclass
@@ -112,6 +133,7 @@ class TrialOutcome:
     error: str = ""
     replay_s: float = 0.0
     judge_s: float = 0.0
+    not_scripted: bool = False
 
 
 def _uniform(rng: np.random.Generator, lo_hi: tuple[float, float]) -> float:
@@ -128,23 +150,45 @@ def _box_dims(rng: np.random.Generator) -> tuple[float, float, float]:
     return (q(_uniform(rng, BOX_SIDE_RANGE_M)), q(_uniform(rng, BOX_SIDE_RANGE_M)), q(_uniform(rng, BOX_HEIGHT_RANGE_M)))
 
 
-def draw_trials(n: int, seed: int = 0, kinds: tuple[str, ...] = KINDS) -> list[TrialDraw]:
+def default_objects() -> tuple[str, ...]:
+    """Every library object id, in catalogue order."""
+    from photohoi_bench.objects import OBJECT_IDS
+
+    return tuple(OBJECT_IDS)
+
+
+def fit_scale(object_name: str) -> float:
+    """The scene scale at which the scripted power grasp can wrap ``object_name`` (1 if it fits)."""
+    if object_name == "box":
+        return 1.0
+    from photohoi_bench.objects import build_object
+
+    ext = np.asarray(build_object(object_name).mesh.extents, dtype=np.float64)
+    return float(min(1.0, FIT_WIDTH_M / float(min(ext[0], ext[1]))))
+
+
+def draw_trials(n: int, seed: int = 0, kinds: tuple[str, ...] = KINDS, objects: tuple[str, ...] | None = None
+                ) -> list[TrialDraw]:
     """``n`` trial draws for ``seed`` (see the module docstring)."""
     unknown = set(kinds) - set(KINDS)
     if unknown:
         raise ValueError(f"unknown control kinds {sorted(unknown)}; expected some of {KINDS}")
+    objects = tuple(objects) if objects else default_objects()
     rng = np.random.default_rng(seed)
-    assignment = np.resize(np.array(kinds), n)
-    rng.shuffle(assignment)
+    grid = [(o, k) for o in objects for k in kinds]
+    assignment = [grid[i] for i in np.resize(np.arange(len(grid)), n)]
+    order = rng.permutation(n)
+    assignment = [assignment[i] for i in order]
+    scales = {o: fit_scale(o) for o in objects}
     out = []
     for i in range(n):
-        name = OBJECTS[int(rng.integers(len(OBJECTS)))]
+        name, kind = assignment[i]
         dims = _box_dims(rng) if name == "box" else None
         oxy = tuple(float(v) for v in rng.uniform(-OBJECT_XY_JITTER_M, OBJECT_XY_JITTER_M, 2))
         yaw = float(rng.uniform(-np.pi, np.pi))
         txy = tuple(float(t + d) for t, d in zip(TARGET_XY, rng.uniform(-TARGET_XY_JITTER_M, TARGET_XY_JITTER_M, 2)))
-        out.append(TrialDraw(i, str(assignment[i]), name, dims, oxy, yaw, txy, _uniform(rng, FRICTION_RANGE),
-                             _uniform(rng, MASS_FACTOR_RANGE)))
+        out.append(TrialDraw(i, kind, name, dims, oxy, yaw, txy, _uniform(rng, FRICTION_RANGE),
+                             _uniform(rng, MASS_FACTOR_RANGE), scales[name]))
     return out
 
 
@@ -173,14 +217,20 @@ def build_control(draw: TrialDraw, mesh_dir: str):
     target = np.array([*draw.target_xy, CONTROL_TABLE_TOP])
     kw = {}
     obstacle_xy = FAR_OBSTACLE_XY
+    neighbour_xy = None
+    if draw.kind == "wrong_object":
+        neighbour_xy = tuple(float(a + b) for a, b in zip(draw.object_xy, NEIGHBOUR_OFFSET_M))
+        obstacle_xy = WRONG_OBJECT_OBSTACLE_XY
     if draw.kind == "through_obstacle":
         obstacle_xy = tuple(0.5 * (np.asarray(draw.object_xy) + np.asarray(draw.target_xy)))
         path = np.asarray(draw.target_xy) - np.asarray(draw.object_xy)
         path /= np.linalg.norm(path)
         kw["approach_direction"] = (-path[1], path[0], 0.0)  # across the path
     scene = control_scene(oid, obstacle_xy=obstacle_xy, goal_xy=control_goal_xy(target), object_xy=draw.object_xy,
-                          object_yaw=draw.object_yaw, scene_id=f"calibration-{draw.index}")
-    args = dict(variant=draw.kind, obstacle_id="obstacle", task=control_place_task())
+                          object_yaw=draw.object_yaw, scene_id=f"calibration-{draw.index}",
+                          object_scale=draw.object_scale, neighbour_xy=neighbour_xy)
+    args = dict(variant=draw.kind, obstacle_id="obstacle", task=control_place_task(),
+                neighbour_id="neighbour" if neighbour_xy is not None else None)
     try:
         seq = scripted_grasp_and_carry(scene, "obj", target, **args, **kw)
     except SchemaError:
@@ -196,13 +246,19 @@ def run_trial(draw: TrialDraw, backends: tuple[str, ...], mesh_dir: str) -> list
     from photohoi_bench.metrics.task import SceneGeometry, evaluate_task
     from photohoi_bench.sim import replay
 
+    from photohoi_bench.core.errors import SchemaError
+
     out = []
     try:
         scene, seq, cond = build_control(draw, mesh_dir)
         geo = SceneGeometry(scene)
         measure_obj = prepare_scene_object(scene.object("obj"))
         problems = None
-    except Exception as exc:  # a draw the control cannot script: every backend is wrong on it
+    except SchemaError as exc:  # the script cannot build this control on this object: no verdict to judge
+        logger.info("trial %d (%s on %s): not scripted: %s", draw.index, draw.kind, draw.object_name, exc)
+        return [TrialOutcome(draw.index, b, draw.kind, draw.object_name, None, None, None, False,
+                             error=f"not scripted: {exc}", not_scripted=True) for b in backends]
+    except Exception as exc:  # any other failure to build: every backend is wrong on it
         logger.warning("trial %d: control not built: %s", draw.index, exc)
         return [TrialOutcome(draw.index, b, draw.kind, draw.object_name, None, None, None, False,
                              error=f"{type(exc).__name__}: {exc}") for b in backends]
@@ -247,8 +303,9 @@ class CalibrationReport:
         for b in self.backends:
             table[b] = {}
             for k in KINDS:
-                rows = [o for o in self.outcomes if o.backend == b and o.kind == k]
-                if not rows:
+                every = [o for o in self.outcomes if o.backend == b and o.kind == k]
+                rows = [o for o in every if not o.not_scripted]
+                if not every:
                     continue
                 cats: dict[str, int] = {}
                 for o in rows:
@@ -256,7 +313,24 @@ class CalibrationReport:
                     cats[key] = cats.get(key, 0) + 1
                 table[b][k] = {"correct": sum(o.correct for o in rows), "total": len(rows),
                                "tsr_true": sum(bool(o.tsr) for o in rows), "scr_true": sum(bool(o.scr) for o in rows),
-                               "errors": sum(bool(o.error) for o in rows), "categories": cats}
+                               "errors": sum(bool(o.error) for o in rows), "categories": cats,
+                               "not_scripted": len(every) - len(rows)}
+        return table
+
+    def per_object(self) -> dict[str, dict[str, dict]]:
+        """{backend: {object: {good_correct, good_total, broken_correct, broken_total, not_scripted}}}."""
+        table: dict[str, dict[str, dict]] = {}
+        for b in self.backends:
+            table[b] = {}
+            for name in dict.fromkeys(d.object_name for d in self.draws):
+                rows = [o for o in self.outcomes if o.backend == b and o.object_name == name]
+                ok = [o for o in rows if not o.not_scripted]
+                good = [o for o in ok if o.kind == "good"]
+                broken = [o for o in ok if o.kind != "good"]
+                table[b][name] = {"good_correct": sum(o.correct for o in good), "good_total": len(good),
+                                  "broken_correct": sum(o.correct for o in broken), "broken_total": len(broken),
+                                  "not_scripted": len(rows) - len(ok),
+                                  "wrong": sorted({o.kind for o in ok if not o.correct})}
         return table
 
     def agreement(self, a: str = "mujoco", b: str = "pybullet") -> dict[str, dict] | None:
@@ -266,6 +340,8 @@ class CalibrationReport:
         by = {(o.index, o.backend): o for o in self.outcomes}
         pairs = [(by[(d.index, a)], by[(d.index, b)]) for d in self.draws
                  if not by[(d.index, a)].error and not by[(d.index, b)].error]
+        self._agreement_errors = sum(1 for d in self.draws if (by[(d.index, a)].error or by[(d.index, b)].error)
+                                     and not by[(d.index, a)].not_scripted)
 
         def agree(ps):
             return {"n": len(ps), "tsr": sum(x.tsr == y.tsr for x, y in ps), "scr": sum(x.scr == y.scr for x, y in ps),
@@ -280,7 +356,8 @@ class CalibrationReport:
 
     def to_dict(self) -> dict:
         return {"seed": self.seed, "backends": list(self.backends), "trials": len(self.draws), "wall_s": self.wall_s,
-                "per_kind": self.per_kind(), "agreement": self.agreement(),
+                "judge_version": _judge_version(), "per_kind": self.per_kind(), "per_object": self.per_object(),
+                "agreement": self.agreement(),
                 "draws": [asdict(d) for d in self.draws], "outcomes": [asdict(o) for o in self.outcomes]}
 
     def markdown(self) -> str:
@@ -289,19 +366,35 @@ class CalibrationReport:
 
         exp = {k: " & ".join(f"{m} {'true' if v else 'false'}" for m, v in zip(("TSR", "SCR"), EXPECTED[k]) if v is not None)
                for k in KINDS}
+        objects = list(dict.fromkeys(d.object_name for d in self.draws))
+        scales = {d.object_name: d.object_scale for d in self.draws}
+        scaled = ", ".join(f"{o} {scales[o]:.2f}" for o in objects if scales[o] != 1.0)
         lines = [f"Judge calibration: {len(self.draws)} randomised control trials, seed {self.seed}, "
-                 f"backends {', '.join(self.backends)} ({self.wall_s:.0f} s wall).", "",
-                 "| backend | kind | expected | correct / total | TSR true | SCR true | failure categories |",
-                 "|---|---|---|---|---|---|---|"]
+                 f"backends {', '.join(self.backends)} ({self.wall_s:.0f} s wall), judge {_judge_version()}; "
+                 f"{len(objects)} objects ({', '.join(objects)})" + (f", scaled to fit the scripted grasp: {scaled}" if scaled else "")
+                 + ".", "",
+                 "| backend | kind | expected | correct / total | TSR true | SCR true | failure categories | not scripted |",
+                 "|---|---|---|---|---|---|---|---|"]
         for b, kinds in self.per_kind().items():
             tot_c = tot_n = 0
             for k, r in kinds.items():
                 cats = ", ".join(f"{c} {n}" for c, n in sorted(r["categories"].items(), key=lambda x: -x[1]))
                 lines.append(f"| {b} | {k} | {exp[k]} | {r['correct']} / {r['total']} ({pct(r['correct'], r['total'])}) | "
-                             f"{r['tsr_true']} | {r['scr_true']} | {cats} |")
+                             f"{r['tsr_true']} | {r['scr_true']} | {cats} | {r['not_scripted']} |")
                 tot_c += r["correct"]
                 tot_n += r["total"]
-            lines.append(f"| {b} | **all** | | **{tot_c} / {tot_n} ({pct(tot_c, tot_n)})** | | | |")
+            lines.append(f"| {b} | **all** | | **{tot_c} / {tot_n} ({pct(tot_c, tot_n)})** | | | | |")
+        lines += ["", "Per object (good: the good control judged a success; broken: every other kind judged as expected):", "",
+                  "| object | scale | " + " | ".join(f"{b} good | {b} broken | {b} wrong kinds" for b in self.backends) + " |",
+                  "|---|---|" + "---|---|---|" * len(self.backends)]
+        po = self.per_object()
+        for o in objects:
+            cells = []
+            for b in self.backends:
+                r = po[b][o]
+                cells += [f"{r['good_correct']} / {r['good_total']}", f"{r['broken_correct']} / {r['broken_total']}",
+                          ", ".join(r["wrong"]) or "-"]
+            lines.append(f"| {o} | {scales[o]:.2f} | " + " | ".join(cells) + " |")
         agr = self.agreement()
         if agr is not None:
             lines += ["", "MuJoCo-PyBullet agreement (same trials):", "",
@@ -309,9 +402,14 @@ class CalibrationReport:
             for k, r in agr.items():
                 lines.append(f"| {k} | {r['n']} | {r['tsr']} ({pct(r['tsr'], r['n'])}) | {r['scr']} ({pct(r['scr'], r['n'])}) | "
                              f"{r['both']} ({pct(r['both'], r['n'])}) |")
-        errs = [o for o in self.outcomes if o.error]
+        skipped = [o for o in self.outcomes if o.not_scripted and o.backend == self.backends[0]]
+        if skipped:
+            lines += ["", f"{len(skipped)} controls could not be scripted (left out of the rates): "
+                      + "; ".join(f"#{o.index} {o.kind} on {o.object_name}: {o.error}" for o in skipped[:8])]
+        errs = [o for o in self.outcomes if o.error and not o.not_scripted]
         if errs:
-            lines += ["", f"{len(errs)} trial runs raised: " + "; ".join(f"#{o.index} {o.backend}: {o.error}" for o in errs[:5])]
+            lines += ["", f"{len(errs)} trial runs raised (counted wrong): "
+                      + "; ".join(f"#{o.index} {o.backend}: {o.error}" for o in errs[:5])]
         return "\n".join(lines) + "\n"
 
 
@@ -324,8 +422,17 @@ def _progress(done: int, total: int, t0: float) -> None:
         logger.info("calibration: %d / %d trials, %.0f s", done, total, time.perf_counter() - t0)
 
 
-def run_calibration(trials: int = 240, backends=("mujoco", "pybullet"), seed: int = 0, *, workers: int = DEFAULT_WORKERS,
-                    kinds: tuple[str, ...] = KINDS, mesh_dir: str | None = None) -> CalibrationReport:
+def _judge_version() -> str:
+    try:
+        from photohoi_bench.sim.grip import JUDGE_VERSION
+    except ImportError:  # before the grip controller had a version
+        return "judge-v1"
+    return str(JUDGE_VERSION)
+
+
+def run_calibration(trials: int = 200, backends=("mujoco", "pybullet"), seed: int = 0, *, workers: int = DEFAULT_WORKERS,
+                    kinds: tuple[str, ...] = KINDS, mesh_dir: str | None = None,
+                    objects: tuple[str, ...] | None = None) -> CalibrationReport:
     """Run ``trials`` randomised control trials on every backend (see the module docstring).
 
     ``workers`` processes share the trials (1 = in this process); the draws and so the report do
@@ -334,7 +441,7 @@ def run_calibration(trials: int = 240, backends=("mujoco", "pybullet"), seed: in
     backends = tuple(backends)
     if trials < 1:
         raise ValueError(f"trials must be >= 1, got {trials}")
-    draws = draw_trials(trials, seed, tuple(kinds))
+    draws = draw_trials(trials, seed, tuple(kinds), objects)
     tmp = None
     if mesh_dir is None:
         tmp = tempfile.TemporaryDirectory(prefix="photohoi_calibration_")
@@ -365,18 +472,20 @@ def run_calibration(trials: int = 240, backends=("mujoco", "pybullet"), seed: in
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--trials", type=int, default=240)
+    ap.add_argument("--trials", type=int, default=200)
     ap.add_argument("--backends", default="mujoco,pybullet", help="comma-separated backend names")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--workers", type=int, default=DEFAULT_WORKERS)
     ap.add_argument("--kinds", default=",".join(KINDS), help="comma-separated control kinds")
+    ap.add_argument("--objects", default="", help="comma-separated object ids or 'box' (default: every library object)")
     ap.add_argument("--json", action="store_true", help="print the full report (every trial) as JSON")
     ap.add_argument("--out", help="also write the markdown table to this file")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING)
     logger.setLevel(logging.INFO)
     report = run_calibration(args.trials, tuple(b for b in args.backends.split(",") if b), args.seed,
-                             workers=args.workers, kinds=tuple(k for k in args.kinds.split(",") if k))
+                             workers=args.workers, kinds=tuple(k for k in args.kinds.split(",") if k),
+                             objects=tuple(o for o in args.objects.split(",") if o) or None)
     md = report.markdown()
     if args.out:
         os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)

@@ -21,7 +21,16 @@ Variants (``VARIANTS``), each a broken control the judge must catch:
 - ``through_obstacle``: the object path runs 1 cm above the table straight through another
   object (``obstacle_id``) instead of being lifted over it;
 - ``drop_from_height``: the object is carried to 20 cm above the goal and released there;
-- ``loose``: the fingers close only 40 % of the way to contact (a grasp that cannot hold).
+- ``loose``: the fingers close only 40 % of the way to contact (a grasp that cannot hold);
+- ``one_sided``: the good wrist pose with the hand left open: palm and straight fingers touch
+  the near face only (every contact on one side: nothing opposes them);
+- ``off_2cm``: the whole hand 2 cm farther back along the approach axis, fingers closed until
+  2 cm from the object (a judge that closes the fingers for the method must not reach it);
+- ``fingers_through``: the good wrist pose with every finger and the thumb flexed to its bend
+  limit, through the object (the kinematic sequence penetrates it by centimetres);
+- ``wrong_object``: the hand grasps and carries a neighbouring object (``neighbour_id``) along
+  the same path shifted to it, while the sequence claims the task object moved: the task object
+  is never touched.
 """
 
 from __future__ import annotations
@@ -45,7 +54,8 @@ from photohoi_bench.hand.grasping import place_wrist as _place_wrist  # noqa: F4
 from photohoi_bench.sim.contract import SimConfig
 from photohoi_bench.sim.scene_model import body_spec
 
-VARIANTS = ("good", "offset", "sunk", "through_obstacle", "drop_from_height", "loose")
+VARIANTS = ("good", "offset", "sunk", "through_obstacle", "drop_from_height", "loose", "one_sided", "off_2cm",
+            "fingers_through", "wrong_object")
 
 # Variants and timeline (m, s); the grasp geometry's constants are in hand/grasping.py.
 RETREAT_DISTANCE = 0.10  # back-off after release ...
@@ -55,6 +65,7 @@ SINK_DEPTH = 0.01  # the ``sunk`` variant: penetration of the palm
 DROP_HEIGHT = 0.20  # the ``drop_from_height`` variant: release height above the goal
 THROUGH_HEIGHT = 0.01  # the ``through_obstacle`` variant: path height above the start
 LOOSE_FRACTION = 0.4  # the ``loose`` variant: share of the closure to contact
+OFF_DISTANCE = 0.02  # the ``off_2cm`` variant: hand-object gap
 # Timeline (s).
 APPROACH_TIME = 0.8
 CLOSE_TIME = 0.5
@@ -81,16 +92,22 @@ def scripted_grasp_and_carry(
     obstacle_id: str | None = None,
     approach_direction=None,
     config: SimConfig | None = None,
+    neighbour_id: str | None = None,
 ) -> HOISequence:
     """A scripted grasp-and-carry of ``instance_id`` to ``target_position`` (3,) (the canonical
     origin's goal position; the orientation is kept) as an HOISequence (see the module docstring).
 
     ``task`` defaults to pick-up/lifted of the object; ``obstacle_id`` is needed by the
-    ``through_obstacle`` variant; ``approach_direction`` (3,) overrides the automatic one
-    (horizontal, towards the object along its thinner horizontal axis, from the goal's side).
+    ``through_obstacle`` variant, ``neighbour_id`` (the object actually grasped) by
+    ``wrong_object``; ``approach_direction`` (3,) overrides the automatic one (horizontal,
+    towards the object along its thinner horizontal axis, from the goal's side).
     """
     if variant not in VARIANTS:
         raise SchemaError(f"variant: {variant!r} is not one of {VARIANTS}")
+    if variant == "wrong_object":
+        return _wrong_object(scene, instance_id, target_position, neighbour_id, side=side, lift_height=lift_height,
+                             peak_acceleration=peak_acceleration, fps=fps, task=task, approach_direction=approach_direction,
+                             config=config)
     target_position = np.asarray(target_position, dtype=np.float64)
     if target_position.shape != (3,):
         raise SchemaError(f"target_position: expected shape (3,), got {target_position.shape}")
@@ -113,14 +130,19 @@ def scripted_grasp_and_carry(
 
     shift = np.zeros(3)
     margin = 0.0
-    if variant == "offset":
-        shift = -(OFFSET_DISTANCE + PALM_GAP) * a
-        margin = OFFSET_DISTANCE
+    if variant in ("offset", "off_2cm"):
+        gap = OFFSET_DISTANCE if variant == "offset" else OFF_DISTANCE
+        shift = -(gap + PALM_GAP) * a
+        margin = gap
     elif variant == "sunk":
         shift = (SINK_DEPTH + PALM_GAP) * a
     grasp_t = wrist_t + shift
     if variant == "sunk":
         closed = close_fingers(rig, wrist_r, wrist_t, planes, 0.0)  # the good closure, sunk with the palm
+    elif variant == "one_sided":
+        closed = np.zeros((len(rig.joints) - 1, 3))  # open: palm and straight fingers on the near face
+    elif variant == "fingers_through":
+        closed = _fist(rig)
     else:
         closed = close_fingers(rig, wrist_r, grasp_t, planes, margin)
     if variant == "loose":
@@ -215,6 +237,41 @@ def scripted_grasp_and_carry(
     )
 
 
+def _fist(rig) -> np.ndarray:
+    """Euler angles (15, 3): every finger and thumb joint flexed to the scripted closure's bend
+    limit (within the rig's own limits), whatever is in the way."""
+    from photohoi_bench.hand.grasping import FINGER_JOINTS
+
+    euler = np.zeros((len(rig.joints) - 1, 3))
+    for finger, joints in FINGER_JOINTS.items():
+        limits = _THUMB_BEND_MAX if finger == "thumb" else tuple(_BEND_MAX[k] for k in range(3))
+        for k, jid in enumerate(joints):
+            euler[jid - 1, 2] = min(limits[k], float(rig.limits[jid, 2, 1]))
+    return euler
+
+
+def _wrong_object(scene: Scene, instance_id: str, target_position, neighbour_id: str | None, *, task, **kw) -> HOISequence:
+    """The ``wrong_object`` control: the good carry of ``neighbour_id`` along the task's path
+    shifted to it, presented as a carry of ``instance_id`` (its object trajectory is the task
+    object's planned path; the hand never goes near it)."""
+    import dataclasses
+
+    if neighbour_id is None:
+        raise SchemaError("wrong_object: neighbour_id is required")
+    obj, other = scene.object(instance_id), scene.object(neighbour_id)
+    d = other.pose.translation - obj.pose.translation
+    seq = scripted_grasp_and_carry(scene, neighbour_id, np.asarray(target_position, dtype=np.float64) + d,
+                                   variant="good", task=TaskSpec("pick_up", neighbour_id, "lifted"), **kw)
+    t = seq.object_trajectory
+    traj = ObjectTrajectory(instance_id, np.asarray(t.positions) - d,
+                            np.tile(obj.pose.rotation_matrix, (len(t.positions), 1, 1)), t.fps)
+    meta = dict(seq.metadata)
+    meta.update(control="wrong_object", target_position=np.asarray(target_position, dtype=np.float64).tolist(),
+                planned_final_position=(np.asarray(meta["planned_final_position"]) - d).tolist(), grasped=neighbour_id)
+    return dataclasses.replace(seq, method="scripted-wrong_object", task=task or TaskSpec("pick_up", instance_id, "lifted"),
+                               object_trajectory=traj, metadata=meta)
+
+
 def grasp_pose_at(sequence: HOISequence, frame: int) -> RigidPose:
     """The wrist pose (R, t) of ``sequence`` at ``frame`` (a convenience for tests and plots)."""
     return RigidPose(rot.axis_angle_to_matrix(sequence.hand.global_orient[frame]), sequence.hand.transl[frame])
@@ -246,19 +303,25 @@ CONTROL_RELATION = "behind"
 
 
 def control_scene(object_id: str, *, obstacle_xy=(0.0, 0.25), goal_xy=None, object_xy=(0.0, 0.0),
-                  object_yaw: float = 0.0, scene_id: str = "sim-control") -> Scene:
-    """A table with the object ``obj`` (``object_id``) at ``object_xy`` turned by ``object_yaw``
-    (rad, about the vertical) and a block ``obstacle``; with ``goal_xy``, a second block ``goal``
-    (the goal object of :func:`control_place_task`)."""
+                  object_yaw: float = 0.0, scene_id: str = "sim-control", object_scale: float = 1.0,
+                  neighbour_xy=None) -> Scene:
+    """A table with the object ``obj`` (``object_id``, scaled by ``object_scale``) at ``object_xy``
+    turned by ``object_yaw`` (rad, about the vertical) and a block ``obstacle``; with ``goal_xy``,
+    a second block ``goal`` (the goal object of :func:`control_place_task`); with
+    ``neighbour_xy``, a copy ``neighbour`` of the object there (same yaw and scale)."""
     from photohoi_bench.core.types import Camera, SceneObject, SimilarityTransform, SupportSurface
     from photohoi_bench.sim.scene_model import yaw_matrix
 
     top = CONTROL_TABLE_TOP
+    def placed(xy):
+        return SimilarityTransform(yaw_matrix(float(object_yaw)), np.array([*xy, top], dtype=np.float64), float(object_scale))
+
     objs = [
-        SceneObject("obj", object_id, SimilarityTransform(yaw_matrix(float(object_yaw)),
-                                                          np.array([*object_xy, top], dtype=np.float64))),
+        SceneObject("obj", object_id, placed(object_xy)),
         SceneObject("obstacle", "block", SimilarityTransform(translation=np.array([*obstacle_xy, top]))),
     ]
+    if neighbour_xy is not None:
+        objs.append(SceneObject("neighbour", object_id, placed(neighbour_xy)))
     if goal_xy is not None:
         objs.append(SceneObject("goal", "block", SimilarityTransform(translation=np.array([*goal_xy, top]))))
     return Scene(scene_id, SupportSurface(top_height=top), tuple(objs),

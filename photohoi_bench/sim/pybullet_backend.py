@@ -5,10 +5,15 @@
   convex hulls), with the solid mesh's mass, centre of mass and principal inertia;
 - the rig from ``hand.to_urdf`` (22 revolute joints, capsules), its base (the wrist) held by a
   fixed constraint to a moving world frame with ``maxForce = wrist_max_force`` (N), updated every
-  step with ``changeConstraint``; finger joints in POSITION_CONTROL with the rig's torque caps
-  (PyBullet's position gains are its own normalised gains, not N m/rad: ``position_gain``);
+  step with ``changeConstraint``; finger joints in POSITION_CONTROL made to act like the rig's
+  spring servos (the MuJoCo ones): time constant kv / kp, force limit re-set every step to the
+  spring's torque, capped at the rig's torque caps (see ``VELOCITY_GAIN``);
 - Bullet multiplies the two friction coefficients of a pair, so every body gets sqrt(mu) and
-  every pair ends with the trial's mu.
+  every pair ends with the trial's mu;
+- the solver runs ``SOLVER_ITERATIONS_FACTOR`` x ``SimConfig.iterations`` iterations;
+- nothing arbitrary reaches the engine: the principal frame of a body with equal moments and the
+  order of its hulls and hull vertices are canonical (``_principal``, ``_canonical_hulls``), so
+  that the verdict does not depend on the LAPACK build or on the hull order.
 
 PyBullet's base pose is its centre-of-mass frame; this module converts to and from the body
 frames that the rest of the package uses.
@@ -27,14 +32,30 @@ from photohoi_bench.core.types import HOISequence, Scene, TrialConditions
 from photohoi_bench.geometry import rotations as rot
 from photohoi_bench.hand import hinge_names as rig_hinge_names
 from photohoi_bench.hand import to_urdf
+from photohoi_bench.hand.export import KV_OVER_KP, SATURATION_ERROR
 from photohoi_bench.sim.contract import Backend, ContactSummary, SimConfig, SimState, StepTargets
 from photohoi_bench.sim.scene_model import BodySpec, PhysicsScene, physics_scene
 
 logger = logging.getLogger(__name__)
 
-# PyBullet's normalised position-servo gains (the motor's velocity target is gain * error / dt)
-POSITION_GAIN = 1.0
+# PyBullet's finger motor is a velocity constraint: its target velocity is
+# position_gain * error / dt + velocity_gain * (0 - qdot), held with at most the motor's force.
+# The rig's servos are springs (hand.export: tau = kp error - kv qdot, capped): the gain below
+# gives the constraint the spring's time constant kv / kp, and the force limit is re-set every
+# step to the spring's torque kp (|error| + kv/kp |qdot|) (capped), so that a finger blocked by the
+# object squeezes with the torque the MuJoCo servo would apply, not with its cap.
 VELOCITY_GAIN = 1.0
+# principal moments closer than this (relative) are one degenerate moment (see _principal)
+DEGENERATE_REL_TOL = 1e-6
+# components of a unit axis below this are zero (sign and tie rules of _principal)
+AXIS_ZERO = 1e-9
+# coordinates are compared at this resolution (m) when hulls and vertices are put in order
+ORDER_QUANTUM_M = 1e-7
+# Bullet's sequential-impulse solver needs this many times SimConfig.iterations (MuJoCo's Newton
+# iterations) before the friction of a multi-finger grasp converges: at 50 or 100 iterations a
+# 0.5 kg box slipped out of the scripted good grasp in every one of 6 equivalent base frames,
+# at 200 it held in all 6 (so did the can and the bottle)
+SOLVER_ITERATIONS_FACTOR = 4
 # mass (kg) and inertia (kg m^2) given to the URDF's intermediate hinge links
 INTERMEDIATE_LINK_MASS = 0.005
 INTERMEDIATE_LINK_INERTIA = 1e-6
@@ -58,12 +79,59 @@ def _wxyz(q_xyzw) -> np.ndarray:
     return np.array([q_xyzw[3], q_xyzw[0], q_xyzw[1], q_xyzw[2]], dtype=np.float64)
 
 
+def _first_sign(col: np.ndarray) -> np.ndarray:
+    """``col`` with its first clearly non-zero component made positive."""
+    k = int(np.flatnonzero(np.abs(col) > AXIS_ZERO)[0])
+    return col if col[k] > 0 else -col
+
+
 def _principal(inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Principal moments (3,) and axes (3, 3) (a proper rotation) of an inertia tensor."""
+    """Principal moments (3,) ascending and axes (3, 3) (a proper rotation) of an inertia tensor,
+    chosen by a rule that does not depend on the LAPACK build.
+
+    Eigenvectors are defined up to sign, and those of equal moments (a can, a square box: any
+    body with a symmetry axis) up to any rotation in their plane; which one ``eigh`` returns
+    differs between BLAS kernels and CPUs. PyBullet's base frame IS this frame, so an arbitrary
+    choice changed the contact processing and so the verdict of a marginal grasp from machine to
+    machine (tests/test_sim_pybullet.py::test_good_grasp_carries[cylinder] failed on fresh
+    machines). Here: every axis has its first non-zero component positive; moments within
+    DEGENERATE_REL_TOL of each other are made equal and their plane gets the body axes projected
+    into it (the body axis most orthogonal to the odd axis first); three equal moments give the
+    body frame itself."""
     w, v = np.linalg.eigh(0.5 * (inertia + inertia.T))
-    if np.linalg.det(v) < 0:
-        v[:, 2] = -v[:, 2]
-    return np.maximum(w, 1e-12), v
+    tol = DEGENERATE_REL_TOL * max(float(np.abs(w).max()), 1e-300)
+    if w[2] - w[0] <= tol:
+        return np.full(3, max(float(w.mean()), 1e-12)), np.eye(3)
+    axes = np.stack([_first_sign(v[:, k]) for k in range(3)], axis=1)
+    pair = (0, 1) if w[1] - w[0] <= tol else (1, 2) if w[2] - w[1] <= tol else None
+    if pair is not None:
+        odd = axes[:, 3 - sum(pair)]
+        # the body axis most orthogonal to the odd one (ties within AXIS_ZERO: the lowest index)
+        k = int(np.flatnonzero(np.abs(odd) <= np.abs(odd).min() + AXIS_ZERO)[0])
+        u = np.eye(3)[k] - odd[k] * odd
+        u /= np.linalg.norm(u)
+        axes[:, pair[0]], axes[:, pair[1]] = u, np.cross(odd, u)
+        w[list(pair)] = w[list(pair)].mean()
+    if np.linalg.det(axes) < 0:
+        axes[:, 2] = -axes[:, 2]
+    return np.maximum(w, 1e-12), axes
+
+
+def _canonical_hulls(body: BodySpec) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The body's hulls (vertices, faces) in a canonical order: hulls by their rounded centroid,
+    vertices of each by their rounded coordinates (faces renumbered), so that the same hulls
+    in another order (CoACD's output order, a cache hit against a fresh build) give PyBullet
+    the same input."""
+    out = []
+    for v, f in zip(body.hull_vertices, body.hull_faces):
+        v = np.asarray(v, dtype=np.float64)
+        key = np.round(v / ORDER_QUANTUM_M).astype(np.int64)
+        order = np.lexsort(key.T[::-1])
+        rank = np.empty(len(order), dtype=np.int64)
+        rank[order] = np.arange(len(order))
+        out.append((v[order], rank[np.asarray(f, dtype=np.int64)]))
+    keys = [tuple(np.round(v.mean(axis=0) / ORDER_QUANTUM_M).astype(np.int64)) + (len(v),) for v, _ in out]
+    return [out[i] for i in sorted(range(len(out)), key=lambda i: keys[i])]
 
 
 class _Body:
@@ -88,7 +156,8 @@ class PybulletBackend(Backend):
         c = self._cid
         p.resetSimulation(physicsClientId=c)
         p.setGravity(0, 0, -config.gravity, physicsClientId=c)
-        p.setPhysicsEngineParameter(fixedTimeStep=config.timestep, numSolverIterations=config.iterations, numSubSteps=0,
+        p.setPhysicsEngineParameter(fixedTimeStep=config.timestep, numSolverIterations=SOLVER_ITERATIONS_FACTOR * config.iterations,
+                                    numSubSteps=0,
                                     deterministicOverlappingPairs=1, physicsClientId=c)
         mu = float(np.sqrt(ps.friction))
         self._friction = (mu, float(np.sqrt(config.torsional_friction)), float(np.sqrt(config.rolling_friction)))
@@ -118,7 +187,7 @@ class PybulletBackend(Backend):
         p, c = self._p, self._cid
         path = os.path.join(self._tmp.name, f"{body.instance_id}.obj")
         lines, base = [], 1
-        for i, (v, f) in enumerate(zip(body.hull_vertices, body.hull_faces)):
+        for i, (v, f) in enumerate(_canonical_hulls(body)):
             lines.append(f"o hull{i}")
             lines += [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in v]
             lines += [f"f {a + base} {b + base} {d + base}" for a, b, d in f]
@@ -157,7 +226,10 @@ class PybulletBackend(Backend):
             self._set_friction(hand, j)
         self._set_friction(hand, -1)
         self._joints = [by_name[n][0] for n in names]
-        self._forces = [by_name[n][1] * cfg.finger_force_scale for n in names]
+        self._forces = np.array([by_name[n][1] * cfg.finger_force_scale for n in names])
+        # the URDF's effort is the cap; kp reaches it at SATURATION_ERROR (hand.export)
+        self._kp = np.array([by_name[n][1] for n in names]) / SATURATION_ERROR * cfg.finger_gain_scale
+        self._position_gain = cfg.timestep / KV_OVER_KP
         for j in range(-1, p.getNumJoints(hand, physicsClientId=c)):
             p.changeDynamics(hand, j, linearDamping=0.0, angularDamping=0.0, physicsClientId=c)
             if j >= 0 and p.getJointInfo(hand, j, physicsClientId=c)[12].decode().endswith("_link"):
@@ -186,12 +258,17 @@ class PybulletBackend(Backend):
                                                 physicsClientId=self._cid)
 
     def _servo(self, targets) -> None:
+        p, c = self._p, self._cid
         n = len(self._joints)
-        gain = POSITION_GAIN * min(self.config.finger_gain_scale, 1.0 / POSITION_GAIN)
-        self._p.setJointMotorControlArray(self._hand, self._joints, self._p.POSITION_CONTROL,
-                                          targetPositions=[float(x) for x in targets], forces=self._forces,
-                                          positionGains=[gain] * n, velocityGains=[VELOCITY_GAIN] * n,
-                                          physicsClientId=self._cid)
+        targets = np.asarray(targets, dtype=np.float64)
+        js = p.getJointStates(self._hand, self._joints, physicsClientId=c)
+        q = np.array([s[0] for s in js])
+        qd = np.array([s[1] for s in js])
+        force = np.minimum(self._kp * (np.abs(targets - q) + KV_OVER_KP * np.abs(qd)), self._forces)
+        p.setJointMotorControlArray(self._hand, self._joints, p.POSITION_CONTROL,
+                                    targetPositions=targets.tolist(), forces=force.tolist(),
+                                    positionGains=[self._position_gain] * n, velocityGains=[VELOCITY_GAIN] * n,
+                                    physicsClientId=c)
 
     @classmethod
     def build(cls, scene: Scene, sequence: HOISequence, conditions: TrialConditions, config: SimConfig) -> PybulletBackend:
