@@ -96,8 +96,8 @@ def main() -> None:
         cond = TrialConditions(mass_factor=0.5 / build_object(oid).mass_kg if not oid.startswith("mesh:") else 2.0)
         for grip in (True, False):
             runs = [_episode(scene, seq, cond, config, grip) for _ in range(args.repeats)]
-            env_s = float(np.median([r[0] for r in runs]))
-            raw_s = float(np.median([r[1] for r in runs]))
+            env_s = float(np.min([r[0] for r in runs]))  # the least disturbed run of each (a shared CPU)
+            raw_s = float(np.min([r[1] for r in runs]))
             steps = runs[0][2]
             logger.info(f"{oid.split('/')[-1]:>24s} grip {'on ' if grip else 'off'}: {steps} physics steps, "
                         f"env {steps / env_s:,.0f} steps/s, raw mj_step {steps / raw_s:,.0f} steps/s; "

@@ -66,6 +66,7 @@ DEFAULT_DURATION_S = 6.0
 #: finger chains of the ``finger_object`` contact flags (then the palm)
 CHAIN_NAMES = ("index", "middle", "ring", "pinky", "thumb")
 PALM = len(CHAIN_NAMES)
+SLERP_LINEAR_BELOW = 1e-6  # rad: below this angle SLERP is a normalised lerp
 
 
 def _placeholder_sequence(scene: Scene, task: TaskSpec, start: HandStart) -> HOISequence:
@@ -177,6 +178,7 @@ class TrialEnv(dm_env.Environment):
         self._detector = None
         self._diverged, self._message = False, ""
         self._done = False
+        self._sample = None
 
     def _task_observation(self) -> dict[str, np.ndarray]:
         t = self.task
@@ -226,9 +228,8 @@ class TrialEnv(dm_env.Environment):
         times = (np.arange(self._steps, end) + 1) * dt
         w = np.clip((times - t0) * self.control_hz, 0.0, 1.0)
         p = self._prev
-        targets = StepTargets((1 - w)[:, None] * p[WRIST_POS] + w[:, None] * wp, rot.slerp_quat(
-            np.broadcast_to(q0, (len(w), 4)), np.broadcast_to(wq, (len(w), 4)), w),
-            (1 - w)[:, None] * p[7:GRIP] + w[:, None] * fg)
+        targets = StepTargets((1 - w)[:, None] * p[WRIST_POS] + w[:, None] * wp, _slerp_segment(q0, wq, w),
+                              (1 - w)[:, None] * p[7:GRIP] + w[:, None] * fg)
         weights = (1 - w) * p[GRIP] + w * grip
         self._advance(targets, weights)
         self._prev = cmd
@@ -273,19 +274,24 @@ class TrialEnv(dm_env.Environment):
             logger.warning("episode of %s diverged: %s", self.trial_id or self.task.interaction_object, why)
             return
         s, c = self.sim.state(), self.sim.contacts()
+        self._sample = (self._steps, s, c)
         self._rows.append((t, s, c))
         self._detector.update(t, s, c)
 
     def _observation(self) -> dict[str, np.ndarray]:
-        s, c = self.sim.state(), self.sim.contacts()
+        if self._sample is not None and self._sample[0] == self._steps:  # recorded at this very step
+            _, s, c = self._sample
+        else:
+            s, c = self.sim.state(), self.sim.contacts()
         d = self.sim.data
         return {
             "time": np.array([self._steps * self.config.timestep]),
-            "wrist_pos": s.wrist_pos, "wrist_quat": s.wrist_quat,
-            "finger_qpos": s.finger_qpos, "finger_qvel": d.qvel[self._hinge_dof].copy(),
-            "object_pos": s.object_pos, "object_quat": s.object_quat,
-            "object_linvel": s.object_linvel, "object_angvel": s.object_angvel,
-            "other_pos": s.other_pos, "other_quat": s.other_quat,
+            # copies: a policy may change its observation in place, never the recording
+            "wrist_pos": s.wrist_pos.copy(), "wrist_quat": s.wrist_quat.copy(),
+            "finger_qpos": s.finger_qpos.copy(), "finger_qvel": d.qvel[self._hinge_dof].copy(),
+            "object_pos": s.object_pos.copy(), "object_quat": s.object_quat.copy(),
+            "object_linvel": s.object_linvel.copy(), "object_angvel": s.object_angvel.copy(),
+            "other_pos": s.other_pos.copy(), "other_quat": s.other_quat.copy(),
             "hand_object": np.array([float(c.hand_object > 0)]), "hand_object_force": np.array([c.hand_object_force]),
             "object_support": np.array([float(c.object_support > 0)]), "hand_support": np.array([float(c.hand_support > 0)]),
             "hand_other": (np.asarray(c.hand_other) > 0).astype(np.float64),
@@ -382,6 +388,18 @@ class TrialEnv(dm_env.Environment):
         traj = ObjectTrajectory(tr.instance_id, tr.positions[f], tr.rotation_matrices[f], fps=self.control_hz)
         phases = self.phases if self.phases and self.phases[-1].end == n else ()
         return HOISequence(self.true_scene.scene_id, method, self.task, hand, traj, phases)
+
+
+def _slerp_segment(q0: np.ndarray, q1: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """SLERP from q0 to q1 (4,) wxyz, same hemisphere, at fractions w (n,): (n, 4) unit. One
+    segment at many fractions (what a control period needs), a few microseconds."""
+    d = float(np.clip(np.dot(q0, q1), -1.0, 1.0))
+    theta = np.arccos(d)
+    if theta < SLERP_LINEAR_BELOW:
+        q = (1 - w)[:, None] * q0 + w[:, None] * q1
+    else:
+        q = (np.sin((1 - w) * theta)[:, None] * q0 + np.sin(w * theta)[:, None] * q1) / np.sin(theta)
+    return q / np.linalg.norm(q, axis=1, keepdims=True)
 
 
 def _hand_geom_chains(sim) -> np.ndarray:

@@ -85,7 +85,9 @@ class MujocoBackend(Backend):
         self._hinge_qadr = np.array([m.jnt_qposadr[name2id(jnt, h)] for h in hinges], dtype=np.int64)
         self._obj_dof = int(m.jnt_dofadr[name2id(jnt, names.target_joint)])
         self._other_dof = np.array([m.jnt_dofadr[name2id(jnt, n)] for n in names.other_joints], dtype=np.int64)
-        self._free_dofs = np.array([m.jnt_dofadr[j] for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE])
+        self._free_dofs = np.array([m.jnt_dofadr[j] for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE],
+                                   dtype=np.int64)
+        self._free_vel = (self._free_dofs[:, None] + np.arange(6)).ravel()  # the free joints' 6 velocities
         # actuator k drives hinge k (rig_model writes them in the same order)
         act_joint = m.actuator_trnid[:, 0]
         if not np.array_equal(m.jnt_qposadr[act_joint], self._hinge_qadr):
@@ -170,9 +172,9 @@ class MujocoBackend(Backend):
         pairs = self._geom_cat[np.asarray(d.contact.geom[:n])]
         a, b = pairs.min(1), pairs.max(1)
         # only active contacts (distance <= 0 would also count margin-only ones; margin is 0 here)
-        counts = np.zeros((self._ncat, self._ncat), dtype=np.int64)
         valid = a >= 0
-        np.add.at(counts, (a[valid], b[valid]), 1)
+        counts = np.bincount(a[valid] * self._ncat + b[valid], minlength=self._ncat * self._ncat).reshape(
+            self._ncat, self._ncat)
         force = 0.0
         for i in np.flatnonzero((a == _HAND) & (b == _OBJECT)):
             self._mj.mj_contactForce(self.model, d, int(i), self._force)
@@ -193,9 +195,11 @@ class MujocoBackend(Backend):
                 return f"MuJoCo warning {self._mj.mjtWarning(w).name} (dof {d.warning[w].lastinfo}) at t = {self.time:.3f} s"
         if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
             return f"non-finite state at t = {self.time:.3f} s"
-        for dof in self._free_dofs:
-            v = float(np.linalg.norm(d.qvel[dof:dof + 3]))
-            w = float(np.linalg.norm(d.qvel[dof + 3:dof + 6]))
+        qv = d.qvel[self._free_vel].reshape(-1, 2, 3)  # (free bodies, linear / angular, 3)
+        speeds = np.sqrt(np.einsum("bkj,bkj->bk", qv, qv))
+        if speeds[:, 0].max(initial=0.0) <= self.config.max_speed and speeds[:, 1].max(initial=0.0) <= self.config.max_angular_speed:
+            return None
+        for v, w in speeds:
             if v > self.config.max_speed:
                 return f"a free body moves at {v:.3g} m/s (> max_speed {self.config.max_speed} m/s) at t = {self.time:.3f} s"
             if w > self.config.max_angular_speed:
