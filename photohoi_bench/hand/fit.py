@@ -147,7 +147,7 @@ class _Model:
             lo[self.offsets[4]:], hi[self.offsets[4]:] = (torch.as_tensor(box[:, k], dtype=dtype) for k in (0, 1))
         self.lo, self.hi = lo, hi
         self.prior_sd = torch.as_tensor(SHAPE_PRIOR_SD, dtype=dtype)
-        self.prior_mean = torch.as_tensor(prior_mean, dtype=dtype)
+        self.prior_mean = torch.as_tensor(np.array(prior_mean), dtype=dtype)
 
     def split(self, theta: torch.Tensor, fixed: dict):
         o = self.offsets
