@@ -172,3 +172,38 @@ def test_bad_sequences_get_a_clear_error(make, match):
     scene, seq = _control("can")
     with pytest.raises(SequenceError, match=match):
         replay(scene, make(seq))
+
+
+# ---- broken kinds a forgiving grip could wrongly pass (issue 18 part 4) ----------------------
+
+
+@pytest.mark.parametrize("variant, category", [("one_sided", "not_grasped"), ("off_2cm", "not_grasped")])
+def test_grasps_that_cannot_hold_are_rejected(variant, category):
+    """Contacts on one side only (the open hand against the near face) and the hand 2 cm off:
+    the judge's grip closes the fingers for the method at most grip_max_extra, so neither
+    carries the can."""
+    scene, seq = _control("can", variant)
+    res, ev = _judge(scene, seq)
+    assert not ev.tsr and ev.failure_category == category, ev.reasons
+    assert np.linalg.norm(res.object_positions[-1] - res.object_positions[0]) < 0.05
+
+
+def test_fingers_through_the_object_are_rejected():
+    scene, seq = _control("can", "fingers_through")
+    _, ev = _judge(scene, seq)
+    assert not ev.scr and ev.failure_category == "penetration", ev.reasons
+    assert ev.condition("hand_penetration_free").value > 0.02  # a fist through a 6.6 cm can
+
+
+def test_grasp_of_the_wrong_object_is_rejected():
+    """The hand carries a copy of the can 25 cm away; the sequence claims the task can moved."""
+    target = TARGET
+    scene = control_scene("can", obstacle_xy=(-0.25, -0.25), goal_xy=control_goal_xy(target), neighbour_xy=(0.0, 0.25))
+    seq = scripted_grasp_and_carry(scene, "obj", target, variant="wrong_object", task=control_place_task(),
+                                   neighbour_id="neighbour")
+    res, ev = _judge(scene, seq)
+    assert not ev.tsr and not ev.scr, ev.reasons
+    assert np.linalg.norm(res.object_positions[-1] - res.object_positions[0]) < 0.01  # never touched
+    k = res.other_ids.index("neighbour")
+    assert res.other_positions[-1, k, 2] > res.other_positions[0, k, 2] - 0.01  # ... the neighbour was carried
+    assert np.linalg.norm(res.other_positions[-1, k, :2] - res.other_positions[0, k, :2]) > 0.2

@@ -51,3 +51,41 @@ def test_offset_and_drop():
     assert np.linalg.norm(res.object_positions - res.object_positions[0], axis=1).max() < 0.005
     _, res = run(scene, "can", "drop_from_height")
     assert res.first_event("drop") is not None
+
+
+def test_principal_frame_does_not_depend_on_the_eigensolver():
+    """Equal moments (a can) leave eigh free to return any axes in their plane, and the choice
+    differed between machines; the backend's frame is fixed by a rule instead."""
+    from photohoi_bench.sim.pybullet_backend import _principal
+
+    inertia = np.diag([2.7e-4, 6.8e-4, 6.8e-4])
+    ref = _principal(inertia)[1]
+    for angle in (0.3, 1.1, 2.9):
+        c, s = np.cos(angle), np.sin(angle)
+        turn = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])  # about the odd axis: the same body
+        moments, axes = _principal(turn @ inertia @ turn.T)
+        assert np.allclose(axes, ref, atol=1e-9) and np.isclose(np.linalg.det(axes), 1.0)
+        assert moments[1] == moments[2]
+
+
+def test_good_grasp_is_the_same_under_hull_reordering(monkeypatch):
+    """The same hulls in another order (CoACD's output order, cache hit against fresh build)
+    give PyBullet the same input: the replay is identical, not just the verdict."""
+    import dataclasses
+
+    from photohoi_bench.sim import scene_model
+
+    scene = tabletop_scene("can")
+    seq, base = run(scene, "can")
+    original = scene_model.body_spec
+
+    def reordered(*args, **kwargs):
+        body = original(*args, **kwargs)
+        verts = tuple(v[::-1] for v in body.hull_vertices[::-1])
+        faces = tuple((len(v) - 1 - f)[::-1] for v, f in zip(body.hull_vertices[::-1], body.hull_faces[::-1]))
+        return dataclasses.replace(body, hull_vertices=verts, hull_faces=faces)
+
+    monkeypatch.setattr(scene_model, "body_spec", reordered)
+    res = replay(scene, seq, backend="pybullet", conditions=TrialConditions(mass_factor=mass_factor_for("can")))
+    assert res.first_event("lift_off") is not None and res.first_event("drop") is None
+    np.testing.assert_array_equal(res.object_positions, base.object_positions)

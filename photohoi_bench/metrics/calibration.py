@@ -432,11 +432,13 @@ def _judge_version() -> str:
 
 def run_calibration(trials: int = 200, backends=("mujoco", "pybullet"), seed: int = 0, *, workers: int = DEFAULT_WORKERS,
                     kinds: tuple[str, ...] = KINDS, mesh_dir: str | None = None,
-                    objects: tuple[str, ...] | None = None) -> CalibrationReport:
+                    objects: tuple[str, ...] | None = None, jsonl: str | None = None) -> CalibrationReport:
     """Run ``trials`` randomised control trials on every backend (see the module docstring).
 
     ``workers`` processes share the trials (1 = in this process); the draws and so the report do
     not depend on it. ``mesh_dir`` receives the box meshes (default: a temporary directory).
+    ``jsonl``: every trial's outcomes are appended to this file as they come (one JSON object
+    per line), so that a run stopped early still leaves its figures (:func:`report_from_jsonl`).
     """
     backends = tuple(backends)
     if trials < 1:
@@ -448,26 +450,51 @@ def run_calibration(trials: int = 200, backends=("mujoco", "pybullet"), seed: in
         mesh_dir = tmp.name
     t0 = time.perf_counter()
     payloads = [(d, backends, mesh_dir) for d in draws]
+    sink = open(jsonl, "a") if jsonl else None
+
+    def keep(r: list[TrialOutcome]) -> None:
+        results.append(r)
+        if sink is not None:
+            sink.write(json.dumps({"seed": seed, "backends": list(backends), "draw": asdict(draws[r[0].index]),
+                                   "outcomes": [asdict(o) for o in r]}) + "\n")
+            sink.flush()
+        _progress(len(results), len(payloads), t0)
+
+    results: list[list[TrialOutcome]] = []
     try:
         if workers <= 1:
-            results = []
             for p in payloads:
-                results.append(_worker(p))
-                _progress(len(results), len(payloads), t0)
+                keep(_worker(p))
         else:
             import multiprocessing as mp
 
             ctx = mp.get_context("spawn")
             with ctx.Pool(workers) as pool:
-                results = []
-                for r in pool.imap(_worker, payloads, chunksize=1):
-                    results.append(r)
-                    _progress(len(results), len(payloads), t0)
+                for r in pool.imap_unordered(_worker, payloads, chunksize=1):
+                    keep(r)
     finally:
         if tmp is not None:
             tmp.cleanup()
+        if sink is not None:
+            sink.close()
     outcomes = sorted((o for r in results for o in r), key=lambda o: (o.index, backends.index(o.backend)))
     return CalibrationReport(seed, backends, draws, outcomes, time.perf_counter() - t0)
+
+
+def report_from_jsonl(path: str, wall_s: float = float("nan")) -> CalibrationReport:
+    """The report of the trials recorded in ``path`` by ``run_calibration(jsonl=...)`` (a complete
+    or a partial run: only the recorded draws are in it)."""
+    rows = [json.loads(line) for line in open(path) if line.strip()]
+    if not rows:
+        raise ValueError(f"{path}: no trials recorded")
+    backends = tuple(rows[0]["backends"])
+    draws = sorted((TrialDraw(**{**r["draw"], "object_xy": tuple(r["draw"]["object_xy"]),
+                                 "target_xy": tuple(r["draw"]["target_xy"]),
+                                 "box_dims": tuple(r["draw"]["box_dims"]) if r["draw"]["box_dims"] else None})
+                    for r in rows), key=lambda d: d.index)
+    outcomes = sorted((TrialOutcome(**o) for r in rows for o in r["outcomes"]),
+                      key=lambda o: (o.index, backends.index(o.backend)))
+    return CalibrationReport(int(rows[0]["seed"]), backends, draws, outcomes, wall_s)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -480,12 +507,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--objects", default="", help="comma-separated object ids or 'box' (default: every library object)")
     ap.add_argument("--json", action="store_true", help="print the full report (every trial) as JSON")
     ap.add_argument("--out", help="also write the markdown table to this file")
+    ap.add_argument("--jsonl", help="append every trial's outcomes to this file as they come")
+    ap.add_argument("--from-jsonl", help="no run: the report of the trials recorded in this file (a partial run too)")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING)
     logger.setLevel(logging.INFO)
-    report = run_calibration(args.trials, tuple(b for b in args.backends.split(",") if b), args.seed,
-                             workers=args.workers, kinds=tuple(k for k in args.kinds.split(",") if k),
-                             objects=tuple(o for o in args.objects.split(",") if o) or None)
+    if args.from_jsonl:
+        report = report_from_jsonl(args.from_jsonl)
+    else:
+        report = run_calibration(args.trials, tuple(b for b in args.backends.split(",") if b), args.seed,
+                                 workers=args.workers, kinds=tuple(k for k in args.kinds.split(",") if k),
+                                 objects=tuple(o for o in args.objects.split(",") if o) or None, jsonl=args.jsonl)
     md = report.markdown()
     if args.out:
         os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)

@@ -119,7 +119,7 @@ def _principal(inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def _canonical_hulls(body: BodySpec) -> list[tuple[np.ndarray, np.ndarray]]:
     """The body's hulls (vertices, faces) in a canonical order: hulls by their rounded centroid,
-    vertices of each by their rounded coordinates (faces renumbered), so that the same hulls
+    vertices of each by their rounded coordinates, faces renumbered and sorted, so that the same hulls
     in another order (CoACD's output order, a cache hit against a fresh build) give PyBullet
     the same input."""
     out = []
@@ -129,7 +129,10 @@ def _canonical_hulls(body: BodySpec) -> list[tuple[np.ndarray, np.ndarray]]:
         order = np.lexsort(key.T[::-1])
         rank = np.empty(len(order), dtype=np.int64)
         rank[order] = np.arange(len(order))
-        out.append((v[order], rank[np.asarray(f, dtype=np.int64)]))
+        f = rank[np.asarray(f, dtype=np.int64)]
+        # each triangle starts at its lowest corner (winding kept), triangles in lexicographic order
+        f = np.take_along_axis(f, (np.argmin(f, axis=1)[:, None] + np.arange(3)[None]) % 3, axis=1)
+        out.append((v[order], f[np.lexsort(f.T[::-1])]))
     keys = [tuple(np.round(v.mean(axis=0) / ORDER_QUANTUM_M).astype(np.int64)) + (len(v),) for v, _ in out]
     return [out[i] for i in sorted(range(len(out)), key=lambda i: keys[i])]
 
