@@ -124,3 +124,36 @@ def test_points_in_hulls() -> None:
     box = trimesh.creation.box((1.0, 1.0, 1.0))
     pts = np.array([[0.0, 0.0, 0.0], [0.49, 0.49, 0.49], [0.51, 0.0, 0.0]])
     np.testing.assert_array_equal(points_in_hulls(pts, [box]), [True, True, False])
+
+
+def _box_mesh() -> trimesh.Trimesh:
+    b = trimesh.creation.box((0.04, 0.03, 0.02))
+    return trimesh.Trimesh(b.vertices, b.faces, process=False)
+
+
+def test_shipped_hulls_are_used_only_for_their_own_mesh_and_parameters(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, _tmp_cache: Path) -> None:
+    shipped = tmp_path / "shipped"
+    monkeypatch.setattr(convex_mod, "SHIPPED_HULLS_DIR", shipped)
+    mesh = _box_mesh()
+    ref = convex_decomposition(mesh, **FAST)  # CoACD once, into the user cache
+    (entry,) = (_tmp_cache / "coacd").glob("*.npz")
+    shipped.mkdir()
+    (shipped / entry.name).write_bytes(entry.read_bytes())
+    entry.unlink()
+    calls = []
+    real = convex_mod._run_coacd
+    monkeypatch.setattr(convex_mod, "_run_coacd", lambda *a, **k: calls.append(1) or real(*a, **k))
+    got = convex_decomposition(mesh, **FAST)  # the shipped file, no CoACD, nothing written
+    assert calls == [] and len(got) == len(ref) and not list((_tmp_cache / "coacd").glob("*.npz"))
+    np.testing.assert_allclose(got[0].vertices, ref[0].vertices)
+    # a shipped file whose record names another mesh (e.g. renamed or stale) is ignored and rebuilt
+    other = trimesh.creation.box((0.05, 0.03, 0.02))
+    meta = convex_mod.load_hulls_meta(shipped / entry.name)
+    meta["mesh_digest"] = "0" * 64
+    convex_mod.save_hulls_npz(shipped / entry.name, [other], meta)
+    again = convex_decomposition(mesh, **FAST)
+    assert calls == [1] and len(again) == len(ref)
+    assert list((_tmp_cache / "coacd").glob("*.npz"))  # rebuilt into the user cache
+    # and one made with other parameters (here another seed) is never found for this request
+    convex_decomposition(mesh, **{**FAST, "seed": 1})
+    assert calls == [1, 1]

@@ -9,6 +9,10 @@ Every returned hull is rebuilt as the exact convex hull (qhull) of the vertices 
 so it is convex with outward-facing triangles by construction (checked). CoACD is deterministic
 for a given ``seed`` (checked by the tests on a YCB scan).
 
+The library objects' default instances ship with their hulls (:data:`SHIPPED_HULLS_DIR`, ~2 MB):
+a fresh machine then runs no CoACD for the protocol. A shipped file is found by the same key and
+used only if its recorded mesh digest and parameters equal the request's (docs/caches.md).
+
 Parameters (CoACD's own names):
 
 - ``threshold`` (0.01-1): concavity tolerance; the main quality knob. Lower gives more, tighter
@@ -60,9 +64,14 @@ __all__ = [
     "points_in_hulls",
     "save_hulls_npz",
     "load_hulls_npz",
+    "load_hulls_meta",
+    "SHIPPED_HULLS_DIR",
 ]
 
 _FORMAT_VERSION = 1
+#: hulls shipped with the package (the library objects' default instances, physics and planner
+#: settings; made by ``python -m photohoi_bench.protocol.warmup --ship``), looked up after the cache
+SHIPPED_HULLS_DIR = Path(__file__).resolve().parent / "shipped"
 
 
 @dataclass(frozen=True)
@@ -264,6 +273,40 @@ def load_hulls_npz(path: Path) -> list[trimesh.Trimesh]:
     return hulls
 
 
+def load_hulls_meta(path: Path) -> dict:
+    """The ``meta`` record :func:`save_hulls_npz` wrote (``key_params``, ``mesh_digest``)."""
+    with np.load(path, allow_pickle=False) as data:
+        return json.loads(str(data["meta"]))
+
+
+def _shipped_hulls(key: str, digest: str, key_params: dict) -> list[trimesh.Trimesh] | None:
+    """The hulls shipped with the package for this key (:data:`SHIPPED_HULLS_DIR`), or None.
+
+    A shipped file is used only when its own record names this mesh digest and exactly these
+    parameters (CoACD version included); any other file, or an unreadable one, is ignored (the
+    caller rebuilds), so a shipped entry can never stand in for other geometry.
+    """
+    path = SHIPPED_HULLS_DIR / f"{key}.npz"
+    if not path.is_file():
+        return None
+    try:
+        meta = load_hulls_meta(path)
+        if meta.get("mesh_digest") != digest or json.dumps(meta.get("key_params"), sort_keys=True) != json.dumps(
+            json.loads(json.dumps(key_params, default=str)), sort_keys=True
+        ):
+            logger.warning("ignoring shipped hulls %s: made for another mesh or other parameters", path.name)
+            return None
+        hulls = load_hulls_npz(path)
+    except Exception as exc:  # noqa: BLE001 - a bad shipped file is rebuilt, not fatal
+        logger.warning("ignoring unreadable shipped hulls %s: %s", path.name, exc)
+        return None
+    if not hulls or not all(_is_convex(h) for h in hulls):
+        logger.warning("ignoring shipped hulls %s: not a set of convex hulls", path.name)
+        return None
+    logger.debug("coacd shipped hit %s (%d hulls)", path.name, len(hulls))
+    return hulls
+
+
 def convex_decomposition(
     mesh: trimesh.Trimesh,
     *,
@@ -318,7 +361,8 @@ def convex_decomposition(
         raise MeshError(f"{name}: convex decomposition needs a watertight mesh (repair it first)")
 
     key_params = {"kind": "coacd", "format": _FORMAT_VERSION, "coacd": _coacd_version(), **asdict(params)}
-    key = cache_key(mesh_digest(mesh), key_params)
+    digest = mesh_digest(mesh)
+    key = cache_key(digest, key_params)
     path = resolve_cache_dir(cache_dir) / "coacd" / f"{key}.npz" if use_cache else None
     if path is not None and path.exists():
         try:
@@ -328,6 +372,10 @@ def convex_decomposition(
                 return hulls
         except Exception as exc:  # a corrupt entry is recomputed, not fatal
             logger.warning("ignoring unreadable cache entry %s: %s", path, exc)
+    if use_cache:
+        shipped = _shipped_hulls(key, digest, key_params)
+        if shipped is not None:
+            return shipped
 
     t0 = time.perf_counter()
     raw = _run_coacd(np.asarray(mesh.vertices), faces, params)
@@ -347,7 +395,7 @@ def convex_decomposition(
         name, len(hulls), time.perf_counter() - t0, threshold,
     )
     if path is not None:
-        save_hulls_npz(path, hulls, {"key_params": key_params, "mesh_digest": mesh_digest(mesh)})
+        save_hulls_npz(path, hulls, {"key_params": key_params, "mesh_digest": digest})
     return hulls
 
 
