@@ -137,3 +137,20 @@ def test_fit_on_shared_human_grasps(human_grasps_dir):
     per_grasp = fit.errors.mean(1) * 1e3
     assert per_grasp.mean() < 1.2 and per_grasp.max() < 2.5  # 1.00 / 1.79 mm measured (docs/hand.md)
     assert np.degrees(limit_violation(default_rig(), fit.params.hand_pose)).max() < 1e-6
+
+
+def test_shaped_rig_exports_to_mujoco():
+    """The judge's model of a fitted hand: a shaped rig composes and compiles like the default."""
+    import mujoco
+
+    from photohoi_bench.hand import to_mjcf
+
+    models = []
+    for shape in (None, MANO_MEAN_SHAPE):
+        xml, assets = to_mjcf(rig_for("right", 1.0, shape))
+        models.append(mujoco.MjModel.from_xml_string(xml, assets))
+    assert models[0].njnt == models[1].njnt and models[0].nbody == models[1].nbody
+    data = mujoco.MjData(models[1])
+    mujoco.mj_forward(models[1], data)
+    body = mujoco.mj_name2id(models[1], mujoco.mjtObj.mjOBJ_BODY, "hand_right/index2")
+    assert np.allclose(data.xpos[body], rig_for("right", 1.0, MANO_MEAN_SHAPE).joints[2], atol=1e-6)
