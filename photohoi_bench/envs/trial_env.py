@@ -259,7 +259,7 @@ class TrialEnv(dm_env.Environment):
         while i < n and not self._diverged:
             g = self._steps
             j = i + min(n - i, every - g % every, tick - g % tick)
-            fingers = np.array([self._grip.targets(targets.fingers[k], weights[k]) for k in range(i, j)])
+            fingers = _grip_chunk(self._grip, targets.fingers[i:j], weights[i:j])
             self.sim.step(StepTargets(targets.wrist_pos[i:j], targets.wrist_quat[i:j], fingers))
             self._steps += j - i
             i = j
@@ -388,6 +388,15 @@ class TrialEnv(dm_env.Environment):
         traj = ObjectTrajectory(tr.instance_id, tr.positions[f], tr.rotation_matrices[f], fps=self.control_hz)
         phases = self.phases if self.phases and self.phases[-1].end == n else ()
         return HOISequence(self.true_scene.scene_id, method, self.task, hand, traj, phases)
+
+
+def _grip_chunk(grip, posed: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """The judge's grip controller on a chunk of steps (posed (n, J), engagement (n,)) -> servo
+    targets (n, J): ``chunk`` where the controller offers it (one contact read per chunk, as the
+    replay calls it), else one ``targets`` call per step (the controller's earlier interface)."""
+    if hasattr(grip, "chunk"):
+        return grip.chunk(posed, weights)
+    return np.array([grip.targets(p, w) for p, w in zip(posed, weights)])
 
 
 def _slerp_segment(q0: np.ndarray, q1: np.ndarray, w: np.ndarray) -> np.ndarray:
