@@ -252,13 +252,16 @@ class TrialEnv(dm_env.Environment):
 
     def _advance(self, targets: StepTargets, weights: np.ndarray) -> None:
         """Step the physics under per-step targets, in chunks that start at every grip tick and
-        end at every record (the replay's loop: the grip reads the contacts at chunk starts)."""
+        end at every record (the replay's loop: the grip reads the contacts at chunk starts);
+        while the grip is disengaged it reads nothing, and a chunk runs to the next record."""
         every = self._record_every
         tick = max(1, int(getattr(self.config, "grip_tick_steps", 1)))
         n, i = len(targets), 0
         while i < n and not self._diverged:
             g = self._steps
-            j = i + min(n - i, every - g % every, tick - g % tick)
+            j = i + min(n - i, every - g % every)
+            if np.any(weights[i:j] > 0):  # the grip is engaged: it reads the contacts every tick
+                j = min(j, i + tick - g % tick)
             fingers = _grip_chunk(self._grip, targets.fingers[i:j], weights[i:j])
             self.sim.step(StepTargets(targets.wrist_pos[i:j], targets.wrist_quat[i:j], fingers))
             self._steps += j - i
