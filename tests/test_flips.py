@@ -1,0 +1,28 @@
+"""Verdict-flip tooling (protocol/flips.py): the majority verdict and the hull re-ordering."""
+
+import numpy as np
+import pytest
+
+from photohoi_bench.protocol.flips import majority_verdict, reversed_hull_order
+
+
+def test_majority_verdict():
+    assert majority_verdict([(True, False), (True, True), (False, False)]) == (True, False)
+    assert majority_verdict([(False, True)]) == (False, True)
+    with pytest.raises(ValueError):
+        majority_verdict([(True, True), (False, False)])
+
+
+def test_reversed_hull_order_is_the_same_solid():
+    from photohoi_bench.sim import SimConfig, scene_model
+
+    args = ("obj", "can", {}, np.eye(3), np.zeros(3), 1.0, 1.0, SimConfig())
+    base = scene_model.body_spec(*args)
+    with reversed_hull_order():
+        turned = scene_model.body_spec(*args)
+    assert len(turned.hull_vertices) == len(base.hull_vertices)
+    for v, f, v2, f2 in zip(base.hull_vertices[::-1], base.hull_faces[::-1], turned.hull_vertices, turned.hull_faces):
+        assert np.array_equal(v[::-1], v2)
+        # the same triangles (vertex positions), in another order
+        assert sorted(map(tuple, np.round(v[f].reshape(len(f), -1), 12))) == sorted(map(tuple, np.round(v2[f2].reshape(len(f2), -1), 12)))
+    assert scene_model.body_spec.__name__ == "body_spec"  # restored after the block
