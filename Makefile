@@ -5,6 +5,7 @@ PYTHON ?= python3.11
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+CORE_STAMP := $(VENV)/.installed-core
 OUT    ?= out/demo
 export MUJOCO_GL ?= egl
 export RERUN_ANALYTICS ?= false
@@ -18,9 +19,18 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e ".[dev,ray,photo]"
-	@touch $(STAMP)
+	@touch $(STAMP) $(CORE_STAMP)
 
-demo: setup
+# the demo needs no extra (Ray, the photo models, the test tools: ~0.5 of 3.1 GB to unpack on a
+# fresh machine); `make test` adds them later
+$(CORE_STAMP): pyproject.toml
+	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "error: $(PYTHON) not found (Python >= 3.11 is required)"; exit 1; }
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e .
+	@touch $(CORE_STAMP)
+
+demo: $(CORE_STAMP)
 	$(BIN)/photohoi-bench demo --out $(OUT)
 
 test: setup

@@ -326,6 +326,12 @@ def cmd_demo(args) -> int:
     db = out / "results.sqlite"
     methods = [m for m in args.methods.split(",") if m] if args.methods else METHODS.names()
     objects = None if args.objects in (None, "", "all") else [o for o in args.objects.split(",") if o]
+    # the hulls and SDF grids of every trial, built once in parallel before the first trial
+    # (protocol.warmup; cached on disk, so a second demo reads them)
+    from photohoi_bench.protocol.warmup import geometry_tasks, warm_up
+
+    warmup = warm_up(geometry_tasks(args.protocol, objects=objects, trials_per_object=args.trials_per_object, methods=methods),
+                     workers=args.workers)
     run_id = run(
         args.protocol, methods, trials_per_object=args.trials_per_object, workers=args.workers,
         objects=objects,
@@ -333,18 +339,27 @@ def cmd_demo(args) -> int:
     )
     df, meta = load_run(run_id, db)
     paths = report_command(df, meta, out / "report")
+    ok = df["tsr"].astype(bool) & df["scr"].astype(bool)
+    successes = {m: int(n) for m, n in ok.groupby(df["method"]).sum().items() if n}
+    recordings = sorted(str(p) for p in (out / "runs").glob("*/trials/**/*.rrd"))  # not the runs' shared assets/
     summary = {
         "version": __version__, "run_id": run_id, "db": str(db), "methods": methods, "trials": int(len(df)),
+        "successes": int(ok.sum()), "successes_by_method": successes, "geometry_warmup": warmup.to_dict(),
         "report": str(paths["markdown"]), "html": str(paths["html"]), "scenes_valid": scenes["valid"],
-        "recordings": sorted(str(p) for p in (out / "runs").glob("*/trials/**/*.rrd")),  # not the runs' shared assets/
-        "seconds": round(time.perf_counter() - start, 1),
+        "recordings": recordings, "seconds": round(time.perf_counter() - start, 1),
     }
     (out / "demo.json").write_text(json.dumps(summary, indent=2) + "\n")
+    won = ", ".join(f"{m} {n}" for m, n in sorted(successes.items())) or "none"
+    first = df[ok].sort_values(["method", "trial_id"]).head(1)
+    example = f" --trial {first['trial_id'].iloc[0]} --method {first['method'].iloc[0]}" if len(first) else ""
     sys.stdout.write(
-        f"{scenes['valid']}/{scenes['scenes']} scenes valid (previews in {out / 'scenes'}); "
-        f"{len(df)} protocol trials of {', '.join(summary['methods'])} in run {run_id}\n"
-        f"report: {paths['markdown']} (HTML {paths['html']}); {len(summary['recordings'])} rerun recordings under {out / 'runs'}\n"
-        f"inspect: photohoi-bench inspect {run_id} --db {db}\n"
+        f"{scenes['valid']}/{scenes['scenes']} scenes valid (previews in {out / 'scenes'}); geometry: {warmup.tasks} hulls and "
+        f"SDF grids ready in {warmup.seconds:.0f} s ({warmup.new_entries} built)\n"
+        f"{len(df)} protocol trials of {len(methods)} methods in run {run_id}: {int(ok.sum())} succeeded (TSR and SCR): {won}\n"
+        f"report:     {paths['markdown']} (HTML {paths['html']})\n"
+        f"recordings: {len(recordings)} rerun recordings under {out / 'runs' / run_id / 'trials'}\n"
+        f"inspect:    photohoi-bench inspect {run_id} --db {db}{example}\n"
+        f"summary:    {out / 'demo.json'}\n"
     )
     return 0
 
@@ -863,9 +878,10 @@ def cmd_inspect(args) -> int:
 
 
 # --- parser --------------------------------------------------------------------------------------
-#: the demo's objects: one of each kind of grasp the protocol asks for (wrap, thin, flat, small), so
-#: that a run of every registered method stays short (~50 trials)
-DEMO_OBJECTS = "mug,bottle,banana,apple,plate,spoon"
+#: the demo's objects: three whose trial 0 several methods pass (heuristic-grasp-v1 the block and
+#: the can, graspd-ref the block and the tray; 13 of 39 trials in all when chosen), so that the
+#: short run shows real successes next to failures; 3 objects x every registered method (13 today)
+DEMO_OBJECTS = "tray,block,can"
 
 
 def build_parser() -> argparse.ArgumentParser:
