@@ -21,8 +21,9 @@ pytest.importorskip("mujoco")
 
 TARGET = np.array([0.30, 0.0, 0.75])
 OPEN_HAND_OFFSET_M = 0.03
-#: a loose bound on one hold test (about 0.3 s on an idle 2-core machine; CI may be loaded)
-HOLD_TEST_MAX_S = 2.0
+#: a loose bound on one hold test (about 0.3 s on an idle 2-core machine under judge-v1's open-loop
+#: grip, 0.5-0.7 s of CPU under judge-v2's closed loop; CI may be loaded)
+HOLD_TEST_MAX_S = 4.0
 
 
 @pytest.fixture(scope="module")

@@ -79,7 +79,9 @@ def test_hand_3cm_away_never_moves_the_object():
     res, ev = _judge(scene, seq)
     assert not ev.tsr
     assert ev.failure_category == "not_grasped", ev.reasons
-    assert res.hand_object_contacts.max() == 0
+    # judge-v2's grip closes the fingers up to 0.47 rad past the pose: a fingertip may graze the
+    # can, but the hand never lifts or moves it
+    assert res.first_event("lift_off") is None
     assert np.linalg.norm(res.object_positions - res.object_positions[0], axis=1).max() < 0.005
 
 

@@ -82,8 +82,9 @@ def test_good_grasp_carries_half_kilo_at_1g_tenth(shape, can_scene, box_id):
 def test_offset_hand_never_moves_the_object(can_scene):
     seq, res = carry(can_scene, "can", "offset")
     assert not res.diverged
-    assert res.hand_object_contacts.max() == 0
-    assert res.first_event("first_contact") is None
+    # judge-v2's grip closes the fingers up to 0.47 rad past the pose: a fingertip may graze the
+    # can, but the hand never lifts or moves it
+    assert res.first_event("lift_off") is None
     assert np.linalg.norm(res.object_positions - res.object_positions[0], axis=1).max() < 0.005
 
 

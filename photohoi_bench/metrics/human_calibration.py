@@ -67,6 +67,14 @@ def _grip_variants() -> dict:
                              "grip_release_ratio": 2.0},
         "contact+palm": {"grip_mode": "contact", "grip_backout": True, "grip_backout_fingers": False,
                          "grip_palm_backout_max_m": 0.02, "grip_thumb_opposition": False, "grip_release_ratio": 0.0},
+        "contact+settle": {"grip_mode": "contact", "grip_backout": False, "grip_thumb_opposition": False,
+                           "grip_release_ratio": 0.0, "grip_settle_damping": 50.0},
+        "contact+settle200": {"grip_mode": "contact", "grip_backout": False, "grip_thumb_opposition": False,
+                              "grip_release_ratio": 0.0, "grip_settle_damping": 200.0},
+        "contact+floor": {"grip_mode": "contact", "grip_backout": False, "grip_thumb_opposition": False,
+                          "grip_release_ratio": 0.0, "grip_contact_floor": 0.12},
+        "contact+floor+thumb": {"grip_mode": "contact", "grip_backout": False, "grip_thumb_opposition": True,
+                                "grip_release_ratio": 0.0, "grip_contact_floor": 0.12},
         "contact-strong": {"grip_mode": "contact", "grip_backout": False, "grip_thumb_opposition": False,
                            "grip_release_ratio": 0.0, "grip_max_extra": 0.5, "grip_load_share": 1.0},
     }
@@ -269,8 +277,11 @@ def select(grasps: HumanGrasps, per_object: int | None) -> np.ndarray:
                            for i in np.flatnonzero(grasps.object_index == o)[:per_object]), dtype=np.int64)
 
 
-def run_calibration(root: str | Path = DEFAULT_DATA_DIR, *, indices=None, grips=("judge",), workers: int = 1) -> dict:
-    """Fit and test the selected grasps (all by default); returns the report document."""
+def run_calibration(root: str | Path = DEFAULT_DATA_DIR, *, indices=None, grips=("judge",), workers: int = 1,
+                    partial: Path | None = None, command: str = "") -> dict:
+    """Fit and test the selected grasps (all by default); returns the report document (rows in
+    grasp order). With ``partial``, the document so far is rewritten there (JSON) after every
+    grasp, so an interrupted run can still be reported (``--report-only``)."""
     from photohoi_bench.sim.grip import JUDGE_VERSION
 
     for g in grips:
@@ -282,19 +293,37 @@ def run_calibration(root: str | Path = DEFAULT_DATA_DIR, *, indices=None, grips=
     fit = fit_grasps(grasps.keypoints_object[idx])
     logger.info("fitted %d grasps in %.1f s (%s): mean error %.2f mm", len(idx), fit["seconds"], fit["fitter"],
                 float(np.mean(fit["error_mm"])))
-    jobs = [(int(i), k) for k, i in enumerate(idx)]
+    # round-robin over the objects: any prefix of an interrupted run covers every object alike
+    objs = grasps.object_index[idx]
+    rank = np.array([int(np.sum(objs[:k] == objs[k])) for k in range(len(idx))])
+    jobs = [(int(idx[k]), int(k)) for k in np.lexsort((objs, rank))]
+    rows: list[dict] = []
+
+    def doc() -> dict:
+        return {"judge_version": JUDGE_VERSION, "grips": list(grips),
+                "grip_settings": {g: GRIP_VARIANTS[g] for g in grips}, "fitter": fit["fitter"],
+                "fit_seconds": fit["seconds"], "wall_seconds": time.perf_counter() - t0, "n_grasps": len(rows),
+                "n_selected": len(idx), "command": command, "rows": sorted(rows, key=lambda r: r["grasp"])}
+
+    def done(row: dict) -> None:
+        rows.append(row)
+        logger.info("%d/%d grasp %d %s: %s", len(rows), len(jobs), row["grasp"], row.get("object", ""),
+                    row.get("error") or {g: x["reasons"] or "pass" for g, x in row["grips"].items()})
+        if partial is not None:
+            partial.parent.mkdir(parents=True, exist_ok=True)
+            partial.write_text(json.dumps(doc(), default=float))
+
     if workers > 1:
         import multiprocessing as mp
 
         with mp.get_context("spawn").Pool(workers, _init_worker, (str(root), fit, tuple(grips))) as pool:
-            rows = pool.map(_work, jobs, chunksize=1)
+            for row in pool.imap_unordered(_work, jobs, chunksize=1):
+                done(row)
     else:
         _init_worker(str(root), fit, tuple(grips))
-        rows = [_work(j) for j in jobs]
-    return {"judge_version": JUDGE_VERSION, "grips": list(grips),
-            "grip_settings": {g: GRIP_VARIANTS[g] for g in grips}, "fitter": fit["fitter"],
-            "fit_seconds": fit["seconds"], "wall_seconds": time.perf_counter() - t0, "n_grasps": len(idx),
-            "rows": rows}
+        for j in jobs:
+            done(_work(j))
+    return doc()
 
 
 def _rate(xs) -> float:
@@ -333,7 +362,7 @@ def write_report(doc: dict, path: Path, command: str) -> None:
     lines = [f"# Human-grasp calibration of the judge ({doc['judge_version']})", "",
              f"judge: {doc['judge_version']}", "",
              f"Regenerate: `{command}`", "",
-             f"{doc['n_grasps']} grasps of ../shared/data/human-grasps (DexYCB training split via D-Grasp), "
+             f"{doc['n_grasps']} grasps (of {doc.get('n_selected', doc['n_grasps'])} selected) of ../shared/data/human-grasps (DexYCB training split via D-Grasp), "
              f"fitted with {doc['fitter']} in {doc['fit_seconds']:.1f} s; wall time {doc['wall_seconds'] / 60:.1f} min. "
              "Hold = six-direction hold test, shake = lift-and-shake, pick-up = tabletop pick-up "
              "(sim/grasp_tests.py); friction 1.0, the objects' real masses. "
@@ -378,13 +407,20 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--grasps", default=None, help="comma-separated grasp indices (overrides --per-object)")
     p.add_argument("--grips", default="judge", help=f"comma-separated grip variants of {tuple(GRIP_VARIANTS)}")
     p.add_argument("--out", default=None, help="Markdown report path (JSON beside it)")
+    p.add_argument("--report-only", default=None, metavar="JSON",
+                   help="write the report of a stored (possibly partial) JSON document to --out and stop")
     args = p.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
+    command = "python -m photohoi_bench.metrics.human_calibration " + " ".join(argv if argv is not None else sys.argv[1:])
+    if args.report_only:
+        doc = json.loads(Path(args.report_only).read_text())
+        write_report(doc, Path(args.out), doc.get("command") or command)
+        return 0
     grasps = load_human_grasps(args.data)
     idx = (np.array([int(x) for x in args.grasps.split(",")]) if args.grasps else select(grasps, args.per_object))
     grips = tuple(g.strip() for g in args.grips.split(",") if g.strip())
-    doc = run_calibration(args.data, indices=idx, grips=grips, workers=args.workers)
-    command = "python -m photohoi_bench.metrics.human_calibration " + " ".join(argv if argv is not None else sys.argv[1:])
+    partial = Path(args.out).with_suffix(".partial.json") if args.out else None
+    doc = run_calibration(args.data, indices=idx, grips=grips, workers=args.workers, partial=partial, command=command)
     if args.out:
         write_report(doc, Path(args.out), command)
     for g, s in summarize(doc).items():

@@ -49,7 +49,8 @@ class SimConfig:
             back), re-read every ``grip_tick_steps`` steps; ``grip_thumb_opposition`` closes
             the thumb towards the fingers; ``grip_backout`` (static tests) first opens fingers
             posed inside the object and moves the hand out by at most
-            ``grip_palm_backout_max_m``. ``grip_mode`` "bias" (judge-v1): a fixed
+            ``grip_palm_backout_max_m``; ``grip_settle_damping`` (N s/m, static tests only)
+            damps the object while the grip engages. ``grip_mode`` "bias" (judge-v1): a fixed
             ``grip_bias`` (rad) on every ``_bend`` hinge.
         weld_timeconst (s) / weld_dampratio / weld_solimp: the soft weld from the mocap target
             to the wrist (MuJoCo solref/solimp). PyBullet: a fixed constraint with force limit
@@ -86,11 +87,13 @@ class SimConfig:
     grip_max_extra: float = 0.35
     grip_max_open: float = 0.35
     grip_tick_steps: int = 5
-    grip_thumb_opposition: bool = False
+    grip_thumb_opposition: bool = True
     grip_backout: bool = False
     grip_backout_fingers: bool = True
     grip_backout_tol_m: float = 0.001
     grip_palm_backout_max_m: float = 0.01
+    grip_settle_damping: float = 0.0
+    grip_contact_floor: float = 0.12
     weld_timeconst: float = 0.01
     weld_dampratio: float = 1.0
     weld_solimp: tuple[float, float, float] = (0.95, 0.99, 0.001)

@@ -112,6 +112,8 @@ SHAKE_DROPPED_M = 0.10
 #: lift-and-shake: sampling interval of the object's wrist-frame position (physics steps)
 SHAKE_SAMPLE_STEPS = 10
 BEND_SUFFIX = "_bend"
+#: quasi-static settling: angular damping of the object per unit of linear damping (m^2: a 5 cm lever)
+SETTLE_ANGULAR_DAMPING_M2 = 0.0025
 #: tabletop pick-up: the hand starts this far back along its approach (m) ...
 PICKUP_BACKOFF_M = 0.03
 #: ... with every hinge at this share of its grasp angle (the open pre-shape; a pre-shape much
@@ -321,19 +323,26 @@ class _Runner:
     def run(self, n: int, fingers: np.ndarray | None = None, wrist_pos: np.ndarray | None = None,
             weight: np.ndarray | None = None) -> bool:
         """Step n times; per-step posed finger targets (n, J), wrist positions (n, 3) and grip
-        engagement (n,) in [0, 1], or each held at its last value."""
+        engagement (n,) in [0, 1], or each held at its last value. The grip controller updates
+        once per ``grip_tick_steps`` steps."""
         m, d, step = self.m, self.d, self._mj.mj_step
         k = self.mocap
-        grip, lo, hi = self.grip, self.lo, self.hi
-        for i in range(n):
+        tick = max(1, int(self.config.grip_tick_steps))
+        lo, hi = self.lo, self.hi
+        for s in range(0, n, tick):
+            e = min(n, s + tick)
+            posed = fingers[s:e] if fingers is not None else np.broadcast_to(self.posed, (e - s, len(self.posed)))
+            w = weight[s:e] if weight is not None else np.full(e - s, self.weight)
+            ctrl = np.clip(self.grip.chunk(posed, w), lo, hi)
+            for i in range(e - s):
+                if wrist_pos is not None:
+                    d.mocap_pos[k] = wrist_pos[s + i]
+                d.ctrl[:] = ctrl[i]
+                step(m, d)
             if fingers is not None:
-                self.posed = fingers[i]
+                self.posed = fingers[e - 1]
             if weight is not None:
-                self.weight = float(weight[i])
-            if wrist_pos is not None:
-                d.mocap_pos[k] = wrist_pos[i]
-            d.ctrl[:] = np.clip(grip.targets(self.posed, self.weight), lo, hi)
-            step(m, d)
+                self.weight = float(weight[e - 1])
         self.steps += n
         why = self.sim.check_divergence()
         if why is not None:
@@ -341,15 +350,29 @@ class _Runner:
             return False
         return True
 
+    def damp_object(self, on: bool) -> None:
+        """Quasi-static settling (``SimConfig.grip_settle_damping``): while on, the object's free
+        joint is damped, so that an initial hand-object overlap pushes it out of the overlap
+        and no further (an undamped object is thrown by the overlap's contact impulse)."""
+        c = self.config
+        dof = self.m.jnt_dofadr[self.m.body_jntadr[self.body]]
+        lin = c.grip_settle_damping if on else 0.0
+        self.m.dof_damping[dof:dof + 3] = lin
+        self.m.dof_damping[dof + 3:dof + 6] = lin * SETTLE_ANGULAR_DAMPING_M2
+
     def engage(self) -> bool:
         """Ramp the grip in over ``grip_ramp_time`` and hold ``SQUEEZE_SETTLE_S`` (the posed
-        targets held)."""
+        targets held), the object damped (:meth:`damp_object`) meanwhile."""
         c = self.config
         n_ramp = max(1, int(round(c.grip_ramp_time / c.timestep)))
         n_hold = int(round(SQUEEZE_SETTLE_S / c.timestep))
-        if not self.run(n_ramp, weight=np.minimum((np.arange(n_ramp) + 1) / n_ramp, 1.0)):
-            return False
-        return self.run(n_hold)
+        self.damp_object(True)
+        try:
+            if not self.run(n_ramp, weight=np.minimum((np.arange(n_ramp) + 1) / n_ramp, 1.0)):
+                return False
+            return self.run(n_hold)
+        finally:
+            self.damp_object(False)
 
     def squeeze(self) -> tuple[float, int]:
         """Gravity-free pre-squeeze (module docstring); returns (object displacement during it,
@@ -644,6 +667,7 @@ def pickup_test(rig, params, object_geometry, object_pose, *, backend: str = "mu
         n_app = int(round(PICKUP_APPROACH_S / dt))
         n_close = int(round(PICKUP_CLOSE_S / dt))
         s = min_jerk((np.arange(n_app) + 1) / n_app)
+        r.damp_object(True)  # the approach and the closing are quasi-static too (Runner.damp_object)
         ok = r.run(n_app, fingers=np.tile(pre, (n_app, 1)), wrist_pos=start + np.outer(s, grasp_wrist - start))
         approach_disp = float(np.linalg.norm(d.xipos[r.body] - p_rest))
         s = min_jerk((np.arange(n_close) + 1) / n_close)

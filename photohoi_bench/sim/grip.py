@@ -17,8 +17,10 @@ Modes (``SimConfig.grip_mode``):
   ``isaac_validator``).
 - ``"contact"`` (judge-v2, the default): close until contact, under human torque caps. Each
   finger chain (index, middle, ring, pinky, thumb) carries one scalar ``extra`` (rad) along its
-  closing direction (its flexion hinges; for the thumb also the twist/spread hinges, weighted
-  by how much each moves the thumb tip towards the fingers' centroid: thumb opposition). Every
+  closing direction (its flexion hinges; with ``grip_thumb_opposition``, on by default, the
+  thumb's twist/spread hinges too, weighted by how much each moves the thumb tip towards the
+  finger tips' centroid). When the grip engages every chain starts at ``grip_contact_floor``
+  (0.12 rad, judge-v1's bias: no chain squeezes less than under judge-v1). Every
   ``grip_tick_steps`` physics steps the chain's summed normal contact force on the object is
   read: below ``grip_force_n + grip_load_share x m g`` (m the object's mass: people scale grip
   force with the load they feel, Johansson & Westling 1984) the chain keeps closing at
@@ -41,9 +43,17 @@ Modes (``SimConfig.grip_mode``):
 The closed loop needs the engine's per-geom contacts: it runs on the MuJoCo backend. A backend
 without them (PyBullet) falls back to the ``"bias"`` grip (logged once per replay).
 
-The choice of the default was measured on the human grasps of ``../shared/data/human-grasps``
-(``python -m photohoi_bench.metrics.human_calibration``; figures in
-``reports/calibration/human-grasps-*.md`` and ``docs/judge.md``).
+- Quasi-static settling (``grip_settle_damping``, static tests, off by default): the object's
+  free joint is damped while the grip engages.
+
+The default was chosen on the human grasps of ``../shared/data/human-grasps`` (one grasp per
+object, 20 grasps; ``python -m photohoi_bench.metrics.human_calibration --per-object 1 --grips
+...``): share that hold AND pass the tabletop pick-up, bias 15 %, contact 20 %, contact + thumb
+opposition 25 %, contact + palm back-out 15 %, contact + floor 20 %, contact + floor + thumb
+opposition 30 % (the default; its lift-and-shake share is the lowest, 35 % against bias's 60 %).
+The differences are one or two grasps of 20: no variant changes the picture, which is set by
+the fitted hands' overlap with the objects (``reports/calibration/human-grasps-*.md``,
+``docs/judge.md``).
 """
 
 from __future__ import annotations
@@ -250,9 +260,10 @@ def backout_penetration(sim, config, fingers: np.ndarray) -> tuple[np.ndarray, n
 class GripController:
     """Closed-loop ``"contact"`` grip of one MuJoCo simulation (module docstring).
 
-    Call :meth:`targets` once per physics step with the posed hinge targets (J,) and the grip's
-    engagement ``weight`` in [0, 1] (0 outside the grasp phases, ramps at their ends); it returns
-    the servo targets. The chains' state updates every ``grip_tick_steps`` steps.
+    Call :meth:`chunk` before every run of at most ``grip_tick_steps`` physics steps with their
+    posed hinge targets (n, J) and the grip's engagement (n,) in [0, 1] (0 outside the grasp
+    phases, ramps at their ends); it reads the contacts once, updates every chain, and returns
+    the servo targets (n, J) of those steps.
     """
 
     def __init__(self, sim, config, object_mass_kg: float) -> None:
@@ -263,38 +274,35 @@ class GripController:
         self.force_target = config.grip_force_n + config.grip_load_share * object_mass_kg * config.gravity
         self.extra = np.zeros(len(CHAINS))
         self.dirs: np.ndarray | None = None
-        self._k = 0
         self._buf = np.zeros(6)
         self.lo = self.m.actuator_ctrlrange[:, 0].copy()
         self.hi = self.m.actuator_ctrlrange[:, 1].copy()
         self.last_force = np.zeros(len(CHAINS))
 
     def state(self) -> tuple:
-        return self.extra.copy(), None if self.dirs is None else self.dirs.copy(), self._k
+        return self.extra.copy(), None if self.dirs is None else self.dirs.copy()
 
     def restore(self, state: tuple) -> None:
-        self.extra, dirs, self._k = state[0].copy(), state[1], state[2]
+        self.extra, dirs = state[0].copy(), state[1]
         self.dirs = None if dirs is None else dirs.copy()
 
-    def targets(self, posed: np.ndarray, weight: float) -> np.ndarray:
+    def chunk(self, posed: np.ndarray, weight: np.ndarray) -> np.ndarray:
         c = self.config
-        tick = self._k % c.grip_tick_steps == 0
-        self._k += 1
-        if weight <= 0.0:
+        if weight[0] <= 0.0 and weight[-1] <= 0.0:
             self.extra[:] = 0.0
             self.dirs = None
             return posed
-        if self.dirs is None:  # directions fixed when the grip engages
+        if self.dirs is None:  # directions fixed when the grip engages; every chain starts at the floor
             self.dirs = _closing_directions(self.m, self.d, self.hand, self.hinge_names, c.grip_thumb_opposition)
-        if tick:
-            f, _, _ = _chain_contacts(self.m, self.d, self.hand, True, self._buf)
-            f = f[:len(CHAINS)]
-            self.last_force = f
-            dq = c.grip_rate * c.timestep * c.grip_tick_steps
-            closing = f < self.force_target
-            opening = (c.grip_release_ratio > 0) & (f > c.grip_release_ratio * self.force_target)
-            self.extra = np.clip(self.extra + dq * closing - dq * opening, -c.grip_max_open, c.grip_max_extra)
-        out = posed + weight * (self.extra @ self.dirs)
+            self.extra[:] = c.grip_contact_floor
+        f, _, _ = _chain_contacts(self.m, self.d, self.hand, True, self._buf)
+        f = f[:len(CHAINS)]
+        self.last_force = f
+        dq = c.grip_rate * c.timestep * len(weight)
+        closing = f < self.force_target
+        opening = (c.grip_release_ratio > 0) & (f > c.grip_release_ratio * self.force_target)
+        self.extra = np.clip(self.extra + dq * closing - dq * opening, -c.grip_max_open, c.grip_max_extra)
+        out = posed + weight[:, None] * (self.extra @ self.dirs)[None, :]
         return np.clip(out, self.lo, self.hi)
 
 
@@ -311,8 +319,8 @@ class _BiasGrip:
     def restore(self, state: tuple) -> None:
         pass
 
-    def targets(self, posed: np.ndarray, weight: float) -> np.ndarray:
-        return posed + weight * self.bias
+    def chunk(self, posed: np.ndarray, weight: np.ndarray) -> np.ndarray:
+        return posed + weight[:, None] * self.bias[None, :]
 
 
 def make_grip(sim, config, object_mass_kg: float):

@@ -248,7 +248,7 @@ def _run(sim: Backend, sequence: HOISequence, config: SimConfig, build_s: float,
     while i < n and not diverged:
         # chunks end at every grip tick and every record: the grip reads contacts at chunk starts
         j = min(n, next_record, (i // tick + 1) * tick)
-        fingers = np.array([grip.targets(targets.fingers[k], weights[k]) for k in range(i, j)])
+        fingers = grip.chunk(targets.fingers[i:j], weights[i:j])
         sim.step(StepTargets(targets.wrist_pos[i:j], targets.wrist_quat[i:j], fingers))
         i = j
         if i == next_record or i == n:
