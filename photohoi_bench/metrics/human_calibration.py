@@ -53,30 +53,23 @@ KNOCKED_M = 0.02
 
 
 def _grip_variants() -> dict:
-    """Grip variants measured (name -> SimConfig overrides); ``judge`` is SimConfig's default."""
+    """Grip variants measured (name -> SimConfig overrides; every switch explicit, so that a
+    variant stays the same when the defaults move); ``judge`` is SimConfig's default."""
+    plain = {"grip_mode": "contact", "grip_backout": False, "grip_thumb_opposition": False, "grip_release_ratio": 0.0,
+             "grip_contact_floor": 0.0, "grip_settle_damping": 0.0}
     return {
         "judge": {},
-        "bias": {"grip_mode": "bias", "grip_backout": False},
-        "contact": {"grip_mode": "contact", "grip_backout": False, "grip_thumb_opposition": False,
-                    "grip_release_ratio": 0.0},
-        "contact+thumb": {"grip_mode": "contact", "grip_backout": False, "grip_thumb_opposition": True,
-                          "grip_release_ratio": 0.0},
-        "contact+backout": {"grip_mode": "contact", "grip_backout": True, "grip_palm_backout_max_m": 0.0,
-                            "grip_thumb_opposition": False, "grip_release_ratio": 0.0},
-        "contact+regulate": {"grip_mode": "contact", "grip_backout": False, "grip_thumb_opposition": False,
-                             "grip_release_ratio": 2.0},
-        "contact+palm": {"grip_mode": "contact", "grip_backout": True, "grip_backout_fingers": False,
-                         "grip_palm_backout_max_m": 0.02, "grip_thumb_opposition": False, "grip_release_ratio": 0.0},
-        "contact+settle": {"grip_mode": "contact", "grip_backout": False, "grip_thumb_opposition": False,
-                           "grip_release_ratio": 0.0, "grip_settle_damping": 50.0},
-        "contact+settle200": {"grip_mode": "contact", "grip_backout": False, "grip_thumb_opposition": False,
-                              "grip_release_ratio": 0.0, "grip_settle_damping": 200.0},
-        "contact+floor": {"grip_mode": "contact", "grip_backout": False, "grip_thumb_opposition": False,
-                          "grip_release_ratio": 0.0, "grip_contact_floor": 0.12},
-        "contact+floor+thumb": {"grip_mode": "contact", "grip_backout": False, "grip_thumb_opposition": True,
-                                "grip_release_ratio": 0.0, "grip_contact_floor": 0.12},
-        "contact-strong": {"grip_mode": "contact", "grip_backout": False, "grip_thumb_opposition": False,
-                           "grip_release_ratio": 0.0, "grip_max_extra": 0.5, "grip_load_share": 1.0},
+        "bias": {"grip_mode": "bias", "grip_backout": False, "grip_settle_damping": 0.0},
+        "contact": plain,
+        "contact+thumb": plain | {"grip_thumb_opposition": True},
+        "contact+backout": plain | {"grip_backout": True, "grip_palm_backout_max_m": 0.0},
+        "contact+palm": plain | {"grip_backout": True, "grip_backout_fingers": False, "grip_palm_backout_max_m": 0.02},
+        "contact+regulate": plain | {"grip_release_ratio": 2.0},
+        "contact+settle": plain | {"grip_settle_damping": 50.0},
+        "contact+settle200": plain | {"grip_settle_damping": 200.0},
+        "contact+floor": plain | {"grip_contact_floor": 0.12},
+        "contact+floor+thumb": plain | {"grip_contact_floor": 0.12, "grip_thumb_opposition": True},
+        "contact-strong": plain | {"grip_max_extra": 0.5, "grip_load_share": 1.0},
     }
 
 

@@ -1,24 +1,27 @@
-"""Static grasp tests in MuJoCo: the DexGraspNet-style hold test and a lift-and-shake test.
+"""Grasp tests in MuJoCo: the DexGraspNet-style hold test, lift-and-shake and a tabletop pick-up.
 
-Both take one rig pose (``HandParams``, batch 1, world frame) and one object (an
+All three take one rig pose (``HandParams``, batch 1, world frame) and one object (an
 ``ObjectGeometry`` at a (4, 4) object-to-world pose) and build one MuJoCo model per call with the
 replay backend's own model construction (:class:`~photohoi_bench.sim.mujoco_backend.MujocoBackend`
 on a :class:`~photohoi_bench.sim.scene_model.PhysicsScene` without support): the rig's capsules
 with its position servos and human-hand torque caps, the wrist held by the soft weld to a
 stationary mocap target, the object a free body made of its CoACD hulls (cached) with mass =
-mesh volume x the object's density and the solid mesh's inertia; no table, no floor, no other
-object. Every geom carries the sliding friction ``friction`` (default 1.0; MuJoCo takes the max
+mesh volume x the object's density and the solid mesh's inertia; no table (but in the pick-up,
+:func:`pickup_test`), no floor, no other object. Every geom carries the sliding friction ``friction`` (default 1.0; MuJoCo takes the max
 of a pair). Nothing ties the object to the hand: it is held only by contact and friction. The
 physics settings are those of :class:`~photohoi_bench.sim.contract.SimConfig` (2 ms implicit
 steps, Newton solver, elliptic cones, impratio 10). Nothing is recorded per step: the results
 carry the figures below only. A call is deterministic (a fresh model, fixed step count).
 
-Pre-squeeze (both tests): a kinematic grasp pose encodes no squeeze force, so, like the replay's
-``SimConfig.grip_bias`` (and DexGraspNet's joint targets moved past the contact), the servo
-targets of every ``_bend`` hinge are raised by ``config.grip_bias`` (0.12 rad) of flexion, ramped
-linearly over ``config.grip_ramp_time`` (0.2 s) and held for ``SQUEEZE_SETTLE_S`` more, with no
-gravity acting. The state at the end of the squeeze is "rest at the grasp"; the object's motion
-during it is reported as ``squeeze_displacement_m``.
+Pre-squeeze (all tests): a kinematic grasp pose encodes no squeeze force, so the judge's grip
+controller (:mod:`photohoi_bench.sim.grip`, the same one as the replay's; ``SimConfig.grip_*``)
+engages over ``config.grip_ramp_time`` (0.2 s) and is held ``SQUEEZE_SETTLE_S`` more, with no
+gravity acting (judge-v2: every finger chain closes until its contact force reaches the grip
+force, at most 0.47 rad past the pose; judge-v1, ``grip_mode="bias"``: a fixed 0.12 rad on every
+``_bend`` servo). The grip keeps acting during the tests. The state at the end of the squeeze is
+"rest at the grasp"; the object's motion during it is reported as ``squeeze_displacement_m``.
+With ``config.grip_backout`` the hand is first backed out of the object
+(:func:`~photohoi_bench.sim.grip.backout_penetration`).
 
 Hold test (DexGraspNet, ``utils/isaac_validator.py``: the hand fixed and gravity-free, gravity on
 the object in six directions in turn, success = the object still touches the hand):
