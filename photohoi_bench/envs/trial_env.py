@@ -43,7 +43,6 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-from dataclasses import dataclass
 
 import dm_env
 import numpy as np

@@ -25,7 +25,7 @@ import numpy as np
 from photohoi_bench.core.errors import OptionalDependencyError, PhotoHOIError
 from photohoi_bench.core.types import HOISequence, Scene, TrialConditions
 from photohoi_bench.sim.contract import Backend, ContactSummary, SimConfig, SimState, StepTargets
-from photohoi_bench.sim.mjcf_models import MOCAP_BODY, SceneNames, scene_model
+from photohoi_bench.sim.mjcf_models import SceneNames, scene_model
 from photohoi_bench.sim.scene_model import PhysicsScene, physics_scene
 
 logger = logging.getLogger(__name__)
