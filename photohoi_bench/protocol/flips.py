@@ -136,26 +136,28 @@ def majority_verdict(verdicts: list[tuple[bool, bool]]) -> tuple[bool, bool]:
     return (sum(v[0] for v in verdicts) * 2 > n, sum(v[1] for v in verdicts) * 2 > n)
 
 
-def _specs(n: int, protocol_id: str = "real-photo-v1"):
+def _specs(n: int, start: int = 0, protocol_id: str = "real-photo-v1"):
+    """Trials ``start`` .. ``start + n - 1`` of the order: trial index 0 of every object, then 1, ..."""
     from photohoi_bench.protocol.spec import get_protocol
 
     protocol = get_protocol(protocol_id)
     out = []
     index = 0
-    while len(out) < n:
+    while len(out) < start + n:
         out += [protocol.trial_spec(o, index) for o in protocol.objects]
         index += 1
-    return out[:n]
+    return out[start:start + n]
 
 
-def measure_flips(methods=DEFAULT_METHODS, trials: int = 20, seed: int = 0, *, progress=None) -> FlipReport:
-    """Run ``trials`` protocol trials per method and their perturbed replays (module docstring)."""
+def measure_flips(methods=DEFAULT_METHODS, trials: int = 20, seed: int = 0, *, start: int = 0, progress=None) -> FlipReport:
+    """Run ``trials`` protocol trials per method (from the ``start``-th of the order) and their
+    perturbed replays (module docstring)."""
     from photohoi_bench.protocol.trial import execute_trial
 
     rows: list[TrialFlips] = []
     t0 = time.perf_counter()
     for method in methods:
-        for spec in _specs(trials):
+        for spec in _specs(trials, start):
             t1 = time.perf_counter()
             outcome = execute_trial(spec, method, sim_displacement=False)
             if outcome.replay is None or outcome.evaluation is None:
@@ -237,6 +239,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--methods", default=",".join(DEFAULT_METHODS))
     ap.add_argument("--trials", type=int, default=20)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--start", type=int, default=0, help="skip the first START trials of the order")
     ap.add_argument("--json", action="store_true", help="print every trial as JSON")
     ap.add_argument("--out", help="also write the markdown table to this file")
     args = ap.parse_args(argv)
@@ -245,7 +248,8 @@ def main(argv: list[str] | None = None) -> int:
     def progress(row: TrialFlips) -> None:
         sys.stderr.write(f"{row.method} {row.trial_id} base {row.base} {row.perturbed} {row.seconds:.0f} s\n")
 
-    report = measure_flips(tuple(m for m in args.methods.split(",") if m), args.trials, args.seed, progress=progress)
+    report = measure_flips(tuple(m for m in args.methods.split(",") if m), args.trials, args.seed, start=args.start,
+                           progress=progress)
     md = report.markdown()
     if args.out:
         os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
