@@ -20,7 +20,6 @@ from photohoi_bench.objects import build_object, get_object
 from photohoi_bench.objects.affordance import affordance_classes, applicable_actions
 from photohoi_bench.protocol.spec import Randomization
 
-FAST = OptConfig(steps=30)
 
 
 def _geom_and_plan(object_id: str):
@@ -113,8 +112,9 @@ def _fake_pickup_validator(calls):
 
 
 def test_a_wrap_shape_slice_keeps_palm_grasps_and_accounts_for_its_candidates(tmp_path):
-    cfg = grasps_v3_config(opt=FAST, n_points=512, object_filter=("primitive:box",), cache_dir=str(tmp_path / "c"),
-                           grasps_per_shape=6, pairs_per_shape=6, wraps_per_shape=12)
+    # few optimiser steps: the wraps are what this test is about
+    cfg = grasps_v3_config(opt=OptConfig(steps=10), n_points=256, object_filter=("primitive:box",),
+                           cache_dir=str(tmp_path / "c"), grasps_per_shape=2, pairs_per_shape=6, wraps_per_shape=12)
     index, spec = shape_order(cfg)[1]  # a 4 x 7 x 14 cm box
     rejections: dict = {}
     calls: list = []
@@ -129,7 +129,7 @@ def test_a_wrap_shape_slice_keeps_palm_grasps_and_accounts_for_its_candidates(tm
     assert total["shake_test"] == sum(p and not c for p, c in calls)
     assert out["kept"].sum() == sum(c for _, c in calls) == n - total["pickup_test"] - total["shake_test"]
     dropped = sum(v for r in rejections.values() for k, v in r.items() if k.startswith("dropped:"))
-    assert out["attempted"].sum() == dropped + total["prefilter_rejected"] + n == 6 + 12
+    assert out["attempted"].sum() == dropped + total["prefilter_rejected"] + n == 2 + 12
     k = len(out["grasp_type"])
     assert k == out["kept"].sum() > 0
     wraps = out["grasp_type"] == "wrap"

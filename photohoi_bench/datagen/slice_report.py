@@ -24,6 +24,7 @@ from photohoi_bench.core.types import ACTIONS
 
 logger = logging.getLogger(__name__)
 
+CPU_LOG = "cpu_log.jsonl"  # per session: wall, the workers' CPU seconds, kept, the load average at its end
 DEFAULT_HUMAN_DIR = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "human-grasps"
 
 
@@ -73,6 +74,13 @@ def slice_markdown(out: Path, human_dir: Path | None) -> str:
         for i, r in enumerate(sessions):
             lines.append(f"| {i + 1} ({r['git_commit'] or '?'}) | {r['workers']} | {r['shapes']} | {r['wall_s'] / 60:.1f} min | "
                          f"{r['kept']} | {r['kept_per_min'] or 0:.1f} |")
+        cpu_path = out / CPU_LOG
+        for r in ([json.loads(x) for x in cpu_path.read_text().splitlines() if x.strip()] if cpu_path.exists() else []):
+            per_cpu_min = 60.0 * r["kept"] / max(r["workers_cpu_s"], 1e-9)
+            lines += ["", f"CPU: the workers got {r['workers_cpu_s'] / 60:.1f} CPU-min in {r['wall_s'] / 60:.1f} min of wall "
+                      f"(load average {', '.join(f'{x:.1f}' for x in r['loadavg_at_end'])} at the end, on 2 cores): "
+                      f"{per_cpu_min:.1f} valid grasps per CPU-minute, i.e. {2 * per_cpu_min:.1f}/min on 2 uncontended "
+                      "cores if the two workers scale perfectly (an estimate, not a measurement)."]
         share = gen["stage_share"]
         lines += ["", "Stage shares of the workers' time: " + ", ".join(
             f"{k} {100.0 * v:.0f} %" for k, v in sorted(share.items(), key=lambda kv: -kv[1])) + ".", ""]
@@ -106,15 +114,29 @@ def main() -> None:
     ap.add_argument("--human-dir", default=str(DEFAULT_HUMAN_DIR))
     ap.add_argument("--report", default=None, help="write the Markdown here too")
     ap.add_argument("--no-generate", action="store_true", help="only report an existing slice")
+    ap.add_argument("--objects", nargs="*", default=None, help="library ids (default: the 20 protocol objects)")
+    for name in ("grasps", "pairs", "wraps"):
+        ap.add_argument(f"--{name}-per-shape", type=int, default=None, help="default: grasps_v3_config's")
     args = ap.parse_args()
-    config = grasps_v3_config(object_filter=tuple(PROTOCOL_OBJECTS), cache_dir=args.cache_dir)
+    counts = {f"{k}_per_shape": getattr(args, f"{k}_per_shape") for k in ("grasps", "pairs", "wraps")}
+    objects = tuple(args.objects or PROTOCOL_OBJECTS)
+    config = grasps_v3_config(object_filter=objects, cache_dir=args.cache_dir,
+                              **{k: v for k, v in counts.items() if v is not None})
     out = Path(args.out)
     if not args.no_generate:
-        generate_dataset(out, shapes=args.shapes_per_object * len(PROTOCOL_OBJECTS),
-                         grasps_per_shape=config.grasps_per_shape, seed=args.seed, workers=args.workers, config=config,
-                         progress=False)
-        with open(out / "loadavg.jsonl", "a") as f:  # the machine's load when the session ended
-            f.write(json.dumps({"loadavg": os.getloadavg()}) + "\n")
+        import resource
+        import time
+
+        t0, c0 = time.perf_counter(), resource.getrusage(resource.RUSAGE_CHILDREN)
+        man = generate_dataset(out, shapes=args.shapes_per_object * len(objects),
+                               grasps_per_shape=config.grasps_per_shape, seed=args.seed, workers=args.workers,
+                               config=config, progress=False)
+        c1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        # the CPU seconds the workers got: on a shared machine the wall clock measures the others too
+        row = {"wall_s": time.perf_counter() - t0, "workers_cpu_s": (c1.ru_utime - c0.ru_utime) + (c1.ru_stime - c0.ru_stime),
+               "kept": man.counts["kept"], "loadavg_at_end": os.getloadavg()}
+        with open(out / CPU_LOG, "a") as f:
+            f.write(json.dumps(row) + "\n")
     md = slice_markdown(out, Path(args.human_dir) if args.human_dir else None)
     if args.report:
         Path(args.report).write_text(md)
