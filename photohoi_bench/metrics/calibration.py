@@ -38,11 +38,12 @@ Expected verdicts (:data:`EXPECTED`): ``good`` TSR and SCR true; ``offset`` and 
 (never grasped); ``drop_from_height`` TSR false (dropped, not set down); ``sunk`` SCR false
 (hand-object penetration); ``through_obstacle`` SCR false (collision); ``one_sided`` and
 ``off_2cm`` TSR false (nothing opposes the palm / never touched); ``fingers_through`` SCR false
-(penetration); ``wrong_object`` TSR and SCR false (the task object is never carried, the hand
-touches another object). Only the expected fields are compared; a trial whose replay or judging
+(penetration); ``wrong_object`` TSR false (the task object is never carried; SCR is not judged:
+a hand that never touches the neighbour, on a flat object, collides with nothing). Only the expected fields are compared; a trial whose replay or judging
 raises counts as wrong, except that a control the scripted grasp cannot build on an object (a
-``SchemaError`` from the script, e.g. a flat object it cannot reach) is reported as
-``not scripted`` and left out of the rates.
+``SchemaError`` from the script, or a ``sunk`` / ``fingers_through`` control whose kinematic hand
+penetrates the object by no more than the judge's 5 mm tolerance: :func:`check_control`) is
+reported as ``not scripted`` and left out of the rates.
 """
 
 from __future__ import annotations
@@ -76,8 +77,12 @@ EXPECTED: dict[str, tuple[bool | None, bool | None]] = {
     "one_sided": (False, None),
     "off_2cm": (False, None),
     "fingers_through": (None, False),
-    "wrong_object": (False, False),
+    "wrong_object": (False, None),
 }
+#: kinds whose breakage is a kinematic hand-object penetration: a control of one of them that
+#: does not penetrate deeper than the judge's tolerance on some object (the script's fist or
+#: sunk palm passes beside a thin knife) is not that control there and is left out (not scripted)
+PENETRATING_KINDS = ("sunk", "fingers_through")
 #: the objects of the calibration before it covered the library (``--objects can,bottle,box``)
 LEGACY_OBJECTS = ("can", "bottle", "box")
 #: objects wider than this across their thinner horizontal axis are scaled down to it (m)
@@ -240,6 +245,19 @@ def build_control(draw: TrialDraw, mesh_dir: str):
     return scene, seq, TrialConditions(friction=draw.friction, mass_factor=draw.mass_factor)
 
 
+def check_control(draw: TrialDraw, scene, seq) -> None:
+    """Raise SchemaError if the built control is not the kind it claims (see PENETRATING_KINDS)."""
+    from photohoi_bench.core.errors import SchemaError
+    from photohoi_bench.metrics.task import HAND_OBJECT_MAX_PENETRATION_M, hand_object_penetration
+
+    if draw.kind in PENETRATING_KINDS:
+        _, depth = hand_object_penetration(scene, seq)
+        worst = float(depth.max()) if len(depth) else 0.0
+        if worst <= HAND_OBJECT_MAX_PENETRATION_M:
+            raise SchemaError(f"{draw.kind} on {draw.object_name}: the scripted hand penetrates only "
+                              f"{worst * 1000:.1f} mm (the judge tolerates {HAND_OBJECT_MAX_PENETRATION_M * 1000:.0f} mm)")
+
+
 def run_trial(draw: TrialDraw, backends: tuple[str, ...], mesh_dir: str) -> list[TrialOutcome]:
     """Replay one trial on every backend and judge it."""
     from photohoi_bench.metrics.geometric import prepare_scene_object
@@ -251,6 +269,7 @@ def run_trial(draw: TrialDraw, backends: tuple[str, ...], mesh_dir: str) -> list
     out = []
     try:
         scene, seq, cond = build_control(draw, mesh_dir)
+        check_control(draw, scene, seq)
         geo = SceneGeometry(scene)
         measure_obj = prepare_scene_object(scene.object("obj"))
         problems = None
@@ -481,9 +500,12 @@ def run_calibration(trials: int = 200, backends=("mujoco", "pybullet"), seed: in
     return CalibrationReport(seed, backends, draws, outcomes, time.perf_counter() - t0)
 
 
-def report_from_jsonl(path: str, wall_s: float = float("nan")) -> CalibrationReport:
+def report_from_jsonl(path: str, wall_s: float = float("nan"), mesh_dir: str | None = None) -> CalibrationReport:
     """The report of the trials recorded in ``path`` by ``run_calibration(jsonl=...)`` (a complete
-    or a partial run: only the recorded draws are in it)."""
+    or a partial run: only the recorded draws are in it). Verdicts are re-scored against today's
+    :data:`EXPECTED`, and :func:`check_control` is applied to the penetrating kinds (their
+    controls are rebuilt, no physics), so a file recorded before either changed reads as a run
+    of today's code would."""
     rows = [json.loads(line) for line in open(path) if line.strip()]
     if not rows:
         raise ValueError(f"{path}: no trials recorded")
@@ -492,8 +514,29 @@ def report_from_jsonl(path: str, wall_s: float = float("nan")) -> CalibrationRep
                                  "target_xy": tuple(r["draw"]["target_xy"]),
                                  "box_dims": tuple(r["draw"]["box_dims"]) if r["draw"]["box_dims"] else None})
                     for r in rows), key=lambda d: d.index)
-    outcomes = sorted((TrialOutcome(**o) for r in rows for o in r["outcomes"]),
-                      key=lambda o: (o.index, backends.index(o.backend)))
+    from photohoi_bench.core.errors import SchemaError
+
+    outcomes = [TrialOutcome(**o) for r in rows for o in r["outcomes"]]
+    by_index = {d.index: d for d in draws}
+    tmp = tempfile.TemporaryDirectory(prefix="photohoi_calibration_") if mesh_dir is None else None
+    try:
+        rejected: dict[int, str] = {}
+        for d in draws:
+            if d.kind in PENETRATING_KINDS:
+                try:
+                    scene, seq, _ = build_control(d, mesh_dir or tmp.name)
+                    check_control(d, scene, seq)
+                except SchemaError as exc:
+                    rejected[d.index] = f"not scripted: {exc}"
+    finally:
+        if tmp is not None:
+            tmp.cleanup()
+    for o in outcomes:
+        if o.index in rejected:
+            o.not_scripted, o.error, o.correct = True, rejected[o.index], False
+        elif not o.error:
+            o.correct = _verdict_correct(by_index[o.index].kind, o.tsr, o.scr)
+    outcomes.sort(key=lambda o: (o.index, backends.index(o.backend)))
     return CalibrationReport(int(rows[0]["seed"]), backends, draws, outcomes, wall_s)
 
 
