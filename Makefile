@@ -22,12 +22,14 @@ $(STAMP): pyproject.toml
 	@touch $(STAMP) $(CORE_STAMP)
 
 # the demo needs no extra (Ray, the photo models, the test tools: ~0.5 of 3.1 GB to unpack on a
-# fresh machine); `make test` adds them later
+# fresh machine); `make test` adds them later. --no-compile: Python compiles only the modules the
+# demo imports, on first import, instead of pip byte-compiling every installed file (measured on
+# the shared machine: 24 s of CPU for the install against 65 s)
 $(CORE_STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "error: $(PYTHON) not found (Python >= 3.11 is required)"; exit 1; }
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e .
+	$(BIN)/python -m pip install --quiet --no-compile -e .
 	@touch $(CORE_STAMP)
 
 demo: $(CORE_STAMP)
