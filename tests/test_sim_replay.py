@@ -176,3 +176,21 @@ def test_left_hand_carry(can_scene):
     res = replay(can_scene, seq, conditions=TrialConditions(mass_factor=mass_factor_for("can")))
     assert res.first_event("lift_off") is not None and res.first_event("drop") is None
     assert np.linalg.norm(res.object_positions[-1] - TARGET) < FINAL_TOLERANCE_M
+
+
+def test_replay_judges_the_sequence_hands_own_shape(can_scene):
+    """A sequence that carries a fitted hand shape is simulated with that hand's bones, not the
+    default rig's: the physics scene's rig is the shaped one, and its longer fingers reach farther."""
+    from photohoi_bench.hand.rig import rig_for
+    from photohoi_bench.hand.shape import HAND_SHAPE_NAMES
+    from photohoi_bench.sim.scene_model import physics_scene
+
+    seq = static_hand_sequence(can_scene)
+    # a hand with 5 % longer finger segments (log-factors; the offsets and palm stay default)
+    shape = np.array([0.05 if n.endswith("_length") and not n.startswith("palm") else 0.0 for n in HAND_SHAPE_NAMES])
+    shaped = dataclasses.replace(seq, hand=dataclasses.replace(seq.hand, shape=shape))
+    default_ps = physics_scene(can_scene, seq, TrialConditions(), SimConfig())
+    shaped_ps = physics_scene(can_scene, shaped, TrialConditions(), SimConfig())
+    assert default_ps.rig is default_rig("right")
+    assert shaped_ps.rig is rig_for("right", 1.0, shaped.hand.shape)
+    assert not np.allclose(shaped_ps.rig.tips, default_ps.rig.tips)

@@ -653,13 +653,14 @@ def contact_frames(sequence: HOISequence, k: int = CONTACT_FRAMES_K) -> np.ndarr
 def hand_surface(sequence: HOISequence, frames: np.ndarray, rig=None):
     """Posed hand at ``frames``: world vertices (K, V, 3), faces (F, 3), SP depth (K,) m.
 
-    The rig defaults to :func:`photohoi_bench.hand.default_rig` of the sequence's side; the
+    The rig defaults to the sequence hand's own (`hand.rig.rig_for` of its side and shape); the
     sequence's ``scale`` is the per-sample scale of ``forward``. SP reuses the forward pass.
     """
-    from photohoi_bench.hand import default_rig, forward, make_params
+    from photohoi_bench.hand import forward, make_params
+    from photohoi_bench.hand.rig import rig_for
 
     hand = sequence.hand
-    rig = default_rig(hand.side) if rig is None else rig
+    rig = rig_for(hand.side, 1.0, hand.shape) if rig is None else rig
     frames = np.asarray(frames, dtype=np.int64)
     scale = np.full(len(frames), float(hand.scale))
     params = make_params(

@@ -721,14 +721,15 @@ def kinematic_collisions(scene: Scene, sequence: HOISequence, geometry: SceneGeo
         ``"object"`` or ``"hand:<capsule>"``.
     """
     from photohoi_bench.geometry.collision import CollisionWorld, penetration_depth
-    from photohoi_bench.hand import default_rig, forward, make_params
+    from photohoi_bench.hand import forward, make_params
+    from photohoi_bench.hand.rig import rig_for
 
     geo = geometry or SceneGeometry(scene)
     task = sequence.task
     others = [o.instance_id for o in scene.objects if o.instance_id not in (task.interaction_object, task.goal_object)]
     if not others:
         return []
-    rig = rig or default_rig(sequence.hand.side)
+    rig = rig or rig_for(sequence.hand.side, 1.0, sequence.hand.shape)
     hand = sequence.hand
     n = hand.num_frames
     params = make_params(hand_pose=hand.hand_pose, global_orient=hand.global_orient, transl=hand.transl,

@@ -211,11 +211,12 @@ def replay(scene: Scene, sequence: HOISequence, *, backend: str = "mujoco", cond
 
 
 def _run(sim: Backend, sequence: HOISequence, config: SimConfig, build_s: float, wall0: float) -> ReplayResult:
-    from photohoi_bench.hand import default_rig
+    from photohoi_bench.hand.rig import rig_for
 
     from photohoi_bench.sim.grip import make_grip
 
-    rig = default_rig(sequence.hand.side, float(sequence.hand.scale))
+    # the sequence's own hand: a fitted shape (e.g. an imported human grasp) is judged with its bones
+    rig = rig_for(sequence.hand.side, float(sequence.hand.scale), sequence.hand.shape)
     targets, seq_end = step_targets(sequence, rig, sim.hinge_names, config)
     weights = grip_weights(sequence, config)
     grip = make_grip(sim, config, _object_mass(sim))

@@ -20,7 +20,8 @@ import numpy as np
 from photohoi_bench.core.types import HOISequence, Scene, SupportSurface, TrialConditions
 from photohoi_bench.geometry import rotations as rot
 from photohoi_bench.geometry.convex import convex_decomposition
-from photohoi_bench.hand import default_rig, euler_to_qpos, hand_pose_to_euler
+from photohoi_bench.hand import euler_to_qpos, hand_pose_to_euler
+from photohoi_bench.hand.rig import rig_for
 from photohoi_bench.hand.rig import HandRig
 from photohoi_bench.objects import object_geometry
 
@@ -178,6 +179,6 @@ def physics_scene(scene: Scene, sequence: HOISequence, conditions: TrialConditio
             continue
         others.append(body_spec(obj.instance_id, obj.object_id, obj.params, obj.pose.rotation_matrix,
                                 obj.pose.translation, obj.pose.scale, 1.0, config))
-    rig = default_rig(sequence.hand.side, float(sequence.hand.scale))
+    rig = rig_for(sequence.hand.side, float(sequence.hand.scale), sequence.hand.shape)
     pos, quat, fingers = wrist_targets(sequence, rig)
     return PhysicsScene(scene.support, target, tuple(others), rig, pos[0], quat[0], fingers[0], float(conditions.friction))
