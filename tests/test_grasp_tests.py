@@ -21,9 +21,6 @@ pytest.importorskip("mujoco")
 
 TARGET = np.array([0.30, 0.0, 0.75])
 OPEN_HAND_OFFSET_M = 0.03
-#: a loose bound on one hold test (about 0.3 s on an idle 2-core machine under judge-v1's open-loop
-#: grip, 0.5-0.7 s of CPU under judge-v2's closed loop; CI may be loaded)
-HOLD_TEST_MAX_S = 4.0
 
 
 @pytest.fixture(scope="module")
@@ -52,7 +49,8 @@ def test_good_can_grasp_passes_hold_test(can_grasp):
     assert res.directions == HOLD_DIRECTION_NAMES
     assert res.mass_kg == pytest.approx(geom.mass_kg, rel=1e-6)  # volume x density
     assert not res.diverged
-    assert res.timing["wall_s"] < HOLD_TEST_MAX_S
+    # the timing is reported, not judged here (tests assert behaviour; speed: sim/benchmark.py)
+    assert res.timing["wall_s"] > 0
 
 
 def test_good_can_grasp_survives_lift_and_shake(can_grasp):
