@@ -84,3 +84,18 @@ def test_a_failing_task_is_left_to_the_trial(monkeypatch: pytest.MonkeyPatch) ->
     tasks = warmup.geometry_tasks("real-photo-v1", objects=["apple"], trials_per_object=1)[:2]
     report = warmup.warm_up(tasks, workers=0, progress=False)
     assert report.tasks == 2 and report.task_seconds == ()
+
+
+def test_run_warms_the_geometry_of_its_trials_before_the_first(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """``run(warm_geometry=True)`` (what the ``run`` command passes) hands the warm-up exactly the
+    geometry of the trials it is about to run, before any trial starts."""
+    from photohoi_bench.protocol import runner
+
+    calls: list = []
+    monkeypatch.setattr(warmup, "warm_up", lambda tasks, **kw: calls.append([t.key for t in tasks]))
+    monkeypatch.setattr(runner, "_execute", lambda *a, **kw: calls.append("trials"))
+    runner.run("real-photo-v1", ["heuristic-grasp-v1"], objects=["apple"], trials_per_object=1, workers=0,
+               db=tmp_path / "r.sqlite", out_dir=tmp_path / "runs", progress=False, warm_geometry=True)
+    expected = [t.key for t in warmup.geometry_tasks("real-photo-v1", objects=["apple"], trials_per_object=1,
+                                                      methods=["heuristic-grasp-v1"])]
+    assert calls == [expected, "trials"]

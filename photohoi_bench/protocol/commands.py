@@ -92,7 +92,8 @@ def run_command(args: argparse.Namespace, recorder: Callable | None = None) -> d
     rid = run(args.protocol, _csv(args.methods), trials_per_object=args.trials_per_object, objects=_csv(args.objects),
               workers=args.workers, executor=args.executor, address=args.address, record=args.record,
               resume=args.resume, db=args.db, out_dir=args.out, recorder=recorder, timeout_s=args.timeout,
-              run_id=args.run_id, progress=not args.no_progress, max_trials_per_worker=args.max_trials_per_worker)
+              run_id=args.run_id, progress=not args.no_progress, max_trials_per_worker=args.max_trials_per_worker,
+              warm_geometry=True)
     with ResultsStore(args.db) as store:
         meta = store.run(rid)
         df = store.to_dataframe(rid)

@@ -94,6 +94,7 @@ def run(
     run_id: str | None = None,
     progress: bool = True,
     max_trials_per_worker: int = DEFAULT_MAX_TRIALS_PER_WORKER,
+    warm_geometry: bool = False,
 ) -> str:
     """Run (or resume) a protocol; returns the run id.
 
@@ -116,6 +117,9 @@ def run(
         progress: show the tqdm bar on stderr.
         max_trials_per_worker: a local worker is replaced after this many trials (0: never); it
             bounds the workers' memory and does not change any result.
+        warm_geometry: build the hulls and SDF grids the remaining trials need once, in
+            parallel, before the first trial (:mod:`photohoi_bench.protocol.warmup`; cached on
+            disk; the `run` command turns it on). Off by default: a warm cache still spawns the pool.
     """
     if executor not in EXECUTORS:
         raise SchemaError(f"executor: {executor!r} is not one of {EXECUTORS}")
@@ -169,6 +173,11 @@ def run(
         if resume is not None and meta.get("git_commit") != commit:
             logger.warning("run %s was started at commit %s and resumes at %s: the sessions' commits are recorded",
                            rid, meta.get("git_commit"), commit)
+        if warm_geometry and jobs:
+            from photohoi_bench.protocol.warmup import geometry_tasks, warm_up
+
+            warm_up(geometry_tasks(proto.protocol_id, objects=objs, trials_per_object=n_per, methods=methods_t),
+                    workers=max(1, workers), progress=progress)
         session = store.start_session(rid, len(jobs), git_commit=commit)
         logger.info("run %s: %d of %d trials to do (%s, %d workers)", rid, len(jobs), total, executor, workers)
         try:
