@@ -347,28 +347,16 @@ class TrialEnv(dm_env.Environment):
 
     def recording(self) -> ReplayResult:
         """The episode so far as a ReplayResult (the replay's fields, samples and events)."""
-        rows, k = self._rows, len(self.other_ids)
+        from photohoi_bench.sim.replay import result_from_samples
+
+        rows = self._rows
         cfg = self.config.to_dict()
         cfg["episode"] = {"control_hz": self.control_hz, "duration_s": self.duration_s, "ticks": self._tick,
                           "steps": self._steps}
-        return ReplayResult(
-            backend=self.sim.name, object_id=self.sim.object_id, record_dt=self._record_every * self.config.timestep,
-            times=np.array([r[0] for r in rows]),
-            object_positions=np.array([r[1].object_pos for r in rows]),
-            object_quat_wxyz=np.array([r[1].object_quat for r in rows]),
-            wrist_positions=np.array([r[1].wrist_pos for r in rows]),
-            wrist_quat_wxyz=np.array([r[1].wrist_quat for r in rows]),
-            finger_qpos=np.array([r[1].finger_qpos for r in rows]),
-            hand_object_contacts=np.array([r[2].hand_object for r in rows], dtype=np.int64),
-            hand_object_force=np.array([r[2].hand_object_force for r in rows]),
-            object_support_contacts=np.array([r[2].object_support for r in rows], dtype=np.int64),
-            other_ids=tuple(self.other_ids),
-            other_positions=np.array([r[1].other_pos for r in rows]).reshape(len(rows), k, 3),
-            other_quat_wxyz=np.array([r[1].other_quat for r in rows]).reshape(len(rows), k, 4),
-            hand_other_contacts=np.array([r[2].hand_other for r in rows], dtype=np.int64).reshape(len(rows), k),
-            object_other_contacts=np.array([r[2].object_other for r in rows], dtype=np.int64).reshape(len(rows), k),
-            events=tuple(self._detector.events), sequence_end_time=self.duration_s,
-            diverged=self._diverged, message=self._message, config=cfg)
+        return result_from_samples(rows, backend=self.sim.name, object_id=self.sim.object_id,
+                                   record_dt=self._record_every * self.config.timestep, other_ids=tuple(self.other_ids),
+                                   events=tuple(self._detector.events), sequence_end_time=self.duration_s,
+                                   diverged=self._diverged, message=self._message, config=cfg)
 
     def commanded_sequence(self, method: str = "policy") -> HOISequence:
         """The commanded hand at every control tick (tick 0 = the start) as the episode's

@@ -256,12 +256,23 @@ def _run(sim: Backend, sequence: HOISequence, config: SimConfig, build_s: float,
             record(i * config.timestep)
             next_record += every
     step_s = _time.perf_counter() - t_step0
-    k = len(sim.other_ids)
     cfg = config.to_dict()
     cfg["timing"] = {"build_s": build_s, "step_s": step_s, "steps": i, "wall_s": _time.perf_counter() - wall0}
+    return result_from_samples(rows, backend=sim.name, object_id=sim.object_id, record_dt=record_dt,
+                               other_ids=tuple(sim.other_ids), events=tuple(det.events), sequence_end_time=seq_end,
+                               diverged=diverged, message=message, config=cfg)
+
+
+def result_from_samples(rows, *, backend: str, object_id: str, record_dt: float, other_ids: tuple[str, ...],
+                        events: tuple, sequence_end_time: float, diverged: bool, message: str,
+                        config: dict) -> ReplayResult:
+    """A :class:`ReplayResult` from recorded samples ``rows`` = [(t, SimState, ContactSummary)]
+    (the replay's and the environment's recordings share this layout, so the judge reads both alike)."""
+    k = len(other_ids)
+    n = len(rows)
     return ReplayResult(
-        backend=sim.name,
-        object_id=sim.object_id,
+        backend=backend,
+        object_id=object_id,
         record_dt=record_dt,
         times=np.array([r[0] for r in rows]),
         object_positions=np.array([r[1].object_pos for r in rows]),
@@ -272,14 +283,14 @@ def _run(sim: Backend, sequence: HOISequence, config: SimConfig, build_s: float,
         hand_object_contacts=np.array([r[2].hand_object for r in rows], dtype=np.int64),
         hand_object_force=np.array([r[2].hand_object_force for r in rows]),
         object_support_contacts=np.array([r[2].object_support for r in rows], dtype=np.int64),
-        other_ids=tuple(sim.other_ids),
-        other_positions=np.array([r[1].other_pos for r in rows]).reshape(len(rows), k, 3),
-        other_quat_wxyz=np.array([r[1].other_quat for r in rows]).reshape(len(rows), k, 4),
-        hand_other_contacts=np.array([r[2].hand_other for r in rows], dtype=np.int64).reshape(len(rows), k),
-        object_other_contacts=np.array([r[2].object_other for r in rows], dtype=np.int64).reshape(len(rows), k),
-        events=tuple(det.events),
-        sequence_end_time=seq_end,
+        other_ids=tuple(other_ids),
+        other_positions=np.array([r[1].other_pos for r in rows]).reshape(n, k, 3),
+        other_quat_wxyz=np.array([r[1].other_quat for r in rows]).reshape(n, k, 4),
+        hand_other_contacts=np.array([r[2].hand_other for r in rows], dtype=np.int64).reshape(n, k),
+        object_other_contacts=np.array([r[2].object_other for r in rows], dtype=np.int64).reshape(n, k),
+        events=tuple(events),
+        sequence_end_time=sequence_end_time,
         diverged=diverged,
         message=message,
-        config=cfg,
+        config=config,
     )
