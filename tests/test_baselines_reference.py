@@ -14,8 +14,8 @@ from photohoi_bench.core.types import ACTIONS
 from photohoi_bench.recover.scene_files import load_scene
 
 REFERENCE_DIR = Path(__file__).resolve().parents[1] / "baselines" / "reference"
-MODULES = ("common", "base", "naive_path", "optimise", "models", "learned", "train", "graspd", "diffh2o", "text2hoi",
-           "openhoi")
+# every module of the package (training moved to photohoi_bench/training/, which may read datasets)
+MODULES = tuple(sorted(p.stem for p in REFERENCE_DIR.glob("*.py") if p.stem != "__init__"))
 SCENES = ("kitchen-01", "cans-25")
 
 

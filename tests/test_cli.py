@@ -228,7 +228,8 @@ def test_replay_offset_control_fails_with_reason(capsys, control_sequences):
     carried = next(c for c in doc["conditions"] if c["name"] == "carried")
     assert carried["passed"] is False and "never carried" in carried["reason"]
     assert any(r.startswith("carried:") for r in doc["reasons"])
-    assert "first_contact" not in [e["kind"] for e in doc["events"]]
+    # judge-v2's grip may let a fingertip graze the can (tests/test_sim_replay.py); it never lifts it
+    assert "lift_off" not in [e["kind"] for e in doc["events"]]
 
 
 def test_replay_and_controls_bad_inputs(capsys, tmp_path, control_sequences):
