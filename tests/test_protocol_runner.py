@@ -127,11 +127,11 @@ def test_kill_9_then_resume_loses_and_duplicates_nothing(clean, tmp_path):
         stored = 0
         while time.monotonic() < deadline and proc.poll() is None:
             if db.exists():
-                with ResultsStore(db) as store:
-                    try:
+                try:  # read-only, as a watcher would; the runner may still be writing the empty file's schema
+                    with ResultsStore(db, readonly=True) as store:
                         stored = store.count("killed")
-                    except Exception:  # noqa: BLE001 - the run row may not exist yet
-                        stored = 0
+                except Exception:  # noqa: BLE001 - the file, schema or run row may not exist yet
+                    stored = 0
                 if stored >= 1:
                     break
             time.sleep(0.05)
