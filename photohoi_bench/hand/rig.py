@@ -117,12 +117,7 @@ def default_rig(side: str = "right", scale: float = 1.0) -> HandRig:
     anchors = mesh.contact_anchors(vertices, joints, tips)
     frames = anatomy.anatomical_frames()
     joints, tips, vertices, radii = joints * scale, tips * scale, vertices * scale, radii * scale
-    if side == "left":
-        joints, tips, vertices = joints @ MIRROR, tips @ MIRROR, vertices @ MIRROR
-        faces = faces[:, ::-1]  # a reflection flips orientation; keep normals outward
-        # -M A keeps the frame right-handed and makes mirrored poses have the same Euler angles
-        frames = -MIRROR[None] @ frames
-        frames[0] = np.eye(3)
+    joints, tips, vertices, faces, frames = _to_side(side, joints, tips, vertices, faces, frames)
     capsules, ignore = _build_capsules(joints, tips, radii, scale, mirror=side == "left")
     logger.debug("built %s hand rig: %d vertices, %d faces", side, len(vertices), len(faces))
     return HandRig(
@@ -143,6 +138,18 @@ def default_rig(side: str = "right", scale: float = 1.0) -> HandRig:
     )
 
 
+def _to_side(side: str, joints, tips, vertices, faces, frames):
+    """The right hand's rest buffers, or their mirror image for the left hand (the default and the
+    shaped rigs mirror alike)."""
+    if side != "left":
+        return joints, tips, vertices, faces, frames
+    faces = faces[:, ::-1]  # a reflection flips orientation; keep normals outward
+    # -M A keeps the frame right-handed and makes mirrored poses have the same Euler angles
+    frames = -MIRROR[None] @ frames
+    frames[0] = np.eye(3)
+    return joints @ MIRROR, tips @ MIRROR, vertices @ MIRROR, faces, frames
+
+
 @functools.lru_cache(maxsize=64)
 def _shaped_rig(side: str, scale: float, shape: tuple[float, ...]) -> HandRig:
     base = default_rig("right", 1.0)
@@ -153,11 +160,7 @@ def _shaped_rig(side: str, scale: float, shape: tuple[float, ...]) -> HandRig:
     palm_caps = [(palm_map(a[None])[0], palm_map(b[None])[0], r * thick) for a, b, r in anatomy.palm_capsules()]
     faces, frames = np.array(base.faces), np.array(base.frames)
     joints, tips, vertices, radii = joints * scale, tips * scale, vertices * scale, radii * scale
-    if side == "left":
-        joints, tips, vertices = joints @ MIRROR, tips @ MIRROR, vertices @ MIRROR
-        faces = faces[:, ::-1]
-        frames = -MIRROR[None] @ frames
-        frames[0] = np.eye(3)
+    joints, tips, vertices, faces, frames = _to_side(side, joints, tips, vertices, faces, frames)
     capsules, ignore = _build_capsules(joints, tips, radii, scale, mirror=side == "left", palm_capsules=palm_caps)
     return HandRig(
         side=side,
