@@ -142,29 +142,38 @@ def _mj_hand(sim) -> _MjHand:
                    np.array([chain_of_name(h) for h in hinges]), gchain, obj, free, np.array(tips))
 
 
-def _chain_contacts(m, d, hand: _MjHand, force: bool, buf: np.ndarray):
-    """Per chain (6: five fingers + palm): summed normal force (N) if ``force``, and deepest
-    penetration (m, >= 0) of hand-object contacts now."""
-    import mujoco
+def _chain_contacts(m, d, hand: _MjHand, force: bool, buf: np.ndarray, depths: bool = True):
+    """Per chain (6: five fingers + palm): summed normal force (N) if ``force``, and, if
+    ``depths``, the deepest penetration (m, >= 0) of hand-object contacts now with the direction
+    that moves that chain out of the object (6, 3) (zeros otherwise). Read from the contact
+    arrays at once: a Python loop over ``d.contact[i]`` cost more than the physics step."""
+    from photohoi_bench.sim.mujoco_backend import normal_forces
 
     f = np.zeros(PALM + 1)
     depth = np.zeros(PALM + 1)
     normal = np.zeros((PALM + 1, 3))
-    for i in range(d.ncon):
-        con = d.contact[i]
-        g1, g2 = con.geom1, con.geom2
-        if hand.object_geoms[g1] and hand.geom_chain[g2] >= 0:
-            c, sign = hand.geom_chain[g2], 1.0  # normal points from geom1 (object) to geom2 (hand)
-        elif hand.object_geoms[g2] and hand.geom_chain[g1] >= 0:
-            c, sign = hand.geom_chain[g1], -1.0
-        else:
-            continue
-        if force:
-            mujoco.mj_contactForce(m, d, i, buf)
-            f[c] += buf[0]
-        if -con.dist > depth[c]:
-            depth[c] = -con.dist
-            normal[c] = sign * con.frame[:3]  # direction that moves the hand out of the object
+    n = d.ncon
+    if n == 0:
+        return f, depth, normal
+    geoms = d.contact.geom[:n]
+    g1, g2 = geoms[:, 0], geoms[:, 1]
+    first = hand.object_geoms[g1] & (hand.geom_chain[g2] >= 0)  # normal from geom1 (object) to geom2 (hand)
+    hits = np.flatnonzero(first | (hand.object_geoms[g2] & (hand.geom_chain[g1] >= 0)))
+    if len(hits) == 0:
+        return f, depth, normal
+    first = first[hits]
+    chain = np.where(first, hand.geom_chain[g2[hits]], hand.geom_chain[g1[hits]])
+    if force:
+        np.add.at(f, chain, normal_forces(m, d, hits, buf))  # unbuffered, in contact order
+    if not depths:
+        return f, depth, normal
+    pen = -d.contact.dist[hits]
+    for c in np.unique(chain).tolist():
+        mine = np.flatnonzero(chain == c)
+        j = mine[np.argmax(pen[mine])]  # the first of the deepest, as a strict > loop keeps
+        if pen[j] > 0.0:
+            depth[c] = pen[j]
+            normal[c] = (1.0 if first[j] else -1.0) * d.contact.frame[hits[j], :3]
     return f, depth, normal
 
 
@@ -295,7 +304,7 @@ class GripController:
         if self.dirs is None:  # directions fixed when the grip engages; every chain starts at the floor
             self.dirs = _closing_directions(self.m, self.d, self.hand, self.hinge_names, c.grip_thumb_opposition)
             self.extra[:] = c.grip_contact_floor
-        f, _, _ = _chain_contacts(self.m, self.d, self.hand, True, self._buf)
+        f, _, _ = _chain_contacts(self.m, self.d, self.hand, True, self._buf, depths=False)
         f = f[:len(CHAINS)]
         self.last_force = f
         dq = c.grip_rate * c.timestep * len(weight)

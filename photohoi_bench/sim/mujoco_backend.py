@@ -57,6 +57,27 @@ def compile_scene(ps: PhysicsScene, config: SimConfig, visual_meshes: bool = Fal
     return model, names, root
 
 
+def normal_forces(model, data, contacts: np.ndarray, buf: np.ndarray) -> np.ndarray:
+    """Normal force (N) of each of ``contacts`` (K,) indices into ``data.contact``: (K,).
+
+    With elliptic cones a contact's normal force is its first constraint force, which is what
+    ``mj_contactForce`` copies out (0 for an excluded contact, efc_address -1); reading
+    ``efc_force`` at once saves a Python call per contact. Pyramidal cones must be decoded, so
+    they go through ``mj_contactForce`` (``buf`` (6,) its output)."""
+    import mujoco
+
+    if len(contacts) == 0:
+        return np.zeros(0)
+    if model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC:
+        adr = data.contact.efc_address[contacts]
+        return np.where(adr >= 0, data.efc_force[np.maximum(adr, 0)], 0.0)
+    out = np.empty(len(contacts))
+    for k, i in enumerate(contacts.tolist()):
+        mujoco.mj_contactForce(model, data, i, buf)
+        out[k] = buf[0]
+    return out
+
+
 class MujocoBackend(Backend):
     """MuJoCo replay scene (see the module docstring)."""
 
@@ -176,9 +197,8 @@ class MujocoBackend(Backend):
         counts = np.bincount(a[valid] * self._ncat + b[valid], minlength=self._ncat * self._ncat).reshape(
             self._ncat, self._ncat)
         force = 0.0
-        for i in np.flatnonzero((a == _HAND) & (b == _OBJECT)):
-            self._mj.mj_contactForce(self.model, d, int(i), self._force)
-            force += float(self._force[0])
+        for f in normal_forces(self.model, d, np.flatnonzero((a == _HAND) & (b == _OBJECT)), self._force).tolist():
+            force += f  # in contact order, as a loop over mj_contactForce sums
         return ContactSummary(
             hand_object=int(counts[_HAND, _OBJECT]),
             hand_object_force=force,
