@@ -60,3 +60,6 @@ for _name, _cls, _kind, _desc in (
 METHODS.register("track-ref", "photohoi_bench.methods.track_ref:TrackRef", kind="policy", published=False,
                  description="harness reference policy, not a published method: photohoi-v2's sequence executed "
                              "closed-loop (wrist corrected from the observed object, fingers closing on contact)")
+METHODS.register("track-ref-v2", "photohoi_bench.methods.track_ref:TrackRefV2", kind="policy", published=False,
+                 description="harness reference policy: track-ref's executor on photohoi-v4's sequence (the best "
+                             "PhotoHOI under judge-v2)")

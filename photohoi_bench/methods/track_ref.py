@@ -160,3 +160,15 @@ class TrackRef(PolicyMethod):
             self._method = get_method(self.executed)
         sequence = self._method.synthesize(scene, task, trajectory, seed=seed)
         return TrackPolicy(sequence)
+
+
+class TrackRefV2(TrackRef):
+    """``track-ref-v2``: the same executor on ``photohoi-v4``'s sequence, the PhotoHOI with the
+    best TSR under judge-v2 (``reports/real-photo-v1/judge-v2-sample-60``: 18.3 % against v3's
+    3.3 %). ``track-ref`` (v1) stays as it was, on ``photohoi-v2``."""
+
+    name = "track-ref-v2"
+    version = "2"
+
+    def __init__(self, executed: str = "photohoi-v4") -> None:
+        super().__init__(executed)
