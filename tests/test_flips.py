@@ -26,3 +26,20 @@ def test_reversed_hull_order_is_the_same_solid():
         # the same triangles (vertex positions), in another order
         assert sorted(map(tuple, np.round(v[f].reshape(len(f), -1), 12))) == sorted(map(tuple, np.round(v2[f2].reshape(len(f2), -1), 12)))
     assert scene_model.body_spec.__name__ == "body_spec"  # restored after the block
+
+
+def test_mujoco_replay_is_the_same_under_reversed_hull_order():
+    """MuJoCo builds every body from the hulls' canonical order (sim.scene_model.ordered_hulls):
+    the same hulls in reverse order give the same model, so the replay is identical, not just
+    its verdict (before judge-v2.1, 2 of 37 verdicts flipped under this perturbation)."""
+    from photohoi_bench.sim import replay
+    from photohoi_bench.sim.controls import control_scene, scripted_grasp_and_carry
+
+    scene = control_scene("bottle")
+    seq = scripted_grasp_and_carry(scene, "obj", np.array([0.3, 0.0, 0.75]), obstacle_id="obstacle")
+    base = replay(scene, seq)
+    with reversed_hull_order():
+        turned = replay(scene, seq)
+    assert base.first_event("lift_off") is not None
+    np.testing.assert_array_equal(turned.object_positions, base.object_positions)
+    np.testing.assert_array_equal(turned.finger_qpos, base.finger_qpos)

@@ -136,9 +136,15 @@ def box_dir(tmp_path_factory):
 
 
 @pytest.mark.parametrize("name", [c[0] for c in CASES])
-def test_replay_scenes_are_the_physics_of_the_template_models(name, baseline, box_dir):
+def test_replay_scenes_are_the_physics_of_the_template_models(name, baseline, box_dir, monkeypatch):
     """Same model sizes and mass, and the same object/wrist paths and contacts under the same
-    targets as the f-string models of b15b0ff (tolerances above)."""
+    targets as the f-string models of b15b0ff (tolerances above). The templates took the hulls
+    in CoACD's order; since judge-v2.1 the model takes them in ``ordered_hulls``' order (another
+    input order of the same solid, tested in test_flips.py), so the port is compared in the
+    templates' order."""
+    from photohoi_bench.sim import mjcf_models
+
+    monkeypatch.setattr(mjcf_models, "ordered_hulls", lambda body: list(zip(body.hull_vertices, body.hull_faces)))
     before = baseline["cases"][name]
     now = drive(*case_inputs(name, box_dir))
     # the attachment frames are the bodies themselves: the same bodies, joints, geoms, servos, weld

@@ -68,8 +68,10 @@ logger = logging.getLogger(__name__)
 __all__ = ["CHAINS", "GRIP_MODES", "JUDGE_VERSION", "GripController", "backout_penetration", "chain_of_name",
            "make_grip", "open_loop_bias"]
 
-#: version of the judge (grip controller + its settings); recorded in every replay, store and report
-JUDGE_VERSION = "judge-v2"
+#: version of the judge (grip controller + its settings, the physics model); recorded in every replay, store
+#: and report. judge-v2.1 = judge-v2's grip with the bodies' hulls in one canonical order on MuJoCo too
+#: (``sim.scene_model.ordered_hulls``; before, CoACD's output order reached the model)
+JUDGE_VERSION = "judge-v2.1"
 #: the judge's version label for results stored before versions were recorded
 JUDGE_UNRECORDED = "unrecorded (before judge-v2)"
 GRIP_MODES = ("bias", "contact")

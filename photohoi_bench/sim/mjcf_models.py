@@ -26,7 +26,7 @@ import numpy as np
 
 from photohoi_bench.core.errors import PhotoHOIError
 from photohoi_bench.hand.export import RIG_MODEL_NAME, attach_rig, hinge_names, rig_model
-from photohoi_bench.sim.scene_model import BodySpec, PhysicsScene
+from photohoi_bench.sim.scene_model import BodySpec, PhysicsScene, ordered_hulls
 
 SCENE_MODEL_NAME = "photohoi_replay"
 MOCAP_BODY = "wrist_target"
@@ -76,12 +76,14 @@ def _check_name(name: str) -> str:
 
 def object_model(body: BodySpec):
     """A scene object's hulls as an attachable ``dm_control.mjcf`` model named by its instance id
-    (geoms on the worldbody; :func:`attach_object` gives it its pose, joint and inertia)."""
+    (geoms on the worldbody; :func:`attach_object` gives it its pose, joint and inertia), in
+    :func:`~photohoi_bench.sim.scene_model.ordered_hulls`'s order (2 of 37 verdicts flipped when
+    the same hulls came in reverse order, ``protocol/flips.py``)."""
     from dm_control import mjcf
 
     root = mjcf.RootElement(model=_check_name(body.instance_id))
     root.default.geom.set_attributes(condim=OBJECT_CONDIM, density=0, rgba=list(OBJECT_RGBA))
-    for i, (v, f) in enumerate(zip(body.hull_vertices, body.hull_faces)):
+    for i, (v, f) in enumerate(ordered_hulls(body)):  # an order of its own: the verdict must not hang on CoACD's
         mesh = root.asset.add("mesh", name=f"hull{i}", vertex=np.ravel(v), face=np.ravel(f), inertia="convex")
         root.worldbody.add("geom", name=f"hull{i}", type="mesh", mesh=mesh)
     return root

@@ -12,7 +12,7 @@
   every pair ends with the trial's mu;
 - the solver runs ``SOLVER_ITERATIONS_FACTOR`` x ``SimConfig.iterations`` iterations;
 - nothing arbitrary reaches the engine: the principal frame of a body with equal moments and the
-  order of its hulls and hull vertices are canonical (``_principal``, ``_canonical_hulls``), so
+  order of its hulls and hull vertices are canonical (``_principal``, :func:`~photohoi_bench.sim.scene_model.ordered_hulls`), so
   that the verdict does not depend on the LAPACK build or on the hull order.
 
 PyBullet's base pose is its centre-of-mass frame; this module converts to and from the body
@@ -34,7 +34,7 @@ from photohoi_bench.hand import hinge_names as rig_hinge_names
 from photohoi_bench.hand import to_urdf
 from photohoi_bench.hand.export import KV_OVER_KP, SATURATION_ERROR
 from photohoi_bench.sim.contract import Backend, ContactSummary, SimConfig, SimState, StepTargets
-from photohoi_bench.sim.scene_model import BodySpec, PhysicsScene, physics_scene
+from photohoi_bench.sim.scene_model import BodySpec, PhysicsScene, ordered_hulls, physics_scene
 
 logger = logging.getLogger(__name__)
 
@@ -49,8 +49,6 @@ VELOCITY_GAIN = 1.0
 DEGENERATE_REL_TOL = 1e-6
 # components of a unit axis below this are zero (sign and tie rules of _principal)
 AXIS_ZERO = 1e-9
-# coordinates are compared at this resolution (m) when hulls and vertices are put in order
-ORDER_QUANTUM_M = 1e-7
 # Bullet's sequential-impulse solver needs this many times SimConfig.iterations (MuJoCo's Newton
 # iterations) before the friction of a multi-finger grasp converges: at 50 or 100 iterations a
 # 0.5 kg box slipped out of the scripted good grasp in every one of 6 equivalent base frames,
@@ -117,26 +115,6 @@ def _principal(inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.maximum(w, 1e-12), axes
 
 
-def _canonical_hulls(body: BodySpec) -> list[tuple[np.ndarray, np.ndarray]]:
-    """The body's hulls (vertices, faces) in a canonical order: hulls by their rounded centroid,
-    vertices of each by their rounded coordinates, faces renumbered and sorted, so that the same hulls
-    in another order (CoACD's output order, a cache hit against a fresh build) give PyBullet
-    the same input."""
-    out = []
-    for v, f in zip(body.hull_vertices, body.hull_faces):
-        v = np.asarray(v, dtype=np.float64)
-        key = np.round(v / ORDER_QUANTUM_M).astype(np.int64)
-        order = np.lexsort(key.T[::-1])
-        rank = np.empty(len(order), dtype=np.int64)
-        rank[order] = np.arange(len(order))
-        f = rank[np.asarray(f, dtype=np.int64)]
-        # each triangle starts at its lowest corner (winding kept), triangles in lexicographic order
-        f = np.take_along_axis(f, (np.argmin(f, axis=1)[:, None] + np.arange(3)[None]) % 3, axis=1)
-        out.append((v[order], f[np.lexsort(f.T[::-1])]))
-    keys = [tuple(np.round(v.mean(axis=0) / ORDER_QUANTUM_M).astype(np.int64)) + (len(v),) for v, _ in out]
-    return [out[i] for i in sorted(range(len(out)), key=lambda i: keys[i])]
-
-
 class _Body:
     """Frames of one free body: body frame <-> PyBullet's inertial frame."""
 
@@ -190,7 +168,7 @@ class PybulletBackend(Backend):
         p, c = self._p, self._cid
         path = os.path.join(self._tmp.name, f"{body.instance_id}.obj")
         lines, base = [], 1
-        for i, (v, f) in enumerate(_canonical_hulls(body)):
+        for i, (v, f) in enumerate(ordered_hulls(body)):
             lines.append(f"o hull{i}")
             lines += [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in v]
             lines += [f"f {a + base} {b + base} {d + base}" for a, b, d in f]

@@ -29,6 +29,8 @@ logger = logging.getLogger(__name__)
 
 # Hulls smaller than this (m^3, = 1 mm^3) carry no useful contact and upset mesh compilers.
 MIN_HULL_VOLUME = 1e-9
+# coordinates are compared at this resolution (m) when hulls and vertices are put in order
+ORDER_QUANTUM_M = 1e-7
 
 
 @dataclass(frozen=True, eq=False)
@@ -46,6 +48,26 @@ class BodySpec:
     pos: np.ndarray
     quat: np.ndarray
     scale: float
+
+
+def ordered_hulls(body: BodySpec) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The body's hulls (vertices, faces) in a canonical order: hulls by their rounded centroid,
+    vertices of each by their rounded coordinates, faces renumbered and sorted, so that the same hulls
+    in another order (CoACD's output order, a cache hit against a fresh build) give a backend
+    the same input (both backends build bodies from this order: a verdict must not depend on it)."""
+    out = []
+    for v, f in zip(body.hull_vertices, body.hull_faces):
+        v = np.asarray(v, dtype=np.float64)
+        key = np.round(v / ORDER_QUANTUM_M).astype(np.int64)
+        order = np.lexsort(key.T[::-1])
+        rank = np.empty(len(order), dtype=np.int64)
+        rank[order] = np.arange(len(order))
+        f = rank[np.asarray(f, dtype=np.int64)]
+        # each triangle starts at its lowest corner (winding kept), triangles in lexicographic order
+        f = np.take_along_axis(f, (np.argmin(f, axis=1)[:, None] + np.arange(3)[None]) % 3, axis=1)
+        out.append((v[order], f[np.lexsort(f.T[::-1])]))
+    keys = [tuple(np.round(v.mean(axis=0) / ORDER_QUANTUM_M).astype(np.int64)) + (len(v),) for v, _ in out]
+    return [out[i] for i in sorted(range(len(out)), key=lambda i: keys[i])]
 
 
 @dataclass(frozen=True, eq=False)
