@@ -30,8 +30,8 @@ class SimConfig:
             0.5 kg object creep in the grasp.
         solver / cone / iterations / ls_iterations / impratio: MuJoCo's Newton solver with
             elliptic friction cones; impratio > 1 makes friction stiffer than the normal
-            direction, which MuJoCo's docs recommend against slip in grasping. PyBullet uses
-            ``iterations`` as its number of solver iterations.
+            direction, which MuJoCo's docs recommend against slip in grasping. PyBullet runs
+            ``pybullet_backend.SOLVER_ITERATIONS_FACTOR`` (4) x ``iterations`` solver iterations.
     Contact:
         torsional_friction (m) and rolling_friction (m): small, so that a two-sided squeeze
             resists twisting a little, as soft finger pads do. The sliding coefficient comes from
