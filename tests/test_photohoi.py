@@ -252,3 +252,14 @@ def test_weights_compare_on_the_same_held_out_grasps(tmp_path):
 
     assert figures["tiny"] == validation_figures(default_rig(), c, g, data, TINY, True)
     assert figures["tiny"]["theta_error_deg"] != figures["short"]["theta_error_deg"]
+
+
+def test_training_recipes_by_name():
+    from photohoi_bench.training.photohoi import NEXT_TRAIN, QUICK_STEPS, recipe_config
+
+    v1, nxt = recipe_config("v1", seed=3), recipe_config("next", seed=3, quick=True)
+    assert v1.seed == 3 and v1 == replace(TrainConfig(), seed=3)
+    assert nxt.net.wrist_latent and nxt.decoded_contact_share == NEXT_TRAIN.decoded_contact_share
+    assert all(getattr(nxt, k) == v for k, v in QUICK_STEPS.items())
+    with pytest.raises(ValueError):
+        recipe_config("v9")

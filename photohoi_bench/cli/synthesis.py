@@ -29,13 +29,11 @@ def cmd_train(args) -> int:
     from dataclasses import replace
 
     from photohoi_bench.methods.photohoi.method import DEFAULT_WEIGHTS
-    from photohoi_bench.training.photohoi import TrainConfig, train_and_save
+    from photohoi_bench.training.photohoi import recipe_config, train_and_save
 
-    config = replace(TrainConfig(), seed=args.seed)
-    if args.quick:
-        config = replace(config, contact_pretrain_steps=50, contact_finetune_steps=50, grasp_steps=100)
+    config = recipe_config(args.recipe, seed=args.seed, quick=args.quick)
     out = Path(args.out or DEFAULT_WEIGHTS)
-    command = (f"photohoi-bench train --data {args.data} --seed {args.seed}"
+    command = (f"photohoi-bench train --data {args.data} --seed {args.seed} --recipe {args.recipe}"
                + (f" --max-shapes {args.max_shapes}" if args.max_shapes else "") + (f" --out {args.out}" if args.out else "")
                + (" --no-baselines" if args.no_baselines else "") + (" --quick" if args.quick else ""))
     t0 = time.perf_counter()
@@ -181,6 +179,9 @@ def add_synthesis_commands(sub) -> None:
     p.add_argument("--baselines-out", default=None, help="folder of the baselines' weights (default: the package's)")
     p.add_argument("--no-baselines", action="store_true", help="train PhotoHOI only")
     p.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
+    p.add_argument("--recipe", default="v1", choices=("v1", "next"),
+                   help="training recipe (training.photohoi.RECIPES): v1 (photohoi-v1-v3's) or next (the wrist head "
+                        "reads z, half the grasp prior's items see decoded contact maps; not yet trained at scale)")
     p.add_argument("--max-shapes", type=int, default=None,
                    help="train on the dataset's first N shapes only (generation order: a dataset extended later "
                         "still gives the weights made before)")

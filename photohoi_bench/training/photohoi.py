@@ -81,6 +81,19 @@ class TrainConfig:
 #: the recipe for the next full training run (issue 19 "Priors"; not yet trained at scale): the
 #: wrist head reads the latent, and half the grasp prior's items see decoded contact maps
 NEXT_TRAIN = replace(TrainConfig(), decoded_contact_share=0.5, net=NetConfig(wrist_latent=True))
+#: training recipes by name (``photohoi-bench train --recipe``): "v1" trained photohoi-v1-v3
+RECIPES = {"v1": TrainConfig(), "next": NEXT_TRAIN}
+#: step counts of ``train --quick`` (a smoke test of a recipe, not weights to ship)
+QUICK_STEPS = {"contact_pretrain_steps": 50, "contact_finetune_steps": 50, "grasp_steps": 100}
+
+
+def recipe_config(recipe: str = "v1", *, seed: int = 0, quick: bool = False) -> TrainConfig:
+    """The TrainConfig of a named recipe (:data:`RECIPES`) with ``seed``; ``quick`` keeps its
+    model and data settings but only :data:`QUICK_STEPS` steps."""
+    if recipe not in RECIPES:
+        raise ValueError(f"training recipe: expected one of {sorted(RECIPES)}, got {recipe!r}")
+    config = replace(RECIPES[recipe], seed=seed)
+    return replace(config, **QUICK_STEPS) if quick else config
 
 
 def _rig_keypoints(rig, theta: torch.Tensor) -> torch.Tensor:
