@@ -25,7 +25,7 @@ import numpy as np
 from photohoi_bench.hand.constants import FINGER_JOINTS
 from photohoi_bench.hand.grasping import _radii, hull_sdf, posed_capsules
 
-__all__ = ["CONTACT_TOLERANCE_M", "Closure", "closure", "wrench_epsilon"]
+__all__ = ["CONTACT_TOLERANCE_M", "Closure", "closure", "closures", "contact_wrenches", "wrench_epsilon"]
 
 CONTACT_TOLERANCE_M = 0.003  # a capsule this close to the surface touches (the squeeze closes it)
 FRICTION = 0.6  # below the protocol's lowest friction (0.7): a margin for the linearised cone
@@ -65,23 +65,36 @@ def _gradient(points: np.ndarray, planes) -> np.ndarray:
     return g / np.maximum(np.linalg.norm(g, axis=1, keepdims=True), 1e-9)
 
 
+def _cone_edges() -> tuple[np.ndarray, np.ndarray]:
+    """(cos, sin) (CONE_EDGES,) of the cone edges' angles, each from the scalar call (the
+    values the per-edge loop of the reference implementation used)."""
+    phis = np.linspace(0.0, 2 * np.pi, CONE_EDGES, endpoint=False)
+    return np.array([np.cos(p) for p in phis]), np.array([np.sin(p) for p in phis])
+
+
+def contact_wrenches(points: np.ndarray, normals: np.ndarray, friction: float = FRICTION) -> np.ndarray:
+    """(C x CONE_EDGES, 6) the linearised cones' unit-force wrenches (force, torque about the
+    contacts' centroid / TORQUE_SCALE_M), contact-major (module docstring)."""
+    centre = points.mean(0)
+    n = np.asarray(normals, dtype=np.float64)
+    helper = np.where((np.abs(n[:, 0]) < 0.9)[:, None], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
+    a = np.cross(n, helper)
+    a /= np.linalg.norm(a, axis=1, keepdims=True)
+    b = np.cross(n, a)
+    cos, sin = _cone_edges()
+    f = n[:, None] + friction * (cos[None, :, None] * a[:, None] + sin[None, :, None] * b[:, None])  # (C, E, 3)
+    f /= np.linalg.norm(f, axis=2, keepdims=True)
+    torque = np.cross((points - centre)[:, None], f) / TORQUE_SCALE_M
+    return np.concatenate([f, torque], axis=2).reshape(-1, 6)
+
+
 def wrench_epsilon(points: np.ndarray, normals: np.ndarray, friction: float = FRICTION) -> float:
     """Ferrari-Canny epsilon of contacts points (C, 3) with inward normals (C, 3) (module docstring)."""
     from scipy.spatial import ConvexHull, QhullError
 
     if len(points) < 2:
         return -1.0
-    centre = points.mean(0)
-    w = []
-    for p, n in zip(points, normals):
-        a = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
-        a /= np.linalg.norm(a)
-        b = np.cross(n, a)
-        for phi in np.linspace(0.0, 2 * np.pi, CONE_EDGES, endpoint=False):
-            f = n + friction * (np.cos(phi) * a + np.sin(phi) * b)
-            f /= np.linalg.norm(f)
-            w.append(np.concatenate([f, np.cross(p - centre, f) / TORQUE_SCALE_M]))
-    w = np.asarray(w)
+    w = contact_wrenches(points, normals, friction)
     try:
         hull = ConvexHull(w, qhull_options="QJ")
     except (QhullError, ValueError):
@@ -95,9 +108,13 @@ def closure(rig, euler: np.ndarray, wrist_r: np.ndarray, wrist_t: np.ndarray, pl
             tolerance: float = CONTACT_TOLERANCE_M) -> Closure:
     """The :class:`Closure` of a grasp: euler (15, 3), wrist_r (3, 3), wrist_t (3,) in the frame
     of the hull halfspaces ``planes``."""
-    pts = posed_capsules(rig, np.asarray(euler)[None])[0] @ np.asarray(wrist_r).T + wrist_t  # (C, S, 3)
-    c, s, _ = pts.shape
-    d = hull_sdf(pts.reshape(-1, 3), planes).reshape(c, s) - _radii(rig)[:, None]
+    return closures(rig, np.asarray(euler)[None], np.asarray(wrist_r)[None], np.asarray(wrist_t)[None], planes,
+                    tolerance)[0]
+
+
+def _closure_from_distances(rig, pts: np.ndarray, d: np.ndarray, planes, tolerance: float) -> Closure:
+    """The :class:`Closure` from posed capsule samples pts (C, S, 3) and their surface distances d (C, S)."""
+    c = len(pts)
     best = d.argmin(1)
     near = d[np.arange(c), best]
     touching = np.flatnonzero(near <= tolerance)
@@ -109,3 +126,16 @@ def closure(rig, euler: np.ndarray, wrist_r: np.ndarray, wrist_t: np.ndarray, pl
     names = _digit_of(rig)
     digits = tuple(sorted({names[i] for i in touching}))
     return Closure(wrench_epsilon(surface, -grad), surface, -grad, digits)
+
+
+def closures(rig, euler: np.ndarray, wrist_r: np.ndarray, wrist_t: np.ndarray, planes,
+             tolerance: float = CONTACT_TOLERANCE_M) -> list[Closure]:
+    """:func:`closure` of K grasps at once (euler (K, 15, 3), wrist_r (K, 3, 3), wrist_t (K, 3)):
+    the same values, with one posing and one distance query for all (photohoi-v4's fast path)."""
+    from photohoi_bench.methods.photohoi.optimize import _hull_sdf_gemm
+
+    posed = posed_capsules(rig, np.asarray(euler))  # (K, C, S, 3)
+    pts = [posed[i] @ np.asarray(wrist_r[i]).T + wrist_t[i] for i in range(len(posed))]
+    k, c, s, _ = posed.shape
+    d = _hull_sdf_gemm(np.concatenate([p.reshape(-1, 3) for p in pts]), planes).reshape(k, c, s) - _radii(rig)[None, :, None]
+    return [_closure_from_distances(rig, pts[i], d[i], planes, tolerance) for i in range(k)]

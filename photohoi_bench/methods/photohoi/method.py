@@ -40,6 +40,7 @@ card, ``weights/<id>.md``) are all it knows of the data engine.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import logging
 import time
@@ -55,7 +56,7 @@ from photohoi_bench.geometry.convex import merged_halfspaces
 from photohoi_bench.geometry.sampling import sample_surface
 from photohoi_bench.methods.contract import Method, SynthesisError
 from photohoi_bench.methods.motion import Grasp, MotionConfig, compose_sequence, object_hulls
-from photohoi_bench.methods.photohoi.optimize import OptimConfig, complete_contact, optimise_grasp
+from photohoi_bench.methods.photohoi.optimize import OptimConfig, complete_contact, complete_contact_batch, optimise_grasp
 
 logger = logging.getLogger(__name__)
 
@@ -87,7 +88,12 @@ def _load(path: str):
 
     if not Path(path).exists():
         raise SynthesisError(f"PhotoHOI weights not found at {path}: run `photohoi-bench train` (see the model card)")
-    return load_weights(path)
+    contact, grasp, meta = load_weights(path)
+    # the method never trains them: no weight gradients in the latent optimisation's backward
+    # passes (the gradients of z, and so the results, are the same)
+    contact.requires_grad_(False)
+    grasp.requires_grad_(False)
+    return contact, grasp, meta
 
 
 #: the canonical mesh's SDF grid: the pitch and padding of the measures' grids, so the disk cache is shared
@@ -268,6 +274,26 @@ V4_PATH_FRAMES = 8  # trajectory frames at which a candidate's hand is checked a
 V4_POWER_DEPTH_M = 0.09  # the thickest object a power placement wraps (heuristic-grasp-v1's 9 cm)
 
 
+#: torch threads during photohoi-v4's synthesis: those of the protocol's workers
+#: (``protocol.executors.init_worker``), so that a trial synthesised in any process gives the
+#: protocol's sequence (intra-op threads split reductions and change the last bits), and because a
+#: second thread on 2 shared cores made the optimiser 5-10x slower, not faster
+SYNTHESIS_THREADS = 1
+
+
+@contextlib.contextmanager
+def torch_threads(n: int):
+    """Run the block with ``n`` torch intra-op threads (then restore the caller's setting)."""
+    prev = torch.get_num_threads()
+    if prev != n:
+        torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        if prev != n:
+            torch.set_num_threads(prev)
+
+
 def _gravity_frame(normal: np.ndarray) -> np.ndarray:
     """A rotation Q with Q @ normal = e_z (the support's up direction in the object frame)."""
     n = np.asarray(normal, dtype=np.float64) / max(np.linalg.norm(normal), 1e-12)
@@ -333,8 +359,8 @@ class PhotoHOIV4(PhotoHOIMethod):
         """All candidates of steps 1-3 (class docstring), object frame: euler (K, 15, 3),
         wrist_r (K, 3, 3), wrist_t (K, 3), energies (K,), terms {name: (K,)}, kind (K,) ``head`` or
         ``power``, closures [Closure], depth (K,) m (deepest capsule in the hulls)."""
-        from photohoi_bench.methods.motion import canonical_hulls
-        from photohoi_bench.methods.photohoi.closure import closure
+        from photohoi_bench.methods.motion import canonical_hulls, hand_clearance
+        from photohoi_bench.methods.photohoi.closure import closures
 
         contact_net, grasp_net, _ = _load(self.weights)
         rig = default_rig(self.side)
@@ -371,13 +397,12 @@ class PhotoHOIV4(PhotoHOIMethod):
                              init_z=z0, palm=np.array([r[4] for r in rows]))
         support_halfspace = (np.asarray(support[0], dtype=np.float64)[None], np.array([float(support[1])]))
         hull_set = planes + [support_halfspace]
-        k = len(rows)
-        euler = np.stack([complete_contact(rig, res.all_euler[i], res.all_r[i], res.all_t[i], hull_set,
-                                           max_press=V4_MAX_PRESS) for i in range(k)])
+        # all K at once: the same values as one call per candidate (tests/test_photohoi_v4_speed.py)
+        euler = complete_contact_batch(rig, res.all_euler, res.all_r, res.all_t, hull_set, max_press=V4_MAX_PRESS)
         return {"euler": euler, "wrist_r": res.all_r, "wrist_t": res.all_t, "energies": res.energies,
                 "terms": res.all_terms, "kind": np.array(["power" if r[4] else "head" for r in rows]),
-                "closures": [closure(rig, euler[i], res.all_r[i], res.all_t[i], planes) for i in range(k)],
-                "depth": -np.array([hand_clearance_min(rig, euler[i], res.all_r[i], res.all_t[i], planes) for i in range(k)]),
+                "closures": closures(rig, euler, res.all_r, res.all_t, planes),
+                "depth": -hand_clearance(rig, euler, res.all_r, res.all_t, planes),
                 "power_placements": int(len(r_pow))}
 
     def grasp_in_object_frame(self, object_id: str, params: dict, scale: float, action: str, support: tuple, seed: int,
@@ -403,6 +428,10 @@ class PhotoHOIV4(PhotoHOIMethod):
         return c["euler"][best], c["wrist_r"][best], c["wrist_t"][best], figures
 
     def synthesize(self, scene: Scene, task: TaskSpec, trajectory: ObjectTrajectory | None, *, seed: int) -> HOISequence:
+        with torch_threads(SYNTHESIS_THREADS):
+            return self._synthesize(scene, task, trajectory, seed=seed)
+
+    def _synthesize(self, scene: Scene, task: TaskSpec, trajectory: ObjectTrajectory | None, *, seed: int) -> HOISequence:
         if trajectory is None:
             raise SynthesisError(f"{self.name} needs the planner's object trajectory (got None)")
         if trajectory.instance_id != task.interaction_object:

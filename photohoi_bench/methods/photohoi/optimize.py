@@ -52,11 +52,11 @@ from photohoi_bench.geometry.sdf import sdf_query_torch
 from photohoi_bench.hand.kinematics import blend_skinning_torch, forward_kinematics_torch, forward_rotations_torch
 from photohoi_bench.hand.params import euler_to_local_rotations_torch
 from photohoi_bench.hand.constants import FINGER_JOINTS
-from photohoi_bench.hand.grasping import _radii, hull_sdf, posed_capsules
+from photohoi_bench.hand.grasping import CAPSULE_SAMPLES, _radii, hull_sdf, posed_capsules
 from photohoi_bench.methods.photohoi.networks import GraspCVAE, rot6d_to_matrix
 from photohoi_bench.hand.constants import FINGER_JOINTS as _FINGERS
 
-__all__ = ["OptimConfig", "OptimResult", "complete_contact", "nearest_distance", "optimise_grasp"]
+__all__ = ["OptimConfig", "OptimResult", "complete_contact", "complete_contact_batch", "nearest_distance", "optimise_grasp"]
 
 PEN_VERTEX_SCALE = 10.0
 DEEPEST_WEIGHT = 1.0
@@ -123,7 +123,11 @@ def nearest_distance(points: torch.Tensor, vertices: torch.Tensor) -> torch.Tens
     alone, as min's subgradient does, but without cdist's backward over all K x M x V pairs
     (a quarter of the optimiser's time)."""
     with torch.no_grad():
-        dist, idx = torch.cdist(points[None].expand(vertices.shape[0], -1, -1), vertices).min(dim=-1)
+        pair = torch.cdist(points[None].expand(vertices.shape[0], -1, -1), vertices)
+        # min(dim=-1)'s values and first-minimum indices, from amin and numpy's argmin: the same
+        # numbers at a tenth of the time of torch's indexed reduction over the last axis
+        dist = pair.amin(dim=-1)
+        idx = torch.from_numpy(pair.numpy().argmin(axis=-1))
     near = torch.gather(vertices, 1, idx[..., None].expand(-1, -1, 3))  # (K, M, 3)
     direct = (points[None] - near).norm(dim=-1)
     return dist + (direct - direct.detach())
@@ -155,6 +159,12 @@ def _selection(rig, stride: int, palmar_contact: bool) -> dict:
     palmar = np.flatnonzero(_palmar_mask(rig)[strided]) if palmar_contact else None
     return {"n": len(strided), "vertices": f32(np.asarray(rig.vertices)[index]), "weights": f32(np.asarray(rig.weights)[index]),
             "joints": f32(rig.joints), "palmar": None if palmar is None else torch.as_tensor(palmar)}
+
+
+@functools.lru_cache(maxsize=8)
+def _limits(rig, dtype: torch.dtype) -> torch.Tensor:
+    """(15, 3, 2) the rig's joint limits as a tensor (built once, not at every step)."""
+    return torch.as_tensor(np.array(rig.limits[1:]), dtype=dtype)
 
 
 def _addition_terms(anchors, depth_fn, palm_flag) -> dict:
@@ -198,7 +208,7 @@ def _energy(rig, theta, r, t, points, contact, depth_fn, support, config: OptimC
     n, off = support
     below = torch.relu(off + config.table_margin - v @ n) * 100.0
     e_table = PEN_VERTEX_SCALE * (below ** 2).mean(-1) + DEEPEST_WEIGHT * below.max(-1).values ** 2
-    lim = torch.as_tensor(np.array(rig.limits[1:]), dtype=theta.dtype)  # (15, 3, 2)
+    lim = _limits(rig, theta.dtype)  # (15, 3, 2)
     eu = theta.reshape(k, 15, 3)
     e_limit = (torch.relu(lim[..., 0] - eu) ** 2 + torch.relu(eu - lim[..., 1]) ** 2).sum((-1, -2))
     terms = {"contact": e_contact, "pen": e_pen, "table": e_table, "limit": e_limit}
@@ -305,4 +315,60 @@ def complete_contact(rig, euler: np.ndarray, wrist_r: np.ndarray, wrist_t: np.nd
         hit = np.flatnonzero(d <= margin)
         if len(hit):
             euler[rows] = batch[hit[0], rows]
+    return euler
+
+
+def _hull_sdf_gemm(points: np.ndarray, planes: list) -> np.ndarray:
+    """``hull_sdf(points, planes)`` (no bounds) in blocks of at least two points: a one-point
+    block goes through BLAS's matrix-vector product, whose last bit can differ from the
+    matrix-matrix product that every block of two or more points uses (tests/test_photohoi_v4_speed.py),
+    so a batched call gives the same values as the per-grasp calls it replaces."""
+    from photohoi_bench.hand.grasping import _SDF_CHUNK
+
+    n = len(points)
+    if n <= _SDF_CHUNK:
+        return hull_sdf(points, planes)
+    step = _SDF_CHUNK - 1 if n % _SDF_CHUNK == 1 else _SDF_CHUNK
+    return np.concatenate([hull_sdf(points[i:i + step], planes) for i in range(0, n, step)])
+
+
+def complete_contact_batch(rig, euler: np.ndarray, wrist_r: np.ndarray, wrist_t: np.ndarray, planes: list,
+                           margin: float = 0.0, max_press: float = MAX_PRESS, steps_n: int = PRESS_STEPS) -> np.ndarray:
+    """:func:`complete_contact` of K grasps at once: euler (K, 15, 3), wrist_r (K, 3, 3),
+    wrist_t (K, 3) -> (K, 15, 3), the same values as K calls (photohoi-v4's fast path): one
+    posing of every (grasp, finger, press step) and one distance query. A finger's capsules
+    hang on its own joints only, so pressing the fingers in one batch instead of one after the
+    other poses them identically."""
+    euler = np.array(euler, dtype=np.float64)
+    wrist_r, wrist_t = np.asarray(wrist_r, dtype=np.float64), np.asarray(wrist_t, dtype=np.float64)
+    k = len(euler)
+    fingers = list(FINGER_JOINTS.items())
+    cap_joint = np.array([c.joint for c in rig.capsules])
+    radii = _radii(rig)
+    lim = rig.limits[1:, 2]  # (15, 2) bend limits
+    steps = np.linspace(0.0, max_press, steps_n)
+    batch = np.repeat(euler[:, None, None], len(fingers), 1).repeat(steps_n, 2)  # (K, F, S, 15, 3)
+    masks, rows_of = [], []
+    for f, (_, joints) in enumerate(fingers):
+        rows = np.array(joints) - 1
+        b = batch[:, f]
+        b[:, :, rows, 2] = np.clip(b[:, :, rows, 2] + steps[None, :, None], lim[rows, 0], lim[rows, 1])
+        masks.append(np.isin(cap_joint, joints))
+        rows_of.append(rows)
+    posed = posed_capsules(rig, batch.reshape(-1, *euler.shape[1:])).reshape(k, len(fingers), steps_n, -1,
+                                                                              CAPSULE_SAMPLES, 3)
+    # the per-(grasp, finger) points exactly as complete_contact forms them, then one query
+    blocks = [posed[i, f][:, masks[f]] @ wrist_r[i].T + wrist_t[i] for i in range(k) for f in range(len(fingers))]
+    dist = _hull_sdf_gemm(np.concatenate([b.reshape(-1, 3) for b in blocks]), planes)
+    start = 0
+    for n, blk in enumerate(blocks):
+        i, f = divmod(n, len(fingers))
+        s, c, p, _ = blk.shape
+        d = (dist[start:start + s * c * p].reshape(s, c, p).min(2) - radii[masks[f]][None]).min(1)
+        start += s * c * p
+        if d[0] <= margin:
+            continue  # already touching (or inside): leave it
+        hit = np.flatnonzero(d <= margin)
+        if len(hit):
+            euler[i, rows_of[f]] = batch[i, f, hit[0], rows_of[f]]
     return euler
