@@ -85,8 +85,10 @@ EXPECTED: dict[str, tuple[bool | None, bool | None]] = {
 PENETRATING_KINDS = ("sunk", "fingers_through")
 #: the objects of the calibration before it covered the library (``--objects can,bottle,box``)
 LEGACY_OBJECTS = ("can", "bottle", "box")
-#: objects wider than this across their thinner horizontal axis are scaled down to it (m)
+#: objects wider than this across their thinner horizontal axis, up to POWER_FIT_MAX_M, are
+#: scaled down to it (m), so that the side power grasp wraps them; wider ones keep their size
 FIT_WIDTH_M = 0.07
+POWER_FIT_MAX_M = 0.085
 #: ``wrong_object``: where the grasped copy stands from the task object, and the obstacle
 NEIGHBOUR_OFFSET_M = (0.0, 0.25)
 WRONG_OBJECT_OBSTACLE_XY = (-0.25, -0.25)
@@ -163,13 +165,20 @@ def default_objects() -> tuple[str, ...]:
 
 
 def fit_scale(object_name: str) -> float:
-    """The scene scale at which the scripted power grasp can wrap ``object_name`` (1 if it fits)."""
+    """The scene scale of ``object_name`` in the calibration: 1, except for objects a little
+    deeper than the scripted side power grasp wraps (thinner horizontal axis in (FIT_WIDTH_M,
+    POWER_FIT_MAX_M]: mug, cup, jar, apple, orange), scaled to FIT_WIDTH_M so that they keep
+    the power grasp a person uses on them; wider objects are pinched at their real size
+    (``controls.plan_grasp``)."""
     if object_name == "box":
         return 1.0
     from photohoi_bench.objects import build_object
 
     ext = np.asarray(build_object(object_name).mesh.extents, dtype=np.float64)
-    return float(min(1.0, FIT_WIDTH_M / float(min(ext[0], ext[1]))))
+    thin = float(min(ext[0], ext[1]))
+    if thin > POWER_FIT_MAX_M:
+        return 1.0
+    return float(min(1.0, FIT_WIDTH_M / thin))
 
 
 def draw_trials(n: int, seed: int = 0, kinds: tuple[str, ...] = KINDS, objects: tuple[str, ...] | None = None

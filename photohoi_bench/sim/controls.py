@@ -35,6 +35,8 @@ Variants (``VARIANTS``), each a broken control the judge must catch:
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from photohoi_bench.core.errors import SchemaError
@@ -51,6 +53,7 @@ from photohoi_bench.hand.grasping import (  # noqa: F401
     close_fingers, grasp_frame, hull_planes, hull_sdf, min_jerk, place_power_grasp, posed_capsules,
 )
 from photohoi_bench.hand.grasping import place_wrist as _place_wrist  # noqa: F401
+from photohoi_bench.hand.pinching import PinchSite, close_pinch, closure_for_gap, pinch_pose, pinch_site, place_pinch
 from photohoi_bench.sim.contract import SimConfig
 from photohoi_bench.sim.scene_model import body_spec
 
@@ -126,28 +129,10 @@ def scripted_grasp_and_carry(
         a = np.asarray(approach_direction, dtype=np.float64)
         a = np.array([a[0], a[1], 0.0]) / np.linalg.norm(a[:2])
     rig = default_rig(side)
-    wrist_r, wrist_t = place_power_grasp(rig, allv, a, scene.support.top_height, name=instance_id)
-
-    shift = np.zeros(3)
-    margin = 0.0
-    if variant in ("offset", "off_2cm"):
-        gap = OFFSET_DISTANCE if variant == "offset" else OFF_DISTANCE
-        shift = -(gap + PALM_GAP) * a
-        margin = gap
-    elif variant == "sunk":
-        shift = (SINK_DEPTH + PALM_GAP) * a
-    grasp_t = wrist_t + shift
-    if variant == "sunk":
-        closed = close_fingers(rig, wrist_r, wrist_t, planes, 0.0)  # the good closure, sunk with the palm
-    elif variant == "one_sided":
-        closed = np.zeros((len(rig.joints) - 1, 3))  # open: palm and straight fingers on the near face
-    elif variant == "fingers_through":
-        closed = _fist(rig)
-    else:
-        closed = close_fingers(rig, wrist_r, grasp_t, planes, margin)
-    if variant == "loose":
-        closed = LOOSE_FRACTION * closed
-    open_pose = np.zeros_like(closed)
+    com = r_obj @ body.com + t_obj
+    plan = plan_grasp(rig, allv, planes, r_obj, com, a, scene.support.top_height, name=instance_id)
+    wrist_r, grasp_t, closed, open_pose, a_in = _variant_grasp(rig, plan, planes, variant)
+    a_back = -a_in  # the hand's way back out of the grasp
 
     # timeline
     start = t_obj.copy()
@@ -188,21 +173,21 @@ def scripted_grasp_and_carry(
     offset = grasp_t - start  # the hand rides with the object (orientation unchanged)
 
     wrist = np.empty((total, 3))
-    pre = grasp_t - APPROACH_DISTANCE * a
+    pre = grasp_t - APPROACH_DISTANCE * a_in
     s = min_jerk(np.linspace(0.0, 1.0, n_app))
     wrist[:n_app] = pre + np.outer(s, grasp_t - pre)
     wrist[n_app:] = obj_pos[n_app:] + offset
     rel_end = n_app + n_grasp + n_man + n_rel
     s = min_jerk(np.linspace(0.0, 1.0, n_ret))
-    back = -RETREAT_DISTANCE * a + np.array([0.0, 0.0, RETREAT_LIFT])
+    back = RETREAT_DISTANCE * a_back + np.array([0.0, 0.0, RETREAT_LIFT])
     wrist[rel_end:] = wrist[rel_end - 1] + np.outer(s, back)
 
     euler = np.repeat(open_pose[None], total, 0)
     s = min_jerk(np.linspace(0.0, 1.0, n_close))
-    euler[n_app:n_app + n_close] = s[:, None, None] * closed[None]
+    euler[n_app:n_app + n_close] = open_pose[None] + s[:, None, None] * (closed - open_pose)[None]
     euler[n_app + n_close:rel_end - n_rel] = closed
     s = min_jerk(np.linspace(0.0, 1.0, n_rel))
-    euler[rel_end - n_rel:rel_end] = (1 - s)[:, None, None] * closed[None]
+    euler[rel_end - n_rel:rel_end] = open_pose[None] + (1 - s)[:, None, None] * (closed - open_pose)[None]
 
     hand = HandSequence(
         global_orient=np.tile(rot.matrix_to_axis_angle(wrist_r), (total, 1)),
@@ -213,7 +198,10 @@ def scripted_grasp_and_carry(
         fps=fps,
     )
     traj = ObjectTrajectory(instance_id, obj_pos, np.tile(r_obj, (total, 1, 1)), fps)
-    bounds = np.cumsum([0, n_app, n_grasp, n_man, n_rel, n_ret])
+    # a pinch closes its digits before the judge's grip engages (the grasp phase): closing onto a
+    # light flat object under the grip's extra closure flicks it away; the power grasp closes in it
+    k = n_close if plan.kind != "power" else 0
+    bounds = np.cumsum([0, n_app + k, n_grasp - k, n_man, n_rel, n_ret])
     phases = tuple(Phase(name, int(bounds[i]), int(bounds[i + 1]))
                    for i, name in enumerate(("approach", "grasp", "manipulation", "release", "retreat")))
     task = task or TaskSpec("pick_up", instance_id, "lifted")
@@ -231,10 +219,110 @@ def scripted_grasp_and_carry(
             "carry_duration_s": carry,
             "peak_acceleration_m_s2": peak_acceleration,
             "approach_direction": a.tolist(),
+            "grasp": plan.kind,
             "grasp_offset_world": offset.tolist(),
             "obstacle_id": obstacle_id or "",
         },
     )
+
+
+# ---- which grasp, from the object's geometry --------------------------------------------------
+
+#: the side power grasp is used on objects at most this deep along the approach axis ...
+POWER_MAX_DEPTH = MAX_GRASP_DEPTH
+#: ... at most this wide across it (the fingers lie along that side: a wider face cannot be wrapped) ...
+POWER_MAX_WIDTH = 0.12
+#: ... and at least this tall (the fingers' band needs the height); everything else is pinched
+POWER_MIN_HEIGHT = 0.039
+GRASP_KINDS = ("power", "pinch", "rim")
+
+
+@dataclass(frozen=True)
+class GraspPlan:
+    """The good grasp of one object: ``kind`` (one of GRASP_KINDS), the wrist pose (``wrist_r``
+    (3, 3), ``wrist_t`` (3,)), ``approach`` (3,) unit direction the hand moves in along its last
+    stretch into the grasp, the pinch site (None for a power grasp) and the pinch's contact
+    closure (:func:`photohoi_bench.hand.pinching.place_pinch`)."""
+
+    kind: str
+    wrist_r: np.ndarray
+    wrist_t: np.ndarray
+    approach: np.ndarray
+    site: PinchSite | None = None
+    closure: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+def grasp_kind(world_vertices: np.ndarray, approach: np.ndarray, support_top: float) -> str:
+    """"power" for an object that stands up and is small enough across to wrap (its extents along
+    the horizontal ``approach`` and across it, its height above the support: POWER_MAX_DEPTH,
+    POWER_MAX_WIDTH, POWER_MIN_HEIGHT); "pinch" otherwise (flat, thin, long or wide things, open
+    containers: :func:`photohoi_bench.hand.pinching.pinch_site` decides across or at the rim)."""
+    v = np.asarray(world_vertices, dtype=np.float64)
+    a = np.asarray(approach, dtype=np.float64)
+    b = np.cross([0.0, 0.0, 1.0], a)
+    depth, width, height = float(np.ptp(v @ a)), float(np.ptp(v @ b)), float(v[:, 2].max() - support_top)
+    if depth <= POWER_MAX_DEPTH and width <= POWER_MAX_WIDTH and height >= POWER_MIN_HEIGHT:
+        return "power"
+    return "pinch"
+
+
+def plan_grasp(rig, world_vertices: np.ndarray, planes, object_rotation: np.ndarray, com: np.ndarray,
+               approach: np.ndarray, support_top: float, *, name: str = "object") -> GraspPlan:
+    """The good grasp a person would use on this object (:func:`grasp_kind`), from its hulls:
+    the side power grasp along ``approach`` (:func:`~photohoi_bench.hand.grasping.place_power_grasp`),
+    or a pinch from above across the thin axis through the centre of mass ``com`` (3,), or across
+    the wall of an open container (:mod:`photohoi_bench.hand.pinching`)."""
+    a = np.asarray(approach, dtype=np.float64)
+    if grasp_kind(world_vertices, a, support_top) == "power":
+        wrist_r, wrist_t = place_power_grasp(rig, world_vertices, a, support_top, name=name)
+        return GraspPlan("power", wrist_r, wrist_t, a)
+    site = pinch_site(rig, world_vertices, planes, com, support_top, a, name=name)
+    wrist_r, wrist_t, closure = place_pinch(rig, site, support_top, planes, name=name)
+    kind = "pinch" if site.kind == "across" else "rim"
+    return GraspPlan(kind, wrist_r, wrist_t, np.array([0.0, 0.0, -1.0]), site, closure)
+
+
+def _variant_grasp(rig, plan: GraspPlan, planes, variant: str):
+    """(wrist_r, grasp wrist position, closed pose (15, 3), open pose (15, 3), approach (3,)) of
+    ``variant`` built from the good grasp ``plan`` (see the module docstring)."""
+    wrist_r, wrist_t, a = plan.wrist_r, plan.wrist_t, plan.approach
+    if plan.kind == "power":
+        shift = np.zeros(3)
+        margin = 0.0
+        if variant in ("offset", "off_2cm"):
+            gap = OFFSET_DISTANCE if variant == "offset" else OFF_DISTANCE
+            shift = -(gap + PALM_GAP) * a
+            margin = gap
+        elif variant == "sunk":
+            shift = (SINK_DEPTH + PALM_GAP) * a
+        grasp_t = wrist_t + shift
+        if variant == "sunk":
+            closed = close_fingers(rig, wrist_r, wrist_t, planes, 0.0)  # the good closure, sunk with the palm
+        elif variant == "one_sided":
+            closed = np.zeros((len(rig.joints) - 1, 3))  # open: palm and straight fingers on the near face
+        elif variant == "fingers_through":
+            closed = _fist(rig)
+        else:
+            closed = close_fingers(rig, wrist_r, grasp_t, planes, margin)
+        if variant == "loose":
+            closed = LOOSE_FRACTION * closed
+        return wrist_r, grasp_t, closed, np.zeros_like(closed), a
+    # a pinch: the broken kinds are the same breakages in the pinch's own terms (the digits'
+    # closure is set by the gap their tip surfaces leave across the site: its width when they touch)
+    width = plan.site.width
+    closure = plan.closure
+    if variant in ("offset", "off_2cm"):
+        gap = OFFSET_DISTANCE if variant == "offset" else OFF_DISTANCE
+        closure = (closure_for_gap(rig, width + 2.0 * gap),) * 3  # each side stops ``gap`` short
+    elif variant == "sunk":
+        closure = close_pinch(rig, wrist_r, wrist_t, planes, -SINK_DEPTH)  # each digit 1 cm into the object
+    elif variant == "loose":
+        closure = tuple(LOOSE_FRACTION * c for c in closure)
+    elif variant == "one_sided":
+        closure = (0.0, *closure[1:])  # the thumb left open: the finger pads alone push on one side
+    elif variant == "fingers_through":
+        closure = close_pinch(rig, wrist_r, wrist_t, planes, deepest=True)  # each digit as deep in as it goes
+    return wrist_r, wrist_t, pinch_pose(*closure), pinch_pose(0.0, 0.0), a
 
 
 def _fist(rig) -> np.ndarray:
