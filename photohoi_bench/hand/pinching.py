@@ -55,7 +55,7 @@ PINCH_FINGERS = ("index", "middle")
 TUCKED_FINGERS = ("ring", "pinky")
 TUCKED_DEG = (80.0, 90.0, 60.0)
 #: closure candidates per digit group
-PINCH_SCAN_STEPS = 201
+PINCH_SCAN_STEPS = 81
 #: the pinch's tip centres sit this far below the object's top on tall objects (m)
 PINCH_DEPTH = 0.03
 #: the lowest hand point above the support (m): the finger pads reach down a flat object's sides
@@ -70,7 +70,7 @@ HEIGHT_STEP = 0.002
 RIM_STEP = 0.001
 #: variations of the reference placement that :func:`place_pinch` compares (m, deg)
 PLACEMENT_HEIGHTS_M = (-0.004, 0.0, 0.004)
-PLACEMENT_YAWS_DEG = (-20.0, -10.0, 0.0, 10.0, 20.0)
+PLACEMENT_YAWS_DEG = (-10.0, 0.0, 10.0)
 PLACEMENT_TILTS_DEG = (-20.0, 0.0, 20.0)
 #: a digit this close to the hulls counts as touching (m)
 PINCH_CONTACT_TOL_M = 0.001
