@@ -195,7 +195,8 @@ def main(argv=None) -> None:  # pragma: no cover - a benchmark script
     p.add_argument("--trials", type=int, default=20, help="objects (one trial each, in protocol order)")
     p.add_argument("--index", type=int, default=0, help="the first trial index tried per object")
     args = p.parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    logging.basicConfig(level=logging.WARNING, format="%(message)s")
+    logger.setLevel(logging.INFO)  # this script's per-trial lines, not every stage's log
     res = benchmark(args.method, args.trials, args.index)
     rows = res["rows"]
     total = np.median([r["synthesis_s"] for r in rows])
