@@ -209,3 +209,66 @@ def test_grasp_of_the_wrong_object_is_rejected():
     k = res.other_ids.index("neighbour")
     assert res.other_positions[-1, k, 2] > res.other_positions[0, k, 2] - 0.01  # ... the neighbour was carried
     assert np.linalg.norm(res.other_positions[-1, k, :2] - res.other_positions[0, k, :2]) > 0.2
+
+
+# ---- the good grasp chosen from the object's geometry (issue 18 part 4) -----------------------
+
+
+def _calibration_control(object_name: str, kind: str):
+    """The control of the seed-0 library calibration's (object, kind) trial (its scene pose,
+    target, friction and mass draws), as `python -m photohoi_bench.metrics.calibration` builds it."""
+    from photohoi_bench.metrics.calibration import build_control, draw_trials
+
+    draw = next(d for d in draw_trials(200, 0) if d.object_name == object_name and d.kind == kind)
+    return build_control(draw, "")
+
+
+@pytest.fixture(scope="module")
+def knife_pinch():
+    """The knife's scene with every broken kind of its pinch (the good pinch is planned once)."""
+    scene = control_scene("knife", goal_xy=control_goal_xy(TARGET))
+    kinds = ("good", "one_sided", "off_2cm", "sunk", "fingers_through")
+    return scene, {k: scripted_grasp_and_carry(scene, "obj", TARGET, variant=k, obstacle_id="obstacle",
+                                               task=control_place_task()) for k in kinds}
+
+
+def test_the_grasp_is_chosen_from_the_geometry(knife_pinch):
+    """A standing can gets the side power grasp; a 1.4 cm flat knife a pinch from above across its
+    thin axis, the thumb and the finger pads at its two sides, the hand above it."""
+    scene, seqs = knife_pinch
+    can_scene = control_scene("can", goal_xy=control_goal_xy(TARGET))
+    assert scripted_grasp_and_carry(can_scene, "obj", TARGET).metadata["grasp"] == "power"
+    good = seqs["good"]
+    assert good.metadata["grasp"] == "pinch"
+    f = good.phase("grasp").start
+    assert good.hand.transl[f, 2] > CONTROL_TABLE_TOP + 0.05  # the wrist above the knife
+    assert measure_sequence(good, scene).id_mm < 2.0  # closed onto the surface, not into it
+
+
+@pytest.mark.parametrize("variant, field", [("one_sided", "tsr"), ("off_2cm", "tsr"), ("sunk", "scr"),
+                                            ("fingers_through", "scr")])
+def test_broken_kinds_built_from_a_pinch_are_rejected(knife_pinch, variant, field):
+    """Each broken kind, built from the knife's pinch instead of the power grasp, still fails the
+    verdict it must fail on MuJoCo (thumb left open, digits 2 cm short, digits 1 cm into the knife,
+    digits pushed through it)."""
+    scene, seqs = knife_pinch
+    res = replay(scene, seqs[variant])
+    ev = evaluate_task(scene, seqs[variant], res)
+    assert not getattr(ev, field), ev.reasons
+    if field == "tsr":
+        assert res.first_event("lift_off") is None, ev.reasons
+    else:
+        assert ev.failure_category == "penetration", ev.reasons
+
+
+def test_good_pinch_lifts_a_thin_object_on_pybullet():
+    """The marker (1.9 cm, lying flat): the seed-0 calibration's good pinch carries it and sets it
+    down behind the goal on PyBullet (on MuJoCo it turns > 30 deg in the contact grip and is
+    judged dropped: reports/calibration/judge-calibration-library-grasps-good-seed0.md)."""
+    pytest.importorskip("pybullet")
+    scene, seq, cond = _calibration_control("marker", "good")
+    assert seq.metadata["grasp"] == "pinch"
+    res = replay(scene, seq, backend="pybullet", conditions=cond)
+    ev = evaluate_task(scene, seq, res)
+    assert ev.tsr and ev.scr, ev.reasons
+    assert res.first_event("lift_off") is not None

@@ -15,10 +15,12 @@ change them):
 - (object, kind): a balanced, shuffled assignment of the grid ``objects`` x :data:`KINDS` (with the
   default, the 20 library objects x 10 kinds = 200 cells: ``--trials 200`` runs each once; the
   remainder of other counts is spread over the first cells);
-- object: by default every library object (``photohoi-bench ls objects``). Objects wider than
-  FIT_WIDTH_M across their thinner horizontal axis are scaled down to it (the scripted side power
-  grasp wraps at most 7.5 cm along the approach axis, ``controls.MAX_GRASP_DEPTH``): mug 0.85,
-  cup 0.88, jar 0.88, bowl 0.44, bin 0.31, tray 0.26, plate 0.27; the scale is in the report.
+- object: by default every library object (``photohoi-bench ls objects``), each grasped the way
+  ``controls.plan_grasp`` chooses from its hulls (side power grasp, or a pinch from above across
+  its thin axis or an open container's wall). Objects a little too deep for the power wrap
+  (FIT_WIDTH_M to POWER_FIT_MAX_M across their thinner horizontal axis) are scaled to FIT_WIDTH_M
+  (the side power grasp wraps at most 7.5 cm, ``controls.MAX_GRASP_DEPTH``): mug 0.85, cup 0.88,
+  jar 0.88, apple 0.92, orange 0.93; every other object keeps its real size (the scale is in the report).
   ``box`` (not a library id) is a mesh of density 1000 kg/m^3: half of the boxes the
   5 x 5 x 10 cm control box, the others with horizontal sides in BOX_SIDE_RANGE_M (4-6.5 cm)
   and height in BOX_HEIGHT_RANGE_M (8-14 cm: the fingers' band needs the object to reach above

@@ -1,33 +1,52 @@
 """Scripted control sequences for calibrating and testing the judge (no learned model).
 
-:func:`scripted_grasp_and_carry` builds a side power grasp from the object's own convex hulls
-(the ones the simulator collides): the palm faces the object along a horizontal approach axis
-(the object's thinner horizontal axis), the fingers lie horizontal along the other one, the
-thumb points up. Each finger then closes joint by joint, proximal first, until its capsules
-touch the object (GraspIt-style "auto-grasp" on the rig's collision capsules against the hull
-union's signed distance). The object path is a min-jerk lifted cubic Bezier (start, two
-control points raised by 4/3 of the lift height, goal), timed so that its peak acceleration is
-``peak_acceleration``; the hand follows the object rigidly during manipulation.
+:func:`scripted_grasp_and_carry` builds the grasp a person would use on the object, chosen from
+the object's own convex hulls (the ones the simulator collides) by :func:`plan_grasp`:
 
-Timeline (phases tile the frames): approach (open hand slides in along the approach axis),
-grasp (fingers close, then a short hold), manipulation (lift, carry, lower, hold), release
-(fingers open), retreat (back off and up).
+- ``power`` (objects that stand up and are at most ~7.5 cm deep and 12 cm wide: can, bottle,
+  jar, cup, mug, apple, orange, block): the side power grasp. The palm faces the object along a
+  horizontal approach axis (the object's thinner horizontal axis), the fingers lie horizontal
+  along the other one, the thumb points up; each finger then closes joint by joint, proximal
+  first, until its capsules touch the object (GraspIt-style "auto-grasp" on the rig's collision
+  capsules against the hull union's signed distance);
+- ``pinch`` (everything else: flat, thin, long or wide things, open containers): a pinch from
+  above, the thumb against the index and middle finger pads (:mod:`photohoi_bench.hand.pinching`),
+  across the thin horizontal axis through the centre of mass, or, where that is wider than a
+  pinch spans, across the wall of an open container (``rim``). The digits close along the
+  pinch synergy to contact during the approach, before the judge's grip engages.
+
+The object path is a min-jerk lifted cubic Bezier (start, two control points raised by 4/3 of
+the lift height, goal), timed so that its peak acceleration is ``peak_acceleration``; the hand
+follows the object rigidly during manipulation.
+
+Timeline (phases tile the frames): approach (the open hand slides in along the approach axis,
+horizontal for a power grasp, down for a pinch), grasp (fingers close, then a short hold; a
+pinch has closed at the end of the approach), manipulation (lift, carry, lower, hold), release
+(fingers open to the pre-shape), retreat (back off and up).
 
 Variants (``VARIANTS``), each a broken control the judge must catch:
+Each is built from the good grasp chosen for the object; where a pinch needs its own terms they
+are given after the power grasp's.
+
 - ``good``: as above;
 - ``offset``: the whole hand 3 cm farther back along the approach axis; fingers close only until
-  3 cm from the object: the hand never touches it;
-- ``sunk``: the good grasp moved 1 cm into the object (palm and fingers penetrate);
+  3 cm from the object: the hand never touches it (pinch: the digits stop 3 cm short of each side);
+- ``sunk``: the good grasp moved 1 cm into the object (palm and fingers penetrate; pinch: each
+  digit closed until 1 cm inside);
 - ``through_obstacle``: the object path runs 1 cm above the table straight through another
   object (``obstacle_id``) instead of being lifted over it;
 - ``drop_from_height``: the object is carried to 20 cm above the goal and released there;
-- ``loose``: the fingers close only 40 % of the way to contact (a grasp that cannot hold);
+- ``loose``: the fingers close only 40 % of the way to contact (a grasp that cannot hold; pinch:
+  40 % of the way from the pre-shape);
 - ``one_sided``: the good wrist pose with the hand left open: palm and straight fingers touch
-  the near face only (every contact on one side: nothing opposes them);
+  the near face only (every contact on one side: nothing opposes them; pinch: the fingers closed,
+  the thumb left open);
 - ``off_2cm``: the whole hand 2 cm farther back along the approach axis, fingers closed until
-  2 cm from the object (a judge that closes the fingers for the method must not reach it);
+  2 cm from the object (a judge that closes the fingers for the method must not reach it; pinch:
+  the digits stop 2 cm short of each side);
 - ``fingers_through``: the good wrist pose with every finger and the thumb flexed to its bend
-  limit, through the object (the kinematic sequence penetrates it by centimetres);
+  limit, through the object (the kinematic sequence penetrates it by centimetres; pinch: each
+  digit at the closure where it is deepest inside the object);
 - ``wrong_object``: the hand grasps and carries a neighbouring object (``neighbour_id``) along
   the same path shifted to it, while the sequence claims the task object moved: the task object
   is never touched.
@@ -130,7 +149,14 @@ def scripted_grasp_and_carry(
         a = np.array([a[0], a[1], 0.0]) / np.linalg.norm(a[:2])
     rig = default_rig(side)
     com = r_obj @ body.com + t_obj
-    plan = plan_grasp(rig, allv, planes, r_obj, com, a, scene.support.top_height, name=instance_id)
+    key = (obj.object_id, repr(sorted((obj.params or {}).items())), r_obj.tobytes(), t_obj.tobytes(),
+           float(obj.pose.scale), a.tobytes(), float(scene.support.top_height), side)
+    plan = _PLANS.get(key)
+    if plan is None:
+        plan = plan_grasp(rig, allv, planes, r_obj, com, a, scene.support.top_height, name=instance_id)
+        if len(_PLANS) >= _PLANS_MAX:
+            _PLANS.pop(next(iter(_PLANS)))
+        _PLANS[key] = plan
     wrist_r, grasp_t, closed, open_pose, a_in = _variant_grasp(rig, plan, planes, variant)
     a_back = -a_in  # the hand's way back out of the grasp
 
@@ -235,6 +261,10 @@ POWER_MAX_WIDTH = 0.12
 #: ... and at least this tall (the fingers' band needs the height); everything else is pinched
 POWER_MIN_HEIGHT = 0.039
 GRASP_KINDS = ("power", "pinch", "rim")
+#: the good grasps planned so far (every control kind of one object pose builds on the same one;
+#: a pinch's placement search takes seconds)
+_PLANS: dict[tuple, "GraspPlan"] = {}
+_PLANS_MAX = 32
 
 
 @dataclass(frozen=True)
