@@ -72,7 +72,8 @@ def case_inputs(name: str, box_dir) -> tuple:
     _, obj, cond_kw = next(c for c in CASES if c[0] == name)
     object_id = "mesh:" + write_box_mesh(box_dir) if obj == "box" else obj
     scene = control_scene(object_id, goal_xy=control_goal_xy(TARGET))
-    seq = scripted_grasp_and_carry(scene, "obj", TARGET, obstacle_id="obstacle", task=control_place_task())
+    # the side power grasp the fixture was recorded with (the good control now pinches flat objects)
+    seq = scripted_grasp_and_carry(scene, "obj", TARGET, obstacle_id="obstacle", task=control_place_task(), grasp="power")
     conditions = TrialConditions(mass_factor=_mass_factor(object_id), **cond_kw)
     return scene, seq, conditions, SimConfig(**MODEL_CONFIG)
 

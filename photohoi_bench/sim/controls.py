@@ -115,6 +115,7 @@ def scripted_grasp_and_carry(
     approach_direction=None,
     config: SimConfig | None = None,
     neighbour_id: str | None = None,
+    grasp: str | None = None,
 ) -> HOISequence:
     """A scripted grasp-and-carry of ``instance_id`` to ``target_position`` (3,) (the canonical
     origin's goal position; the orientation is kept) as an HOISequence (see the module docstring).
@@ -122,14 +123,15 @@ def scripted_grasp_and_carry(
     ``task`` defaults to pick-up/lifted of the object; ``obstacle_id`` is needed by the
     ``through_obstacle`` variant, ``neighbour_id`` (the object actually grasped) by
     ``wrong_object``; ``approach_direction`` (3,) overrides the automatic one (horizontal,
-    towards the object along its thinner horizontal axis, from the goal's side).
+    towards the object along its thinner horizontal axis, from the goal's side); ``grasp`` forces
+    one of GRASP_KINDS' families ("power" or "pinch") instead of :func:`plan_grasp`'s choice.
     """
     if variant not in VARIANTS:
         raise SchemaError(f"variant: {variant!r} is not one of {VARIANTS}")
     if variant == "wrong_object":
         return _wrong_object(scene, instance_id, target_position, neighbour_id, side=side, lift_height=lift_height,
                              peak_acceleration=peak_acceleration, fps=fps, task=task, approach_direction=approach_direction,
-                             config=config)
+                             config=config, grasp=grasp)
     target_position = np.asarray(target_position, dtype=np.float64)
     if target_position.shape != (3,):
         raise SchemaError(f"target_position: expected shape (3,), got {target_position.shape}")
@@ -150,10 +152,10 @@ def scripted_grasp_and_carry(
     rig = default_rig(side)
     com = r_obj @ body.com + t_obj
     key = (obj.object_id, repr(sorted((obj.params or {}).items())), r_obj.tobytes(), t_obj.tobytes(),
-           float(obj.pose.scale), a.tobytes(), float(scene.support.top_height), side)
+           float(obj.pose.scale), a.tobytes(), float(scene.support.top_height), side, grasp)
     plan = _PLANS.get(key)
     if plan is None:
-        plan = plan_grasp(rig, allv, planes, r_obj, com, a, scene.support.top_height, name=instance_id)
+        plan = plan_grasp(rig, allv, planes, r_obj, com, a, scene.support.top_height, name=instance_id, kind=grasp)
         if len(_PLANS) >= _PLANS_MAX:
             _PLANS.pop(next(iter(_PLANS)))
         _PLANS[key] = plan
@@ -297,19 +299,22 @@ def grasp_kind(world_vertices: np.ndarray, approach: np.ndarray, support_top: fl
 
 
 def plan_grasp(rig, world_vertices: np.ndarray, planes, object_rotation: np.ndarray, com: np.ndarray,
-               approach: np.ndarray, support_top: float, *, name: str = "object") -> GraspPlan:
+               approach: np.ndarray, support_top: float, *, name: str = "object", kind: str | None = None) -> GraspPlan:
     """The good grasp a person would use on this object (:func:`grasp_kind`), from its hulls:
     the side power grasp along ``approach`` (:func:`~photohoi_bench.hand.grasping.place_power_grasp`),
     or a pinch from above across the thin axis through the centre of mass ``com`` (3,), or across
-    the wall of an open container (:mod:`photohoi_bench.hand.pinching`)."""
+    the wall of an open container (:mod:`photohoi_bench.hand.pinching`). ``kind`` "power" or
+    "pinch" forces the family instead."""
     a = np.asarray(approach, dtype=np.float64)
-    if grasp_kind(world_vertices, a, support_top) == "power":
+    if kind not in (None, "power", "pinch"):
+        raise SchemaError(f"grasp: {kind!r} is not one of (None, 'power', 'pinch')")
+    if (kind or grasp_kind(world_vertices, a, support_top)) == "power":
         wrist_r, wrist_t = place_power_grasp(rig, world_vertices, a, support_top, name=name)
         return GraspPlan("power", wrist_r, wrist_t, a)
     site = pinch_site(rig, world_vertices, planes, com, support_top, a, name=name)
     wrist_r, wrist_t, closure = place_pinch(rig, site, support_top, planes, name=name)
-    kind = "pinch" if site.kind == "across" else "rim"
-    return GraspPlan(kind, wrist_r, wrist_t, np.array([0.0, 0.0, -1.0]), site, closure)
+    return GraspPlan("pinch" if site.kind == "across" else "rim", wrist_r, wrist_t, np.array([0.0, 0.0, -1.0]), site,
+                     closure)
 
 
 def _variant_grasp(rig, plan: GraspPlan, planes, variant: str):
