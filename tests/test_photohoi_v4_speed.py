@@ -156,7 +156,7 @@ def test_loaded_priors_are_frozen():
 
 def test_photohoi_v4_sequence_equals_the_reference_path(monkeypatch):
     """End to end on one protocol scene: the fast path's sequence is bit-identical to the one
-    with every replaced part put back (per-candidate unculled pressing, closures with the loop wrenches,
+    with every replaced part put back (per-candidate pressing, closures with the loop wrenches,
     the indexed min, trainable priors)."""
     from photohoi_bench.methods.contract import get_method
     from photohoi_bench.methods.photohoi import method as method_mod
@@ -175,7 +175,7 @@ def test_photohoi_v4_sequence_equals_the_reference_path(monkeypatch):
 
     contact, grasp, _ = method_mod._load(m.weights)
     with monkeypatch.context() as mp:
-        mp.setattr(method_mod, "complete_contact_batch", lambda rig, e, r, t, planes, max_press, bounds=None: np.stack(
+        mp.setattr(method_mod, "complete_contact_batch", lambda rig, e, r, t, planes, max_press: np.stack(
             [complete_contact(rig, e[i], r[i], t[i], planes, max_press=max_press) for i in range(len(e))]))
         mp.setattr(closure_mod, "closures", lambda rig, e, r, t, planes: [
             _closure_reference(rig, e[i], r[i], t[i], planes) for i in range(len(e))])
@@ -192,33 +192,13 @@ def test_photohoi_v4_sequence_equals_the_reference_path(monkeypatch):
     assert timing(fast.metadata) == timing(ref.metadata)
 
 
-def test_culled_hull_distances_equal_the_plain_ones():
-    from photohoi_bench.hand.grasping import hull_bounds
-    from photohoi_bench.methods.photohoi.optimize import culled_hull_sdf
 
-    rng = np.random.default_rng(4)
-    planes, centres = [], []
-    for _ in range(12):
-        n = rng.normal(size=(rng.integers(6, 60), 3))
-        n /= np.linalg.norm(n, axis=1, keepdims=True)
-        c = rng.normal(scale=0.05, size=3)
-        planes.append((n, rng.uniform(0.005, 0.03, len(n)) + n @ c))
-        centres.append(c)
-    planes.append(UP)
-    bounds = hull_bounds(planes, centres + [None])
-    pts = rng.normal(scale=0.08, size=(3000, 3))
-    plain = hull_sdf(pts, planes)
-    assert np.array_equal(culled_hull_sdf(pts, planes, bounds), plain)
-    assert np.array_equal(culled_hull_sdf(pts[:1], planes, bounds), hull_sdf(pts[:2], planes)[:1])  # a lone point
+def test_batched_distance_blocks_never_hold_a_lone_point():
+    from photohoi_bench.methods.photohoi.optimize import BATCH_SDF_POINTS, _blocks, _hull_sdf_gemm
 
-
-def test_culled_pressing_equals_one_grasp_at_a_time():
-    from photohoi_bench.hand.grasping import hull_bounds
-
-    rig = default_rig()
-    euler, wr, wt, planes = _grasps_over_a_box(9, seed=5)
-    hulls = planes + [UP]
-    bounds = hull_bounds(hulls, [np.array([0.04, 0.0, 0.0]), np.array([0.09, 0.0, 0.03]), None])
-    fast = complete_contact_batch(rig, euler, wr, wt, hulls, max_press=V4_MAX_PRESS, bounds=bounds)
-    ref = np.stack([complete_contact(rig, euler[i], wr[i], wt[i], hulls, max_press=V4_MAX_PRESS) for i in range(9)])
-    assert np.array_equal(fast, ref)
+    for n in (2, BATCH_SDF_POINTS, BATCH_SDF_POINTS + 1, 3 * BATCH_SDF_POINTS + 1, 5 * BATCH_SDF_POINTS + 7):
+        blocks = _blocks(n)
+        assert sum(b.stop - b.start for b in blocks) == n and min(b.stop - b.start for b in blocks) >= 2
+    planes = _grasps_over_a_box(1)[3]
+    pts = np.random.default_rng(6).normal(scale=0.05, size=(2 * BATCH_SDF_POINTS + 1, 3))
+    assert np.array_equal(_hull_sdf_gemm(pts, planes), hull_sdf(pts, planes))

@@ -359,7 +359,6 @@ class PhotoHOIV4(PhotoHOIMethod):
         """All candidates of steps 1-3 (class docstring), object frame: euler (K, 15, 3),
         wrist_r (K, 3, 3), wrist_t (K, 3), energies (K,), terms {name: (K,)}, kind (K,) ``head`` or
         ``power``, closures [Closure], depth (K,) m (deepest capsule in the hulls)."""
-        from photohoi_bench.hand.grasping import hull_bounds
         from photohoi_bench.methods.motion import canonical_hulls, hand_clearance
         from photohoi_bench.methods.photohoi.closure import closures
 
@@ -398,11 +397,8 @@ class PhotoHOIV4(PhotoHOIMethod):
                              init_z=z0, palm=np.array([r[4] for r in rows]))
         support_halfspace = (np.asarray(support[0], dtype=np.float64)[None], np.array([float(support[1])]))
         hull_set = planes + [support_halfspace]
-        # all K at once, the hulls culled by their bounds: the same values as one call per
-        # candidate (tests/test_photohoi_v4_speed.py)
-        bounds = hull_bounds(hull_set, [v.mean(axis=0) * float(scale) for v in verts] + [None])
-        euler = complete_contact_batch(rig, res.all_euler, res.all_r, res.all_t, hull_set, max_press=V4_MAX_PRESS,
-                                       bounds=bounds)
+        # all K at once: the same values as one call per candidate (tests/test_photohoi_v4_speed.py)
+        euler = complete_contact_batch(rig, res.all_euler, res.all_r, res.all_t, hull_set, max_press=V4_MAX_PRESS)
         return {"euler": euler, "wrist_r": res.all_r, "wrist_t": res.all_t, "energies": res.energies,
                 "terms": res.all_terms, "kind": np.array(["power" if r[4] else "head" for r in rows]),
                 "closures": closures(rig, euler, res.all_r, res.all_t, planes),

@@ -56,7 +56,7 @@ from photohoi_bench.hand.grasping import CAPSULE_SAMPLES, _radii, hull_sdf, pose
 from photohoi_bench.methods.photohoi.networks import GraspCVAE, rot6d_to_matrix
 from photohoi_bench.hand.constants import FINGER_JOINTS as _FINGERS
 
-__all__ = ["OptimConfig", "OptimResult", "complete_contact", "complete_contact_batch", "culled_hull_sdf", "nearest_distance", "optimise_grasp"]
+__all__ = ["OptimConfig", "OptimResult", "complete_contact", "complete_contact_batch", "nearest_distance", "optimise_grasp"]
 
 PEN_VERTEX_SCALE = 10.0
 DEEPEST_WEIGHT = 1.0
@@ -318,62 +318,35 @@ def complete_contact(rig, euler: np.ndarray, wrist_r: np.ndarray, wrist_t: np.nd
     return euler
 
 
+#: points per hull_sdf call of the batched queries: the (planes, points) buffer of a 30-50-plane
+#: hull stays in cache (measured on the protocol's hulls: 512 points 2x faster per point than
+#: 1,024, and 4,096 8x slower than 2,048; hull_sdf's own block is 16,384)
+BATCH_SDF_POINTS = 512
+
+
+def _blocks(n: int, size: int = BATCH_SDF_POINTS) -> list[slice]:
+    """Slices of at most ``size`` covering range(n), none of a single point (unless n == 1)."""
+    step = size - 1 if n > size and n % size == 1 else size
+    return [slice(i, min(i + step, n)) for i in range(0, n, step)]
+
+
 def _hull_sdf_gemm(points: np.ndarray, planes: list) -> np.ndarray:
-    """``hull_sdf(points, planes)`` (no bounds) in blocks of at least two points: a one-point
-    block goes through BLAS's matrix-vector product, whose last bit can differ from the
-    matrix-matrix product that every block of two or more points uses (tests/test_photohoi_v4_speed.py),
-    so a batched call gives the same values as the per-grasp calls it replaces."""
-    from photohoi_bench.hand.grasping import _SDF_CHUNK
-
-    n = len(points)
-    if n <= _SDF_CHUNK:
+    """``hull_sdf(points, planes)`` (no bounds) in blocks of ``BATCH_SDF_POINTS``, none of one
+    point: a one-point block goes through BLAS's matrix-vector product, whose last bit can differ
+    from the matrix-matrix product that every block of two or more points uses
+    (tests/test_photohoi_v4_speed.py), so a batched call gives the same values as the per-grasp
+    calls it replaces."""
+    if len(points) <= 1:
         return hull_sdf(points, planes)
-    step = _SDF_CHUNK - 1 if n % _SDF_CHUNK == 1 else _SDF_CHUNK
-    return np.concatenate([hull_sdf(points[i:i + step], planes) for i in range(0, n, step)])
-
-
-#: a hull is skipped at a point only when its lower bound exceeds the distance found by more than
-#: this: far above the bound's rounding error (~1e-17 m), far below any distance that matters
-BOUND_SLACK_M = 1e-9
-
-
-def culled_hull_sdf(points: np.ndarray, planes: list, bounds) -> np.ndarray:
-    """``hull_sdf(points, planes)`` (no bounds) value for value, skipping a hull at the points
-    where its :class:`~photohoi_bench.hand.grasping.HullBounds` lower bound already exceeds the
-    smallest distance found (+ ``BOUND_SLACK_M``): the values of the hulls evaluated are the same
-    matrix-matrix products (a lone point is evaluated as a pair, see :func:`_hull_sdf_gemm`), and
-    a minimum does not depend on the order or on the hulls that cannot reach it."""
-    from photohoi_bench.hand.grasping import _SDF_CHUNK
-
-    pts = np.asarray(points, dtype=np.float64)
-    step = _SDF_CHUNK  # blocks bound the (planes, points) buffers, as in hull_sdf
-    return np.concatenate([_culled_block(pts[i:i + step], planes, bounds) for i in range(0, len(pts), step)]
-                          or [np.zeros(0)])
-
-
-def _culled_block(pts: np.ndarray, planes: list, bounds) -> np.ndarray:
-    pts_t = np.ascontiguousarray(pts.T)
-    d = np.full(len(pts), np.inf)
-    lower = bounds.kappa[None] * np.linalg.norm(pts[:, None, :] - bounds.centres[None], axis=2) - bounds.radii[None]
-    order = np.lexsort((lower.min(axis=0) if len(pts) else np.zeros(len(planes)), bounds.kappa > 0))
-    for h in order:
-        n, off = planes[h]
-        idx = np.flatnonzero(lower[:, h] <= d + BOUND_SLACK_M) if bounds.kappa[h] > 0 else np.arange(len(pts))
-        if len(idx) == 0:
-            continue
-        cols = np.concatenate([idx, idx]) if len(idx) == 1 else idx
-        d[idx] = np.minimum(d[idx], (n @ pts_t[:, cols] - off[:, None]).max(axis=0)[:len(idx)])
-    return d
+    return np.concatenate([hull_sdf(points[b], planes) for b in _blocks(len(points))])
 
 
 def complete_contact_batch(rig, euler: np.ndarray, wrist_r: np.ndarray, wrist_t: np.ndarray, planes: list,
-                           margin: float = 0.0, max_press: float = MAX_PRESS, steps_n: int = PRESS_STEPS,
-                           bounds=None) -> np.ndarray:
+                           margin: float = 0.0, max_press: float = MAX_PRESS, steps_n: int = PRESS_STEPS) -> np.ndarray:
     """:func:`complete_contact` of K grasps at once: euler (K, 15, 3), wrist_r (K, 3, 3),
     wrist_t (K, 3) -> (K, 15, 3), the same values as K calls (photohoi-v4's fast path): one
-    posing of every (grasp, finger, press step) and one distance query (culled by ``bounds``,
-    the planes' HullBounds, when given: :func:`culled_hull_sdf`). A finger's capsules hang on
-    its own joints only, so pressing the fingers in one batch instead of one after the other
+    posing of every (grasp, finger, press step) and one distance query. A finger's capsules hang
+    on its own joints only, so pressing the fingers in one batch instead of one after the other
     poses them identically."""
     euler = np.array(euler, dtype=np.float64)
     wrist_r, wrist_t = np.asarray(wrist_r, dtype=np.float64), np.asarray(wrist_t, dtype=np.float64)
@@ -395,8 +368,7 @@ def complete_contact_batch(rig, euler: np.ndarray, wrist_r: np.ndarray, wrist_t:
                                                                               CAPSULE_SAMPLES, 3)
     # the per-(grasp, finger) points exactly as complete_contact forms them, then one query
     blocks = [posed[i, f][:, masks[f]] @ wrist_r[i].T + wrist_t[i] for i in range(k) for f in range(len(fingers))]
-    flat = np.concatenate([b.reshape(-1, 3) for b in blocks])
-    dist = _hull_sdf_gemm(flat, planes) if bounds is None else culled_hull_sdf(flat, planes, bounds)
+    dist = _hull_sdf_gemm(np.concatenate([b.reshape(-1, 3) for b in blocks]), planes)
     start = 0
     for n, blk in enumerate(blocks):
         i, f = divmod(n, len(fingers))
