@@ -78,10 +78,6 @@ PINCH_CONTACT_TOL_M = 0.001
 CONTAINER_CENTRE_SHARE = 0.5
 
 
-def _thumb_finger_joints() -> tuple[tuple[int, ...], tuple[int, ...]]:
-    return FINGER_JOINTS["thumb"], tuple(j for f in PINCH_FINGERS for j in FINGER_JOINTS[f])
-
-
 def pinch_pose(s_thumb, s_fingers, s_middle=None) -> np.ndarray:
     """Euler angles (B, 15, 3) of the pinch synergy at closures s_thumb (B,), s_fingers (B,) of
     the index (and of the middle finger unless ``s_middle`` (B,) is given) (0 = open pre-shape,

@@ -200,14 +200,13 @@ def main(argv=None) -> None:  # pragma: no cover - a benchmark script
     res = benchmark(args.method, args.trials, args.index)
     rows = res["rows"]
     total = np.median([r["synthesis_s"] for r in rows])
-    print(f"\n{res['method']}: {res['n']} trials, one process, torch 1 thread")
+    logger.info("\n%s: %d trials, one process, torch 1 thread", res["method"], res["n"])
     for s in PROTOCOL_STAGES:
-        print(f"  {s:28s} {_summary([r['stages'][s] for r in rows])}")
-    print(f"  {'synthesis':28s} {_summary([r['synthesis_s'] for r in rows])}   (cpu median {res['cpu_median_s']:.3f} s)")
+        logger.info("  %-28s %s", s, _summary([r["stages"][s] for r in rows]))
+    logger.info("  %-28s %s   (cpu median %.3f s)", "synthesis", _summary([r["synthesis_s"] for r in rows]), res["cpu_median_s"])
     for label, vals in _parts_table(rows):
         share = 100.0 * float(np.median(vals)) / total if total > 0 else 0.0
-        print(f"    {label:26s} {_summary(vals)}  ({share:4.1f} % of the median synthesis)")
-
+        logger.info("    %-26s %s  (%4.1f %% of the median synthesis)", label, _summary(vals), share)
 
 if __name__ == "__main__":  # pragma: no cover
     main()
