@@ -43,3 +43,23 @@ def test_mujoco_replay_is_the_same_under_reversed_hull_order():
     assert base.first_event("lift_off") is not None
     np.testing.assert_array_equal(turned.object_positions, base.object_positions)
     np.testing.assert_array_equal(turned.finger_qpos, base.finger_qpos)
+
+
+def test_flip_rate_upper_bound_is_clopper_pearson():
+    from photohoi_bench.protocol.flips import flip_rate_upper_bound
+
+    # 0 of n: the exact one-sided bound is 1 - 0.05 ** (1 / n) (the "rule of three" ~ 3 / n)
+    for n in (74, 300):
+        assert abs(flip_rate_upper_bound(0, n) - (1 - 0.05 ** (1 / n))) < 1e-9
+    assert flip_rate_upper_bound(0, 300) < 0.01 < flip_rate_upper_bound(0, 200)
+    assert flip_rate_upper_bound(2, 111) > 2 / 111
+    assert flip_rate_upper_bound(0, 0) == 1.0
+
+
+def test_measure_flips_refuses_unknown_perturbations():
+    from photohoi_bench.protocol.flips import measure_flips
+
+    with pytest.raises(ValueError, match="perturbations"):
+        measure_flips(("heuristic-grasp-v1",), trials=1, perturbations=("pose_1mm",))
+    with pytest.raises(ValueError, match="perturbations"):
+        measure_flips(("heuristic-grasp-v1",), trials=1, perturbations=())

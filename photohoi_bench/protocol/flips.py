@@ -38,7 +38,8 @@ import numpy as np
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["FLIP_RATE_GOAL", "PERTURBATIONS", "POSE_PERTURBATION_M", "FlipReport", "TrialFlips", "majority_verdict",
+__all__ = ["FLIP_RATE_GOAL", "PERTURBATIONS", "POSE_PERTURBATION_M", "FlipReport", "TrialFlips", "flip_rate_upper_bound",
+           "majority_verdict",
            "measure_flips", "reversed_hull_order"]
 
 #: size of the start-pose perturbation (m): three orders below anything a sensor could tell apart
@@ -109,23 +110,37 @@ class TrialFlips:
         return sum(len(self.perturbed.get(k, ())) for k in kinds)
 
 
-def _perturbed_verdicts(outcome, spec, rng: np.random.Generator) -> dict[str, list[tuple[bool, bool]]]:
+def _perturbed_verdicts(outcome, spec, rng: np.random.Generator,
+                        perturbations: tuple[str, ...] = PERTURBATIONS) -> dict[str, list[tuple[bool, bool]]]:
     from photohoi_bench.protocol.trial import _sim_conditions, judge_sequence
     from photohoi_bench.sim import replay
 
     true, seq = outcome.true_scene, outcome.sequence
     oid = seq.task.interaction_object
     cond = _sim_conditions(spec.conditions)
-    out: dict[str, list[tuple[bool, bool]]] = {"pose_1um": [], "hull_order": []}
-    for _ in range(POSE_REPEATS):
+    out: dict[str, list[tuple[bool, bool]]] = {k: [] for k in perturbations}
+    for _ in range(POSE_REPEATS if "pose_1um" in perturbations else 0):
         moved = _shifted(true, oid, POSE_PERTURBATION_M * _unit(rng))
         ev, _ = judge_sequence(moved, seq, replay(moved, seq, conditions=cond))
         out["pose_1um"].append((bool(ev.tsr), bool(ev.scr)))
-    with reversed_hull_order():
-        res = replay(true, seq, conditions=cond)
-    ev, _ = judge_sequence(true, seq, res)
-    out["hull_order"].append((bool(ev.tsr), bool(ev.scr)))
+    if "hull_order" in perturbations:
+        with reversed_hull_order():
+            res = replay(true, seq, conditions=cond)
+        ev, _ = judge_sequence(true, seq, res)
+        out["hull_order"].append((bool(ev.tsr), bool(ev.scr)))
     return out
+
+
+def flip_rate_upper_bound(flips: int, replays: int, confidence: float = 0.95) -> float:
+    """One-sided Clopper-Pearson upper bound of a flip rate from ``flips`` of ``replays``: what
+    the count can rule out (0 of 300 still allows 1.0 %)."""
+    from scipy.stats import beta
+
+    if replays <= 0:
+        return 1.0
+    if flips >= replays:
+        return 1.0
+    return float(beta.ppf(confidence, flips + 1, replays - flips))
 
 
 def majority_verdict(verdicts: list[tuple[bool, bool]]) -> tuple[bool, bool]:
@@ -149,9 +164,14 @@ def _specs(n: int, start: int = 0, protocol_id: str = "real-photo-v1"):
     return out[start:start + n]
 
 
-def measure_flips(methods=DEFAULT_METHODS, trials: int = 20, seed: int = 0, *, start: int = 0, progress=None) -> FlipReport:
+def measure_flips(methods=DEFAULT_METHODS, trials: int = 20, seed: int = 0, *, start: int = 0, progress=None,
+                  perturbations: tuple[str, ...] = PERTURBATIONS) -> FlipReport:
     """Run ``trials`` protocol trials per method (from the ``start``-th of the order) and their
-    perturbed replays (module docstring)."""
+    perturbed replays (module docstring); ``perturbations`` picks the kinds (hull_order cannot
+    flip a MuJoCo verdict since judge-v2.1: its replay is bit-identical)."""
+    unknown = set(perturbations) - set(PERTURBATIONS)
+    if unknown or not perturbations:
+        raise ValueError(f"perturbations: expected a non-empty subset of {PERTURBATIONS}, got {perturbations}")
     from photohoi_bench.protocol.trial import execute_trial
 
     rows: list[TrialFlips] = []
@@ -167,7 +187,7 @@ def measure_flips(methods=DEFAULT_METHODS, trials: int = 20, seed: int = 0, *, s
             ev = outcome.evaluation
             rng = np.random.default_rng(np.random.SeedSequence([seed, spec.seed]))
             try:
-                perturbed = _perturbed_verdicts(outcome, spec, rng)
+                perturbed = _perturbed_verdicts(outcome, spec, rng, tuple(perturbations))
             except Exception as exc:  # noqa: BLE001 - a perturbed replay that raises is reported, not hidden
                 logger.warning("%s %s: perturbed replay failed: %s", method, spec.trial_id, exc)
                 rows.append(TrialFlips(spec.trial_id, method, (bool(ev.tsr), bool(ev.scr)), f"perturbed replay: {exc}",
@@ -177,7 +197,7 @@ def measure_flips(methods=DEFAULT_METHODS, trials: int = 20, seed: int = 0, *, s
                                    time.perf_counter() - t1))
             if progress is not None:
                 progress(rows[-1])
-    return FlipReport(tuple(methods), trials, seed, rows, time.perf_counter() - t0)
+    return FlipReport(tuple(methods), trials, seed, rows, time.perf_counter() - t0, tuple(perturbations))
 
 
 @dataclass
@@ -187,6 +207,7 @@ class FlipReport:
     seed: int
     rows: list[TrialFlips]
     wall_s: float
+    perturbations: tuple[str, ...] = PERTURBATIONS
 
     def summary(self) -> dict[str, dict]:
         out = {}
@@ -212,16 +233,28 @@ class FlipReport:
 
         from photohoi_bench.metrics.calibration import _judge_version
 
+        kinds = []
+        if "pose_1um" in self.perturbations:
+            kinds.append(f"the interaction object's start moved by {POSE_PERTURBATION_M:g} m ({POSE_REPEATS} random directions)")
+        if "hull_order" in self.perturbations:
+            kinds.append("the hulls in reverse order (1 replay)")
         lines = [f"Verdict flips: {self.trials} real-photo-v1 trials per method (trial index 0 of each object first), "
-                 f"seed {self.seed}, MuJoCo, judge {_judge_version()} ({self.wall_s:.0f} s wall). Perturbations: the "
-                 f"interaction object's start moved by {POSE_PERTURBATION_M:g} m ({POSE_REPEATS} random directions), "
-                 "the hulls in reverse order (1 replay).", "",
+                 f"seed {self.seed}, MuJoCo, judge {_judge_version()} ({self.wall_s:.0f} s wall). Perturbations: "
+                 + "; ".join(kinds) + ".", "",
                  "| method | trials with a replay | TSR / SCR true | pose 1 um flips | hull order flips | "
-                 "flip rate (all replays) | trials with a flip |", "|---|---|---|---|---|---|---|"]
-        for m, e in self.summary().items():
+                 "flip rate (all replays) | 95 % upper bound | trials with a flip |", "|---|---|---|---|---|---|---|---|"]
+        summary = self.summary()
+        for m, e in summary.items():
             lines.append(f"| {m} | {e['judged']} / {e['trials']} | {e['tsr_true']} / {e['scr_true']} | "
                          f"{e['pose_1um_flips']} / {e['pose_1um_replays']} | {e['hull_order_flips']} / {e['hull_order_replays']} | "
-                         f"{pct(e['flips'], e['replays'])} | {e['trials_flipped']} |")
+                         f"{pct(e['flips'], e['replays'])} | {100 * flip_rate_upper_bound(e['flips'], e['replays']):.1f}% | "
+                         f"{e['trials_flipped']} |")
+        total_f, total_r = sum(e["flips"] for e in summary.values()), sum(e["replays"] for e in summary.values())
+        lines.append(f"| **all** | {sum(e['judged'] for e in summary.values())} / {sum(e['trials'] for e in summary.values())} "
+                     f"| | {sum(e['pose_1um_flips'] for e in summary.values())} / {sum(e['pose_1um_replays'] for e in summary.values())} "
+                     f"| {sum(e['hull_order_flips'] for e in summary.values())} / {sum(e['hull_order_replays'] for e in summary.values())} "
+                     f"| {pct(total_f, total_r)} | {100 * flip_rate_upper_bound(total_f, total_r):.1f}% "
+                     f"| {sum(e['trials_flipped'] for e in summary.values())} |")
         flipped = [r for r in self.rows if r.perturbed and r.flips()]
         if flipped:
             lines += ["", "Flipped trials: " + "; ".join(
@@ -231,6 +264,7 @@ class FlipReport:
 
     def to_dict(self) -> dict:
         return {"methods": list(self.methods), "trials": self.trials, "seed": self.seed, "wall_s": self.wall_s,
+                "perturbations": list(self.perturbations),
                 "summary": self.summary(), "rows": [asdict(r) for r in self.rows]}
 
 
@@ -242,6 +276,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--start", type=int, default=0, help="skip the first START trials of the order")
     ap.add_argument("--json", action="store_true", help="print every trial as JSON")
     ap.add_argument("--out", help="also write the markdown table to this file")
+    ap.add_argument("--perturbations", default=",".join(PERTURBATIONS),
+                    help=f"comma-separated subset of {','.join(PERTURBATIONS)}")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING)
 
@@ -249,7 +285,7 @@ def main(argv: list[str] | None = None) -> int:
         sys.stderr.write(f"{row.method} {row.trial_id} base {row.base} {row.perturbed} {row.seconds:.0f} s\n")
 
     report = measure_flips(tuple(m for m in args.methods.split(",") if m), args.trials, args.seed, start=args.start,
-                           progress=progress)
+                           progress=progress, perturbations=tuple(k for k in args.perturbations.split(",") if k))
     md = report.markdown()
     if args.out:
         os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
