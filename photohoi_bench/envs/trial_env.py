@@ -259,7 +259,7 @@ class TrialEnv(dm_env.Environment):
         while i < n and not self._diverged:
             g = self._steps
             j = i + min(n - i, every - g % every)
-            if np.any(weights[i:j] > 0):  # the grip is engaged: it reads the contacts every tick
+            if (weights[i:j] > 0).any():  # the grip is engaged: it reads the contacts every tick
                 j = min(j, i + tick - g % tick)
             fingers = _grip_chunk(self._grip, targets.fingers[i:j], weights[i:j])
             self.sim.step(StepTargets(targets.wrist_pos[i:j], targets.wrist_quat[i:j], fingers))
@@ -281,19 +281,19 @@ class TrialEnv(dm_env.Environment):
         self._detector.update(t, s, c)
 
     def _observation(self) -> dict[str, np.ndarray]:
-        if self._sample is not None and self._sample[0] == self._steps:  # recorded at this very step
+        recorded = self._sample is not None and self._sample[0] == self._steps  # at this very step
+        if recorded:
             _, s, c = self._sample
-        else:
+        else:  # a fresh read is the observation's own
             s, c = self.sim.state(), self.sim.contacts()
         d = self.sim.data
-        return {
+        obs = {
             "time": np.array([self._steps * self.config.timestep]),
-            # copies: a policy may change its observation in place, never the recording
-            "wrist_pos": s.wrist_pos.copy(), "wrist_quat": s.wrist_quat.copy(),
-            "finger_qpos": s.finger_qpos.copy(), "finger_qvel": d.qvel[self._hinge_dof].copy(),
-            "object_pos": s.object_pos.copy(), "object_quat": s.object_quat.copy(),
-            "object_linvel": s.object_linvel.copy(), "object_angvel": s.object_angvel.copy(),
-            "other_pos": s.other_pos.copy(), "other_quat": s.other_quat.copy(),
+            "wrist_pos": s.wrist_pos, "wrist_quat": s.wrist_quat,
+            "finger_qpos": s.finger_qpos, "finger_qvel": d.qvel[self._hinge_dof],
+            "object_pos": s.object_pos, "object_quat": s.object_quat,
+            "object_linvel": s.object_linvel, "object_angvel": s.object_angvel,
+            "other_pos": s.other_pos, "other_quat": s.other_quat,
             "hand_object": np.array([float(c.hand_object > 0)]), "hand_object_force": np.array([c.hand_object_force]),
             "object_support": np.array([float(c.object_support > 0)]), "hand_support": np.array([float(c.hand_support > 0)]),
             "hand_other": (np.asarray(c.hand_other) > 0).astype(np.float64),
@@ -301,6 +301,10 @@ class TrialEnv(dm_env.Environment):
             "finger_object": self._finger_contacts(),
             **{k: v.copy() for k, v in self._task_obs.items()},
         }
+        if recorded:  # copies: a policy may change its observation in place, never the recording
+            for k in _STATE_OBSERVED:
+                obs[k] = obs[k].copy()
+        return obs
 
     def _finger_contacts(self) -> np.ndarray:
         d = self.sim.data
@@ -378,6 +382,11 @@ class TrialEnv(dm_env.Environment):
         traj = ObjectTrajectory(tr.instance_id, tr.positions[f], tr.rotation_matrices[f], fps=self.control_hz)
         phases = self.phases if self.phases and self.phases[-1].end == n else ()
         return HOISequence(self.true_scene.scene_id, method, self.task, hand, traj, phases)
+
+
+#: the observations that are SimState fields (shared with a recorded sample)
+_STATE_OBSERVED = ("wrist_pos", "wrist_quat", "finger_qpos", "object_pos", "object_quat", "object_linvel",
+                   "object_angvel", "other_pos", "other_quat")
 
 
 def _grip_chunk(grip, posed: np.ndarray, weights: np.ndarray) -> np.ndarray:

@@ -108,9 +108,12 @@ class _MjHand:
     object_geoms: np.ndarray  # (ngeom,) bool
     free_qadr: int  # the hand's free joint qpos address (-1 if none)
     tip_bodies: np.ndarray  # (5,) distal body of each chain
+    contact_code: np.ndarray  # (ngeom,) chain of a hand geom, _OBJECT_CODE for the object's, -1 otherwise
 
 
 PALM = len(CHAINS)
+#: ``_MjHand.contact_code`` of the object's geoms: a hand-object pair's codes sum to chain + this
+_OBJECT_CODE = -2
 
 
 def _mj_hand(sim) -> _MjHand:
@@ -140,8 +143,9 @@ def _mj_hand(sim) -> _MjHand:
         ids = [b for b in range(m.nbody) if chain_of_name(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) or "")
                == CHAINS.index(c)]
         tips.append(max(ids) if ids else wrist)  # deepest body of the chain (bodies are in tree order)
+    code = np.where(obj, _OBJECT_CODE, gchain)
     return _MjHand(np.array([m.jnt_qposadr[j] for j in jid]), np.array([m.jnt_dofadr[j] for j in jid]),
-                   np.array([chain_of_name(h) for h in hinges]), gchain, obj, free, np.array(tips))
+                   np.array([chain_of_name(h) for h in hinges]), gchain, obj, free, np.array(tips), code)
 
 
 def _chain_contacts(m, d, hand: _MjHand, force: bool, buf: np.ndarray, depths: bool = True):
@@ -157,16 +161,17 @@ def _chain_contacts(m, d, hand: _MjHand, force: bool, buf: np.ndarray, depths: b
     n = d.ncon
     if n == 0:
         return f, depth, normal
-    geoms = d.contact.geom[:n]
-    g1, g2 = geoms[:, 0], geoms[:, 1]
-    first = hand.object_geoms[g1] & (hand.geom_chain[g2] >= 0)  # normal from geom1 (object) to geom2 (hand)
-    hits = np.flatnonzero(first | (hand.object_geoms[g2] & (hand.geom_chain[g1] >= 0)))
+    code = hand.contact_code[d.contact.geom[:n]]  # (n, 2)
+    c1, c2 = code[:, 0], code[:, 1]
+    first = (c1 == _OBJECT_CODE) & (c2 >= 0)  # normal from geom1 (object) to geom2 (hand)
+    hits = np.flatnonzero(first | ((c2 == _OBJECT_CODE) & (c1 >= 0)))
     if len(hits) == 0:
         return f, depth, normal
     first = first[hits]
-    chain = np.where(first, hand.geom_chain[g2[hits]], hand.geom_chain[g1[hits]])
+    chain = c1[hits] + c2[hits] - _OBJECT_CODE  # the hand side's chain
     if force:
-        np.add.at(f, chain, normal_forces(m, d, hits, buf))  # unbuffered, in contact order
+        # bincount adds in contact order, as an unbuffered np.add.at onto zeros does
+        f = np.bincount(chain, weights=normal_forces(m, d, hits, buf), minlength=PALM + 1)
     if not depths:
         return f, depth, normal
     pen = -d.contact.dist[hits]
@@ -314,7 +319,7 @@ class GripController:
         opening = (c.grip_release_ratio > 0) & (f > c.grip_release_ratio * self.force_target)
         self.extra = np.clip(self.extra + dq * closing - dq * opening, -c.grip_max_open, c.grip_max_extra)
         out = posed + weight[:, None] * (self.extra @ self.dirs)[None, :]
-        return np.clip(out, self.lo, self.hi)
+        return np.minimum(np.maximum(out, self.lo), self.hi)  # np.clip, without its dispatch cost
 
 
 class _BiasGrip:

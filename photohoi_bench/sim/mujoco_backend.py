@@ -127,6 +127,7 @@ class MujocoBackend(Backend):
         self._ncat = _OTHER0 + len(self.other_ids)
         self._bad_warnings = [mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
                               mujoco.mjtWarning.mjWARN_BADQVEL]
+        self._bad_warning_idx = np.array([int(w) for w in self._bad_warnings], dtype=np.int64)
         self._steps = 0
         self._force = np.zeros(6)
         # frame 0: hand at its first pose, servos holding it
@@ -190,15 +191,16 @@ class MujocoBackend(Backend):
         if n == 0:
             z = np.zeros(k, dtype=np.int64)
             return ContactSummary(0, 0.0, 0, 0, z, z.copy())
-        pairs = self._geom_cat[np.asarray(d.contact.geom[:n])]
-        a, b = pairs.min(1), pairs.max(1)
+        pairs = self._geom_cat[d.contact.geom[:n]]
+        a, b = np.minimum(pairs[:, 0], pairs[:, 1]), np.maximum(pairs[:, 0], pairs[:, 1])
         # only active contacts (distance <= 0 would also count margin-only ones; margin is 0 here)
-        valid = a >= 0
-        counts = np.bincount(a[valid] * self._ncat + b[valid], minlength=self._ncat * self._ncat).reshape(
-            self._ncat, self._ncat)
+        code = a * self._ncat + b
+        counts = np.bincount(code[a >= 0], minlength=self._ncat * self._ncat).reshape(self._ncat, self._ncat)
+        hand_obj = np.flatnonzero(code == _HAND * self._ncat + _OBJECT)
         force = 0.0
-        for f in normal_forces(self.model, d, np.flatnonzero((a == _HAND) & (b == _OBJECT)), self._force).tolist():
-            force += f  # in contact order, as a loop over mj_contactForce sums
+        if len(hand_obj):
+            for f in normal_forces(self.model, d, hand_obj, self._force).tolist():
+                force += f  # in contact order, as a loop over mj_contactForce sums
         return ContactSummary(
             hand_object=int(counts[_HAND, _OBJECT]),
             hand_object_force=force,
@@ -210,11 +212,14 @@ class MujocoBackend(Backend):
 
     def check_divergence(self) -> str | None:
         d = self.data
-        for w in self._bad_warnings:
-            if d.warning[w].number > 0:
-                return f"MuJoCo warning {self._mj.mjtWarning(w).name} (dof {d.warning[w].lastinfo}) at t = {self.time:.3f} s"
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
-            return f"non-finite state at t = {self.time:.3f} s"
+        if d.warning.number[self._bad_warning_idx].any():  # (mjNWARNING,) counts read at once
+            for w in self._bad_warnings:
+                if d.warning[w].number > 0:
+                    return f"MuJoCo warning {self._mj.mjtWarning(w).name} (dof {d.warning[w].lastinfo}) at t = {self.time:.3f} s"
+        # a sum is finite iff every term is (a finite overflow needs |q| ~ 1e308, far past max_speed)
+        if not (np.isfinite(d.qpos.sum()) and np.isfinite(d.qvel.sum())):
+            if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+                return f"non-finite state at t = {self.time:.3f} s"
         qv = d.qvel[self._free_vel].reshape(-1, 2, 3)  # (free bodies, linear / angular, 3)
         speeds = np.sqrt(np.einsum("bkj,bkj->bk", qv, qv))
         if speeds[:, 0].max(initial=0.0) <= self.config.max_speed and speeds[:, 1].max(initial=0.0) <= self.config.max_angular_speed:
