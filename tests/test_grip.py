@@ -8,6 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from photohoi_bench.core.types import TrialConditions
 from photohoi_bench.objects import build_object
 from photohoi_bench.sim.contract import SimConfig
 from photohoi_bench.sim.controls import control_scene, scripted_grasp_and_carry
@@ -105,3 +106,24 @@ def test_store_and_report_carry_the_judge_version(tmp_path):
     # a run stored before the judge was versioned stays readable and says so
     assert judge_version({"workers": 1}) == JUDGE_UNRECORDED
     assert judge_version_of({"run_id": "old", "config": {}}) == JUDGE_UNRECORDED
+
+
+def test_rig_kinematics_give_mujocos_closing_directions():
+    """PyBullet's grip weights the thumb from the rig's own kinematics; at the same hinge angles
+    they are MuJoCo's Jacobian weights (the thumb's distal body towards the finger tips)."""
+    from photohoi_bench.hand.export import hinge_list
+    from photohoi_bench.sim.grip import _closing_directions, _mj_hand, fk_closing_directions
+    from photohoi_bench.sim.mujoco_backend import MujocoBackend
+
+    scene = control_scene("can")
+    seq = scripted_grasp_and_carry(scene, "obj", np.array([0.3, 0.0, 0.75]), obstacle_id="obstacle")
+    sim = MujocoBackend.build(scene, seq, TrialConditions(), SimConfig())
+    hand = _mj_hand(sim)
+    rig = sim.physics_scene.rig
+    hinges = [(j, a) for j, a, _, _ in hinge_list(rig)]
+    for opposition in (False, True):
+        jac = _closing_directions(sim.model, sim.data, hand, sim.hinge_names, opposition)
+        fk = fk_closing_directions(rig, hinges, sim.hinge_names, sim.data.qpos[hand.hinge_qadr], opposition)
+        assert np.abs(jac - fk).max() < 1e-6
+    thumb = fk[CHAINS.index("thumb")]
+    assert np.count_nonzero((thumb > 0) & (thumb < 1)) >= 1  # a weighted non-flexion thumb hinge

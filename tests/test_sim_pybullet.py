@@ -47,7 +47,9 @@ def test_good_grasp_carries(shape, tmp_path):
 def test_offset_and_drop():
     scene = tabletop_scene("can")
     _, res = run(scene, "can", "offset")
-    assert res.hand_object_contacts.max() == 0
+    # as on MuJoCo: the contact grip closes a finger up to 0.47 rad past the pose, so a fingertip
+    # may graze the can, but the hand never lifts or moves it
+    assert res.first_event("lift_off") is None
     assert np.linalg.norm(res.object_positions - res.object_positions[0], axis=1).max() < 0.005
     _, res = run(scene, "can", "drop_from_height")
     assert res.first_event("drop") is not None
@@ -89,3 +91,32 @@ def test_good_grasp_is_the_same_under_hull_reordering(monkeypatch):
     res = replay(scene, seq, backend="pybullet", conditions=TrialConditions(mass_factor=mass_factor_for("can")))
     assert res.first_event("lift_off") is not None and res.first_event("drop") is None
     np.testing.assert_array_equal(res.object_positions, base.object_positions)
+
+
+def test_pybullet_gets_the_contact_grip():
+    """The judge's closed-loop grip runs on PyBullet too (judge-v2.2): its per-chain forces are
+    the backend's hand-object contact force, split by link."""
+    from photohoi_bench.sim.contract import SimConfig
+    from photohoi_bench.sim.grip import GripController, make_grip
+    from photohoi_bench.sim.pybullet_backend import PybulletBackend
+
+    scene = tabletop_scene("can")
+    seq = scripted_grasp_and_carry(scene, "obj", TARGET, obstacle_id="obstacle")
+    sim = PybulletBackend.build(scene, seq, TrialConditions(), SimConfig())
+    try:
+        assert abs(sim.object_mass_kg - 0.4) < 0.3
+        grip = make_grip(sim, SimConfig(), sim.object_mass_kg)
+        assert isinstance(grip, GripController)
+        from photohoi_bench.sim.replay import step_targets
+        from photohoi_bench.hand.rig import rig_for
+
+        targets, _ = step_targets(seq, rig_for("right", float(seq.hand.scale)), sim.hinge_names, SimConfig())
+        grasp = seq.phase("manipulation").start * int(round(1 / (seq.hand.fps * SimConfig().timestep)))
+        sim.step(type(targets)(targets.wrist_pos[:grasp], targets.wrist_quat[:grasp], targets.fingers[:grasp]))
+        forces = grip.reader.chain_forces()
+        c = sim.contacts()
+        assert c.hand_object > 0 and forces.sum() == pytest.approx(c.hand_object_force, rel=1e-9, abs=1e-12)
+        assert grip.reader.lo.shape == grip.reader.hi.shape == (len(sim.hinge_names),)
+        assert np.all(grip.reader.lo < grip.reader.hi)
+    finally:
+        sim.close()

@@ -40,8 +40,10 @@ Modes (``SimConfig.grip_mode``):
   one step and throws the object (D-Grasp, Christen et al. CVPR 2022, and ManipTrans, Li et al.
   CVPR 2025, likewise start their controllers from a pose corrected to the surface).
 
-The closed loop needs the engine's per-geom contacts: it runs on the MuJoCo backend. A backend
-without them (PyBullet) falls back to the ``"bias"`` grip (logged once per replay).
+The closed loop reads the engine's contacts per finger chain: MuJoCo's per-geom contacts, or
+PyBullet's contact points per link (judge-v2.2; the thumb's opposition weights there come from
+the rig's own kinematics, equal to MuJoCo's Jacobian weights to 1e-6). A backend without
+contact access falls back to the ``"bias"`` grip (logged once per replay).
 
 - Quasi-static settling (``grip_settle_damping``, static tests, off by default): the object's
   free joint is damped while the grip engages.
@@ -70,11 +72,15 @@ __all__ = ["CHAINS", "GRIP_MODES", "JUDGE_VERSION", "GripController", "backout_p
 
 #: version of the judge (grip controller + its settings, the physics model); recorded in every replay, store
 #: and report. judge-v2.1 = judge-v2's grip with the bodies' hulls in one canonical order on MuJoCo too
-#: (``sim.scene_model.ordered_hulls``; before, CoACD's output order reached the model)
-JUDGE_VERSION = "judge-v2.1"
+#: (``sim.scene_model.ordered_hulls``; before, CoACD's output order reached the model). judge-v2.2 =
+#: judge-v2.1 on MuJoCo (bit-identical replays) with the closed-loop grip on PyBullet too (before,
+#: PyBullet fell back to judge-v1's open-loop bias)
+JUDGE_VERSION = "judge-v2.2"
 #: the judge's version label for results stored before versions were recorded
 JUDGE_UNRECORDED = "unrecorded (before judge-v2)"
 GRIP_MODES = ("bias", "contact")
+#: backends the closed-loop grip reads contacts from (others get the bias grip)
+CONTACT_GRIP_BACKENDS = ("mujoco", "pybullet")
 CHAINS = ("index", "middle", "ring", "pinky", "thumb")
 BEND_SUFFIX = "_bend"
 #: bisection steps of the finger back-out (2^-8 of the flexion: < 0.01 rad)
@@ -273,8 +279,104 @@ def backout_penetration(sim, config, fingers: np.ndarray) -> tuple[np.ndarray, n
     return q, shift, {"penetration_before_m": depth0.tolist(), "penetration_after_m": depth1.tolist()}
 
 
+class _MujocoContacts:
+    """The grip's two reads on a MuJoCo backend: per-geom contacts and the thumb's body Jacobian."""
+
+    def __init__(self, sim) -> None:
+        self.m, self.d = sim.model, sim.data
+        self.hand = _mj_hand(sim)
+        self.hinge_names = tuple(sim.hinge_names)
+        self.lo = self.m.actuator_ctrlrange[:, 0].copy()
+        self.hi = self.m.actuator_ctrlrange[:, 1].copy()
+        self._buf = np.zeros(6)
+
+    def chain_forces(self) -> np.ndarray:
+        return _chain_contacts(self.m, self.d, self.hand, True, self._buf, depths=False)[0]
+
+    def closing_directions(self, thumb_opposition: bool) -> np.ndarray:
+        return _closing_directions(self.m, self.d, self.hand, self.hinge_names, thumb_opposition)
+
+
+class _PybulletContacts:
+    """The grip's two reads on a PyBullet backend: the contact points of the hand's links with
+    the object (link -> chain by name, as MuJoCo's bodies), and the thumb's opposition weights
+    from the rig's own kinematics at the simulated hinge angles (PyBullet's floating-base
+    Jacobian is in the base's inertial frame; the weights are frame-free dot products)."""
+
+    def __init__(self, sim) -> None:
+        from photohoi_bench.hand.export import hinge_list
+
+        self.p, self.cid = sim._p, sim._cid
+        self.hand_uid, self.obj_uid = sim._hand, sim._obj.uid
+        self.joints = list(sim._joints)
+        self.hinge_names = tuple(sim.hinge_names)
+        self.rig = sim.physics_scene.rig
+        self.hinges = [(jid, axis) for jid, axis, _, _ in hinge_list(self.rig)]
+        n = self.p.getNumJoints(self.hand_uid, physicsClientId=self.cid)
+        chain = np.full(n + 1, PALM, dtype=np.int64)  # entry link + 1; the base (-1) is the palm
+        for j in range(n):
+            c = chain_of_name(self.p.getJointInfo(self.hand_uid, j, physicsClientId=self.cid)[12].decode())
+            chain[j + 1] = PALM if c < 0 else c
+        self.link_chain = chain
+        info = [self.p.getJointInfo(self.hand_uid, j, physicsClientId=self.cid) for j in self.joints]
+        self.lo = np.array([i[8] for i in info], dtype=np.float64)
+        self.hi = np.array([i[9] for i in info], dtype=np.float64)
+
+    def chain_forces(self) -> np.ndarray:
+        f = np.zeros(PALM + 1)
+        for pt in self.p.getContactPoints(bodyA=self.hand_uid, bodyB=self.obj_uid, physicsClientId=self.cid):
+            f[self.link_chain[pt[3] + 1]] += pt[9]  # linkIndexA, normalForce
+        return f
+
+    def closing_directions(self, thumb_opposition: bool) -> np.ndarray:
+        q = np.array([s[0] for s in self.p.getJointStates(self.hand_uid, self.joints, physicsClientId=self.cid)])
+        return fk_closing_directions(self.rig, self.hinges, self.hinge_names, q, thumb_opposition)
+
+
+def fk_closing_directions(rig, hinges, hinge_names, q: np.ndarray, thumb_opposition: bool,
+                          eps: float = 1e-6) -> np.ndarray:
+    """(5, J) closing directions (as :func:`_closing_directions`) from the rig's kinematics at
+    hinge angles q (J,): the thumb's non-flexion hinges weighted by how fast each moves the
+    thumb's distal joint towards the finger distal joints' centroid (central differences)."""
+    from photohoi_bench.geometry import rotations as rot
+    from photohoi_bench.hand.constants import FINGER_JOINTS
+    from photohoi_bench.hand.kinematics import forward_kinematics
+
+    dirs = np.zeros((len(CHAINS), len(hinge_names)))
+    bend = np.array([n.endswith(BEND_SUFFIX) for n in hinge_names])
+    chain = np.array([chain_of_name(n) for n in hinge_names])
+    for c in range(len(CHAINS)):
+        dirs[c, (chain == c) & bend] = 1.0
+    if not thumb_opposition:
+        return dirs
+    t = CHAINS.index("thumb")
+    k = np.flatnonzero(chain == t)
+    batch = np.repeat(q[None], 1 + 2 * len(k), 0)
+    for i, h in enumerate(k):
+        batch[1 + 2 * i, h] += eps
+        batch[2 + 2 * i, h] -= eps
+    euler = np.zeros((len(batch), rig.joints.shape[0] - 1, 3))
+    for h, (jid, axis) in enumerate(hinges):
+        euler[:, jid - 1, axis] = batch[:, h]
+    a = rig.frames[1:]
+    local = a @ rot.euler_to_matrix(euler, rig.euler_sequence) @ np.swapaxes(a, -1, -2)
+    rots = np.concatenate([np.broadcast_to(np.eye(3), (len(batch), 1, 3, 3)), local], 1)
+    _, pos = forward_kinematics(rots, rig.joints)
+    tip = pos[:, FINGER_JOINTS["thumb"][-1]]
+    centroid = np.mean([pos[0, FINGER_JOINTS[c][-1]] for c in CHAINS[:t]], axis=0)
+    u = centroid - tip[0]
+    if np.linalg.norm(u) <= 1e-6:
+        return dirs
+    g = ((tip[1::2] - tip[2::2]) / (2 * eps)) @ (u / np.linalg.norm(u))
+    if np.abs(g).max() > 1e-9:
+        g = g / np.abs(g).max()
+        dirs[t, k] = np.where(bend[k], 1.0, g)
+    return dirs
+
+
 class GripController:
-    """Closed-loop ``"contact"`` grip of one MuJoCo simulation (module docstring).
+    """Closed-loop ``"contact"`` grip of one simulation (module docstring), on MuJoCo (per-geom
+    contacts) or PyBullet (per-link contact points).
 
     Call :meth:`chunk` before every run of at most ``grip_tick_steps`` physics steps with their
     posed hinge targets (n, J) and the grip's engagement (n,) in [0, 1] (0 outside the grasp
@@ -283,16 +385,15 @@ class GripController:
     """
 
     def __init__(self, sim, config, object_mass_kg: float) -> None:
-        self.m, self.d = sim.model, sim.data
+        self.reader = _MujocoContacts(sim) if getattr(sim, "name", "") == "mujoco" else _PybulletContacts(sim)
+        if isinstance(self.reader, _MujocoContacts):
+            self.hand = self.reader.hand  # the static tests' palm back-out reads the hand's indices
         self.config = config
-        self.hand = _mj_hand(sim)
         self.hinge_names = tuple(sim.hinge_names)
         self.force_target = config.grip_force_n + config.grip_load_share * object_mass_kg * config.gravity
         self.extra = np.zeros(len(CHAINS))
         self.dirs: np.ndarray | None = None
-        self._buf = np.zeros(6)
-        self.lo = self.m.actuator_ctrlrange[:, 0].copy()
-        self.hi = self.m.actuator_ctrlrange[:, 1].copy()
+        self.lo, self.hi = self.reader.lo, self.reader.hi
         self.last_force = np.zeros(len(CHAINS))
 
     def state(self) -> tuple:
@@ -309,10 +410,9 @@ class GripController:
             self.dirs = None
             return posed
         if self.dirs is None:  # directions fixed when the grip engages; every chain starts at the floor
-            self.dirs = _closing_directions(self.m, self.d, self.hand, self.hinge_names, c.grip_thumb_opposition)
+            self.dirs = self.reader.closing_directions(c.grip_thumb_opposition)
             self.extra[:] = c.grip_contact_floor
-        f, _, _ = _chain_contacts(self.m, self.d, self.hand, True, self._buf, depths=False)
-        f = f[:len(CHAINS)]
+        f = self.reader.chain_forces()[:len(CHAINS)]
         self.last_force = f
         dq = c.grip_rate * c.timestep * len(weight)
         closing = f < self.force_target
@@ -340,13 +440,13 @@ class _BiasGrip:
 
 
 def make_grip(sim, config, object_mass_kg: float):
-    """The grip controller of ``config.grip_mode`` for a built backend (closed loop on MuJoCo,
-    the ``"bias"`` grip elsewhere)."""
+    """The grip controller of ``config.grip_mode`` for a built backend (closed loop on MuJoCo and
+    PyBullet, the ``"bias"`` grip on a backend without contact access)."""
     if config.grip_mode not in GRIP_MODES:
         raise ValueError(f"SimConfig.grip_mode: expected one of {GRIP_MODES}, got {config.grip_mode!r}")
     if config.grip_mode == "contact":
-        if getattr(sim, "name", "") == "mujoco":
+        if getattr(sim, "name", "") in CONTACT_GRIP_BACKENDS:
             return GripController(sim, config, object_mass_kg)
-        logger.info("backend %s has no per-geom contact access: using the open-loop 'bias' grip",
+        logger.info("backend %s has no contact access for the grip: using the open-loop 'bias' grip",
                     getattr(sim, "name", "?"))
     return _BiasGrip(sim.hinge_names, config)

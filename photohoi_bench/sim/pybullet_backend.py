@@ -260,6 +260,11 @@ class PybulletBackend(Backend):
     def time(self) -> float:
         return self._steps * self.config.timestep
 
+    @property
+    def object_mass_kg(self) -> float:
+        """The interaction object's simulated mass (the grip's force target scales with it)."""
+        return float(self._p.getDynamicsInfo(self._obj.uid, -1, physicsClientId=self._cid)[0])
+
     def step(self, targets: StepTargets) -> int:
         p, c, cid, f = self._p, self._cid, self._constraint, self.config.wrist_max_force
         for i in range(len(targets)):

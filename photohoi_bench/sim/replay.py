@@ -183,7 +183,7 @@ def _object_mass(sim: Backend) -> float:
     try:
         return float(sim.model.body_mass[sim._obj_body])  # MuJoCo
     except AttributeError:
-        return 0.0
+        return float(getattr(sim, "object_mass_kg", 0.0))  # PyBullet
 
 
 # ---- replay --------------------------------------------------------------------------------
