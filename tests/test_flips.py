@@ -63,3 +63,13 @@ def test_measure_flips_refuses_unknown_perturbations():
         measure_flips(("heuristic-grasp-v1",), trials=1, perturbations=("pose_1mm",))
     with pytest.raises(ValueError, match="perturbations"):
         measure_flips(("heuristic-grasp-v1",), trials=1, perturbations=())
+
+
+def test_flip_table_marks_a_perturbation_left_out():
+    from photohoi_bench.protocol.flips import FlipReport, TrialFlips
+
+    rows = [TrialFlips("t/0", "m", (True, False), "", {"pose_1um": [(True, False), (False, False)]})]
+    md = FlipReport(("m",), 1, 0, rows, 1.0, ("pose_1um",)).markdown()
+    line = next(ln for ln in md.splitlines() if ln.startswith("| m |"))
+    assert "| 1 / 2 | not run |" in line and "50.0%" in line
+    assert "hull" not in md.splitlines()[0].split("Perturbations:")[1]

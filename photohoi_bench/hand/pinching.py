@@ -319,8 +319,7 @@ def _axis_angle(axis, angle: float) -> np.ndarray:
 
 def _contact(rig, euler, wrist_r, wrist_t, planes, joints) -> tuple[float, np.ndarray, np.ndarray]:
     """(distance, outward normal (3,), point (3,)) of the group's capsule point nearest the hulls."""
-    cap_joint = np.array([c.joint for c in rig.capsules])
-    mask = np.isin(cap_joint, joints)
+    mask = _capsule_mask(rig, joints)
     pts = (posed_capsules(rig, euler[None])[0][mask] @ wrist_r.T + wrist_t)
     rad = np.repeat(_radii(rig)[mask], pts.shape[1])
     pts = pts.reshape(-1, 3)
@@ -363,9 +362,13 @@ def _digit_joints() -> tuple[tuple[int, ...], ...]:
     return (FINGER_JOINTS["thumb"], *(FINGER_JOINTS[f] for f in PINCH_FINGERS))
 
 
+def _capsule_mask(rig, joints) -> np.ndarray:
+    """(C,) bool: the rig's capsules on ``joints``."""
+    return np.isin(np.array([c.joint for c in rig.capsules]), joints)
+
+
 def _group_distance(rig, euler, wrist_r, wrist_t, planes, joints) -> np.ndarray:
-    cap_joint = np.array([c.joint for c in rig.capsules])
-    mask = np.isin(cap_joint, joints)
+    mask = _capsule_mask(rig, joints)
     pts = posed_capsules(rig, euler)[:, mask] @ wrist_r.T + wrist_t
     b, c, n, _ = pts.shape
     return (hull_sdf(pts.reshape(-1, 3), planes).reshape(b, c, n).min(2) - _radii(rig)[mask][None]).min(1)
