@@ -261,16 +261,14 @@ def test_broken_kinds_built_from_a_pinch_are_rejected(knife_pinch, variant, fiel
         assert ev.failure_category == "penetration", ev.reasons
 
 
-def test_good_pinch_lifts_a_thin_object_alike_on_both_engines():
-    """The marker (1.9 cm, lying flat): the seed-0 calibration's good pinch lifts it on PyBullet.
-    Since judge-v2.2 both engines run the same closed-loop grip, and they judge this draw alike
-    (under judge-v2.1 PyBullet's open-loop bias carried it while MuJoCo saw it turn > 30 deg in
-    the grip: reports/calibration/judge-calibration-library-grasps-good-pybullet-judge-v2.2-seed0.md)."""
+def test_good_pinch_lifts_a_thin_object_on_pybullet():
+    """The marker (1.9 cm, lying flat): the seed-0 calibration's good pinch carries it and sets it
+    down behind the goal on PyBullet (on MuJoCo it turns > 30 deg in the contact grip and is
+    judged dropped: reports/calibration/judge-calibration-library-grasps-good-seed0.md)."""
     pytest.importorskip("pybullet")
     scene, seq, cond = _calibration_control("marker", "good")
     assert seq.metadata["grasp"] == "pinch"
     res = replay(scene, seq, backend="pybullet", conditions=cond)
     ev = evaluate_task(scene, seq, res)
-    assert res.first_event("lift_off") is not None, ev.reasons
-    ev_mj = evaluate_task(scene, seq, replay(scene, seq, conditions=cond))
-    assert (ev.tsr, ev.scr) == (ev_mj.tsr, ev_mj.scr), (ev.reasons, ev_mj.reasons)
+    assert ev.tsr and ev.scr, ev.reasons
+    assert res.first_event("lift_off") is not None

@@ -47,9 +47,7 @@ def test_good_grasp_carries(shape, tmp_path):
 def test_offset_and_drop():
     scene = tabletop_scene("can")
     _, res = run(scene, "can", "offset")
-    # as on MuJoCo: the contact grip closes a finger up to 0.47 rad past the pose, so a fingertip
-    # may graze the can, but the hand never lifts or moves it
-    assert res.first_event("lift_off") is None
+    assert res.hand_object_contacts.max() == 0
     assert np.linalg.norm(res.object_positions - res.object_positions[0], axis=1).max() < 0.005
     _, res = run(scene, "can", "drop_from_height")
     assert res.first_event("drop") is not None
@@ -93,25 +91,29 @@ def test_good_grasp_is_the_same_under_hull_reordering(monkeypatch):
     np.testing.assert_array_equal(res.object_positions, base.object_positions)
 
 
-def test_pybullet_gets_the_contact_grip():
-    """The judge's closed-loop grip runs on PyBullet too (judge-v2.2): its per-chain forces are
-    the backend's hand-object contact force, split by link."""
+def test_pybullets_closed_loop_grip_is_opt_in():
+    """PyBullet keeps the bias grip by default (its closed loop passed broken pinches: docs/controls.md);
+    with ``grip_contact_backends`` naming it, the closed loop runs there, its per-chain forces the
+    backend's hand-object contact force split by link."""
+    from dataclasses import replace
+
+    from photohoi_bench.hand.rig import rig_for
     from photohoi_bench.sim.contract import SimConfig
     from photohoi_bench.sim.grip import GripController, make_grip
     from photohoi_bench.sim.pybullet_backend import PybulletBackend
+    from photohoi_bench.sim.replay import step_targets
 
     scene = tabletop_scene("can")
     seq = scripted_grasp_and_carry(scene, "obj", TARGET, obstacle_id="obstacle")
-    sim = PybulletBackend.build(scene, seq, TrialConditions(), SimConfig())
+    both = replace(SimConfig(), grip_contact_backends=("mujoco", "pybullet"))
+    sim = PybulletBackend.build(scene, seq, TrialConditions(), both)
     try:
         assert abs(sim.object_mass_kg - 0.4) < 0.3
-        grip = make_grip(sim, SimConfig(), sim.object_mass_kg)
+        assert not isinstance(make_grip(sim, SimConfig(), sim.object_mass_kg), GripController)
+        grip = make_grip(sim, both, sim.object_mass_kg)
         assert isinstance(grip, GripController)
-        from photohoi_bench.sim.replay import step_targets
-        from photohoi_bench.hand.rig import rig_for
-
-        targets, _ = step_targets(seq, rig_for("right", float(seq.hand.scale)), sim.hinge_names, SimConfig())
-        grasp = seq.phase("manipulation").start * int(round(1 / (seq.hand.fps * SimConfig().timestep)))
+        targets, _ = step_targets(seq, rig_for("right", float(seq.hand.scale)), sim.hinge_names, both)
+        grasp = seq.phase("manipulation").start * int(round(1 / (seq.hand.fps * both.timestep)))
         sim.step(type(targets)(targets.wrist_pos[:grasp], targets.wrist_quat[:grasp], targets.fingers[:grasp]))
         forces = grip.reader.chain_forces()
         c = sim.contacts()
@@ -120,3 +122,5 @@ def test_pybullet_gets_the_contact_grip():
         assert np.all(grip.reader.lo < grip.reader.hi)
     finally:
         sim.close()
+    with pytest.raises(ValueError, match="grip_contact_backends"):
+        make_grip(sim, replace(SimConfig(), grip_contact_backends=("bullet",)), 0.4)

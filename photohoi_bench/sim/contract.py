@@ -51,7 +51,10 @@ class SimConfig:
             posed inside the object and moves the hand out by at most
             ``grip_palm_backout_max_m``; ``grip_settle_damping`` (N s/m, static tests only)
             damps the object while the grip engages. ``grip_mode`` "bias" (judge-v1): a fixed
-            ``grip_bias`` (rad) on every ``_bend`` hinge.
+            ``grip_bias`` (rad) on every ``_bend`` hinge. ``grip_contact_backends``: the backends
+            on which "contact" runs closed loop (others get the bias); PyBullet's closed loop
+            exists but is not the judge's (it passed 7 of 166 broken pinch controls that the
+            bias rejects: ``docs/controls.md``).
         weld_timeconst (s) / weld_dampratio / weld_solimp: the soft weld from the mocap target
             to the wrist (MuJoCo solref/solimp). PyBullet: a fixed constraint with force limit
             ``wrist_max_force`` (N).
@@ -94,6 +97,7 @@ class SimConfig:
     grip_palm_backout_max_m: float = 0.01
     grip_settle_damping: float = 0.0
     grip_contact_floor: float = 0.12
+    grip_contact_backends: tuple[str, ...] = ("mujoco",)
     weld_timeconst: float = 0.01
     weld_dampratio: float = 1.0
     weld_solimp: tuple[float, float, float] = (0.95, 0.99, 0.001)

@@ -41,9 +41,11 @@ Modes (``SimConfig.grip_mode``):
   CVPR 2025, likewise start their controllers from a pose corrected to the surface).
 
 The closed loop reads the engine's contacts per finger chain: MuJoCo's per-geom contacts, or
-PyBullet's contact points per link (judge-v2.2; the thumb's opposition weights there come from
-the rig's own kinematics, equal to MuJoCo's Jacobian weights to 1e-6). A backend without
-contact access falls back to the ``"bias"`` grip (logged once per replay).
+PyBullet's contact points per link (the thumb's opposition weights there come from the rig's
+own kinematics, equal to MuJoCo's Jacobian weights to 1e-6). It runs on the backends in
+``SimConfig.grip_contact_backends``, by default MuJoCo only: on PyBullet the same closed loop
+carried 7 of 166 broken controls (loose, one-sided and 2 cm-off pinches of thin objects) that
+the bias grip rejects, so PyBullet keeps the ``"bias"`` grip (logged once per replay).
 
 - Quasi-static settling (``grip_settle_damping``, static tests, off by default): the object's
   free joint is damped while the grip engages.
@@ -72,14 +74,13 @@ __all__ = ["CHAINS", "GRIP_MODES", "JUDGE_VERSION", "GripController", "backout_p
 
 #: version of the judge (grip controller + its settings, the physics model); recorded in every replay, store
 #: and report. judge-v2.1 = judge-v2's grip with the bodies' hulls in one canonical order on MuJoCo too
-#: (``sim.scene_model.ordered_hulls``; before, CoACD's output order reached the model). judge-v2.2 =
-#: judge-v2.1 on MuJoCo (bit-identical replays) with the closed-loop grip on PyBullet too (before,
-#: PyBullet fell back to judge-v1's open-loop bias)
-JUDGE_VERSION = "judge-v2.2"
+#: (``sim.scene_model.ordered_hulls``; before, CoACD's output order reached the model)
+JUDGE_VERSION = "judge-v2.1"
 #: the judge's version label for results stored before versions were recorded
 JUDGE_UNRECORDED = "unrecorded (before judge-v2)"
 GRIP_MODES = ("bias", "contact")
-#: backends the closed-loop grip reads contacts from (others get the bias grip)
+#: backends the closed-loop grip can read contacts from (``SimConfig.grip_contact_backends`` picks
+#: where it runs; elsewhere the bias grip)
 CONTACT_GRIP_BACKENDS = ("mujoco", "pybullet")
 CHAINS = ("index", "middle", "ring", "pinky", "thumb")
 BEND_SUFFIX = "_bend"
@@ -440,13 +441,16 @@ class _BiasGrip:
 
 
 def make_grip(sim, config, object_mass_kg: float):
-    """The grip controller of ``config.grip_mode`` for a built backend (closed loop on MuJoCo and
-    PyBullet, the ``"bias"`` grip on a backend without contact access)."""
+    """The grip controller of ``config.grip_mode`` for a built backend (closed loop on the backends
+    of ``config.grip_contact_backends``, the ``"bias"`` grip elsewhere)."""
     if config.grip_mode not in GRIP_MODES:
         raise ValueError(f"SimConfig.grip_mode: expected one of {GRIP_MODES}, got {config.grip_mode!r}")
+    unknown = set(config.grip_contact_backends) - set(CONTACT_GRIP_BACKENDS)
+    if unknown:
+        raise ValueError(f"SimConfig.grip_contact_backends: {sorted(unknown)} not among {CONTACT_GRIP_BACKENDS}")
     if config.grip_mode == "contact":
-        if getattr(sim, "name", "") in CONTACT_GRIP_BACKENDS:
+        if getattr(sim, "name", "") in config.grip_contact_backends:
             return GripController(sim, config, object_mass_kg)
-        logger.info("backend %s has no contact access for the grip: using the open-loop 'bias' grip",
-                    getattr(sim, "name", "?"))
+        logger.info("backend %s: the closed-loop grip is off here (SimConfig.grip_contact_backends); "
+                    "using the open-loop 'bias' grip", getattr(sim, "name", "?"))
     return _BiasGrip(sim.hinge_names, config)
