@@ -73,3 +73,22 @@ def test_flip_table_marks_a_perturbation_left_out():
     line = next(ln for ln in md.splitlines() if ln.startswith("| m |"))
     assert "| 1 / 2 | not run |" in line and "50.0%" in line
     assert "hull" not in md.splitlines()[0].split("Perturbations:")[1]
+
+
+def test_every_report_quotes_its_judges_measured_flip_rate():
+    from photohoi_bench.protocol.flips import MEASURED_FLIP_RATES, flip_rate_text
+    from photohoi_bench.report.build import _meta_rows
+    from photohoi_bench.sim.grip import JUDGE_VERSION
+
+    assert JUDGE_VERSION in MEASURED_FLIP_RATES  # a judge change re-measures its flips
+    flips, replays, _, report = MEASURED_FLIP_RATES[JUDGE_VERSION]
+    assert 0 <= flips <= replays and report.startswith("reports/calibration/")
+    from pathlib import Path
+
+    assert (Path(__file__).resolve().parents[1] / report).is_file()
+    assert "0.5 %" in flip_rate_text("judge-v2.1") and "1.3 %" in flip_rate_text("judge-v2.1")
+    assert flip_rate_text("judge-v0") == "not measured for judge-v0"
+    import pandas as pd
+
+    rows = dict(_meta_rows(pd.DataFrame({"method": ["m"]}), {"config": {"judge_version": "judge-v2.1"}}))
+    assert rows["verdict flips"] == flip_rate_text("judge-v2.1")

@@ -38,8 +38,8 @@ import numpy as np
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["FLIP_RATE_GOAL", "PERTURBATIONS", "POSE_PERTURBATION_M", "FlipReport", "TrialFlips", "flip_rate_upper_bound",
-           "majority_verdict",
+__all__ = ["FLIP_RATE_GOAL", "MEASURED_FLIP_RATES", "PERTURBATIONS", "POSE_PERTURBATION_M", "FlipReport", "TrialFlips",
+           "flip_rate_text", "flip_rate_upper_bound", "majority_verdict",
            "measure_flips", "reversed_hull_order"]
 
 #: size of the start-pose perturbation (m): three orders below anything a sensor could tell apart
@@ -49,6 +49,11 @@ POSE_REPEATS = 2
 PERTURBATIONS = ("pose_1um", "hull_order")
 #: a judge that flips more often than this needs a robust verdict (issue 18 part 6)
 FLIP_RATE_GOAL = 0.01
+#: flip rates measured with this module, per judge version: (flipped replays, perturbed replays,
+#: perturbation, the report); every protocol report quotes its judge's entry
+MEASURED_FLIP_RATES: dict[str, tuple[int, int, str, str]] = {
+    "judge-v2.1": (3, 584, "pose_1um", "reports/calibration/verdict-flips-judge-v2.1-seed0.md"),
+}
 DEFAULT_METHODS = ("heuristic-grasp-v1", "photohoi-v1", "graspd-ref", "diffh2o-ref", "text2hoi-ref", "openhoi-ref")
 
 
@@ -141,6 +146,17 @@ def flip_rate_upper_bound(flips: int, replays: int, confidence: float = 0.95) ->
     if flips >= replays:
         return 1.0
     return float(beta.ppf(confidence, flips + 1, replays - flips))
+
+
+def flip_rate_text(judge_version: str) -> str:
+    """One line on the measured verdict-flip rate of ``judge_version`` (or that none was measured)."""
+    entry = MEASURED_FLIP_RATES.get(judge_version)
+    if entry is None:
+        return f"not measured for {judge_version}"
+    flips, replays, kind, report = entry
+    return (f"{flips} / {replays} perturbed replays ({100.0 * flips / replays:.1f} %, 95 % upper bound "
+            f"{100.0 * flip_rate_upper_bound(flips, replays):.1f} %; {kind}) measured for {judge_version} on a sample "
+            f"of protocol trials, not on this run: {report}")
 
 
 def majority_verdict(verdicts: list[tuple[bool, bool]]) -> tuple[bool, bool]:

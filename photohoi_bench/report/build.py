@@ -261,7 +261,14 @@ def _meta_rows(df: pd.DataFrame, meta: dict) -> list[tuple[str, str]]:
                                    f"{m.get('started_at')} to {m.get('finished_at')}; {m.get('status')}")
         for m in (meta or {}).get("runs", ())] + (
         [("trials compared", str(meta["common_trials"]))] if (meta or {}).get("common_trials") else []) + [
-        ("IV definition", _iv_text(meta)), ("judge", judge_version_of(meta))]
+        ("IV definition", _iv_text(meta)), ("judge", judge_version_of(meta)),
+        ("verdict flips", _flip_text(judge_version_of(meta)))]
+
+
+def _flip_text(judge_version: str) -> str:
+    from photohoi_bench.protocol.flips import flip_rate_text
+
+    return flip_rate_text(judge_version)
 
 
 def _iv_text(meta: dict) -> str:
