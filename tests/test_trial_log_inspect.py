@@ -154,7 +154,7 @@ def _gone(pid: int, timeout_s: float = 20.0) -> bool:
     return False
 
 
-def _start_inspect(tmp_path):
+def _start_inspect(tmp_path, preexec_fn=None):
     import subprocess
     import sys
 
@@ -163,7 +163,8 @@ def _start_inspect(tmp_path):
     viewer.chmod(0o755)
     rec = tmp_path / "t.rrd"
     rec.write_bytes(b"x")
-    child = subprocess.Popen([sys.executable, "-c", _CHILD, str(rec), str(viewer)], stdout=subprocess.PIPE, text=True)
+    child = subprocess.Popen([sys.executable, "-c", _CHILD, str(rec), str(viewer)], stdout=subprocess.PIPE, text=True,
+                             preexec_fn=preexec_fn)
     pid = int(child.stdout.readline())
     assert _alive(pid)
     return child, pid
@@ -179,6 +180,31 @@ def test_the_viewer_ends_when_inspect_is_signalled(tmp_path, sig):
         child.send_signal(getattr(signal, sig))
         assert child.wait(timeout=30) == 0 and "stopped" in child.stdout.read()
         assert _gone(pid), f"the viewer {pid} outlived inspect after {sig}"
+    finally:
+        if child.poll() is None:
+            child.kill()
+        if _alive(pid):
+            os.kill(pid, 9)
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads /proc")
+@pytest.mark.parametrize("how", ["ignored", "blocked"])
+def test_ctrl_c_stops_inspect_started_with_sigint_ignored_or_blocked(tmp_path, how):
+    """A background job of a script inherits SIGINT ignored (CI launches tests so), a pool worker may
+    inherit it blocked: Python then installs no KeyboardInterrupt handler, so inspect handles SIGINT itself."""
+    import signal
+
+    def preexec():
+        if how == "ignored":
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+        else:
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+
+    child, pid = _start_inspect(tmp_path, preexec)
+    try:
+        child.send_signal(signal.SIGINT)
+        assert child.wait(timeout=30) == 0 and "stopped" in child.stdout.read()
+        assert _gone(pid), f"the viewer {pid} outlived inspect after SIGINT ({how})"
     finally:
         if child.poll() is None:
             child.kill()

@@ -37,8 +37,10 @@ __all__ = ["LOOPBACK", "InspectSession", "RecordingNotFoundError", "viewer_preex
            "rerun_executable", "select_trials", "viewer_argv", "web_viewer_url"]
 
 LOOPBACK = "127.0.0.1"
-#: signals after which ``inspect`` stops its viewer and exits (Ctrl-C is KeyboardInterrupt)
-STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+#: signals after which ``inspect`` stops its viewer and exits. SIGINT (Ctrl-C) is handled here too
+#: rather than left to Python's KeyboardInterrupt: a process started with SIGINT ignored (a
+#: background job of a script, as CI launches) gets no such handler, and would never stop
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 #: linux/prctl.h: deliver a signal to this process when its parent dies
 PR_SET_PDEATHSIG = 1
 
@@ -94,9 +96,13 @@ class InspectSession:
             raise KeyboardInterrupt(signal.Signals(signum).name)
 
         previous = {}
+        mask = None
         try:
             for sig in STOP_SIGNALS:
                 previous[sig] = signal.signal(sig, _raise)
+            # a parent that blocked them (a pool's worker setup, a test runner) passes the mask on
+            # through exec; a blocked Ctrl-C would never reach the handlers
+            mask = signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
         except ValueError:  # not the main thread: no handlers, stop() in finally still runs
             pass
         try:
@@ -107,6 +113,8 @@ class InspectSession:
             return None
         finally:
             self.stop()
+            if mask is not None:
+                signal.pthread_sigmask(signal.SIG_SETMASK, mask)
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
 
