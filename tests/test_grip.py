@@ -111,7 +111,6 @@ def test_store_and_report_carry_the_judge_version(tmp_path):
 def test_rig_kinematics_give_mujocos_closing_directions():
     """PyBullet's grip weights the thumb from the rig's own kinematics; at the same hinge angles
     they are MuJoCo's Jacobian weights (the thumb's distal body towards the finger tips)."""
-    from photohoi_bench.hand.export import hinge_list
     from photohoi_bench.sim.grip import _closing_directions, _mj_hand, fk_closing_directions
     from photohoi_bench.sim.mujoco_backend import MujocoBackend
 
@@ -120,10 +119,9 @@ def test_rig_kinematics_give_mujocos_closing_directions():
     sim = MujocoBackend.build(scene, seq, TrialConditions(), SimConfig())
     hand = _mj_hand(sim)
     rig = sim.physics_scene.rig
-    hinges = [(j, a) for j, a, _, _ in hinge_list(rig)]
     for opposition in (False, True):
         jac = _closing_directions(sim.model, sim.data, hand, sim.hinge_names, opposition)
-        fk = fk_closing_directions(rig, hinges, sim.hinge_names, sim.data.qpos[hand.hinge_qadr], opposition)
+        fk = fk_closing_directions(rig, sim.hinge_names, sim.data.qpos[hand.hinge_qadr], opposition)
         assert np.abs(jac - fk).max() < 1e-6
     thumb = fk[CHAINS.index("thumb")]
     assert np.count_nonzero((thumb > 0) & (thumb < 1)) >= 1  # a weighted non-flexion thumb hinge

@@ -163,7 +163,7 @@ class TrialEnv(dm_env.Environment):
         m = self.sim.model
         self.hinge_names = self.sim.hinge_names
         self.other_ids = self.sim.other_ids
-        self._grip = make_grip(self.sim, self.config, float(m.body_mass[self.sim._obj_body]))
+        self._grip = make_grip(self.sim, self.config, self.sim.object_mass_kg)
         self._lo, self._hi = m.actuator_ctrlrange[:, 0].copy(), m.actuator_ctrlrange[:, 1].copy()
         self._hinge_dof = np.array([m.jnt_dofadr[m.actuator_trnid[k, 0]] for k in range(m.nu)], dtype=np.int64)
         self._geom_chain = _hand_geom_chains(self.sim)
@@ -367,13 +367,11 @@ class TrialEnv(dm_env.Environment):
         kinematic sequence, with the plan's object trajectory resampled to the ticks (held at
         its ends) and the policy's phases (when they tile the ticks)."""
         from photohoi_bench.hand import euler_to_hand_pose
-        from photohoi_bench.hand.export import hinge_list
+        from photohoi_bench.hand.export import qpos_to_euler
 
         cmds = np.array(self._commands)
         n = len(cmds)
-        euler = np.zeros((n, 15, 3))
-        for h, (jid, axis, _, _) in enumerate(hinge_list(self.rig)):
-            euler[:, jid - 1, axis] = cmds[:, 7 + h]
+        euler = qpos_to_euler(self.rig, cmds[:, 7:GRIP])
         quat = cmds[:, WRIST_QUAT]
         hand = HandSequence(rot.quat_to_axis_angle(quat), euler_to_hand_pose(self.rig, euler), cmds[:, WRIST_POS].copy(),
                             scale=float(self.hand_start.scale), side=self.hand_start.side, fps=self.control_hz)

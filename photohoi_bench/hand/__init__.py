@@ -18,7 +18,7 @@ import importlib
 _SOURCES = {
     "collision_pairs": "collision", "self_penetration": "collision", "self_penetration_torch": "collision",
     "JOINT_NAMES": "constants", "KEYPOINT_NAMES": "constants", "PARENTS": "constants",
-    "RIG_MODEL_NAME": "export", "attach_rig": "export", "euler_to_qpos": "export", "hinge_names": "export",
+    "RIG_MODEL_NAME": "export", "attach_rig": "export", "euler_to_qpos": "export", "qpos_to_euler": "export", "hinge_names": "export",
     "rig_body_name": "export", "rig_model": "export", "to_mjcf": "export", "to_urdf": "export",
     "FitResult": "ik", "fit_to_keypoints": "ik",
     "KeypointFit": "fit", "fit_keypoints": "fit",

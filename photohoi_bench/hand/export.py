@@ -77,6 +77,16 @@ def euler_to_qpos(rig, euler: np.ndarray) -> np.ndarray:
     return np.stack([euler[:, j - 1, a] for j, a, _, _ in hinge_list(rig)], -1)
 
 
+def qpos_to_euler(rig, qpos: np.ndarray) -> np.ndarray:
+    """(B, n_hinges) qpos in ``hinge_list`` order -> (B, 15, 3) (twist, spread, bend), 0 on the
+    axes that are not exported (the inverse of :func:`euler_to_qpos`)."""
+    qpos = np.asarray(qpos, np.float64)
+    euler = np.zeros((qpos.shape[0], NUM_JOINTS - 1, 3))
+    for h, (j, a, _, _) in enumerate(hinge_list(rig)):
+        euler[:, j - 1, a] = qpos[:, h]
+    return euler
+
+
 def bone_mesh_pieces(rig) -> dict[int, tuple[np.ndarray, np.ndarray]]:
     """joint id -> (vertices (n, 3) in the bone frame, faces (m, 3)): the faces whose summed
     vertex weight is largest for that joint."""

@@ -174,14 +174,18 @@ def hand_pose_to_euler(rig, hand_pose: np.ndarray) -> np.ndarray:
     return rot.matrix_to_euler(np.swapaxes(a, -1, -2) @ r @ a, rig.euler_sequence)
 
 
-def euler_to_hand_pose(rig, euler: np.ndarray) -> np.ndarray:
-    """(B, 15, 3) (twist, spread, bend) -> (B, 45) axis-angle."""
+def euler_to_local_rotations(rig, euler: np.ndarray) -> np.ndarray:
+    """(B, 15, 3) (twist, spread, bend) -> (B, 15, 3, 3) joint rotations relative to the parent."""
     euler = np.asarray(euler, np.float64)
     if euler.ndim != 3 or euler.shape[1:] != (NUM_JOINTS - 1, 3):
         raise SchemaError(f"euler: expected shape (B, 15, 3), got {euler.shape}")
     a = rig.frames[1:]
-    r = a @ rot.euler_to_matrix(euler, rig.euler_sequence) @ np.swapaxes(a, -1, -2)
-    return rot.matrix_to_axis_angle(r).reshape(-1, NUM_POSE)
+    return a @ rot.euler_to_matrix(euler, rig.euler_sequence) @ np.swapaxes(a, -1, -2)
+
+
+def euler_to_hand_pose(rig, euler: np.ndarray) -> np.ndarray:
+    """(B, 15, 3) (twist, spread, bend) -> (B, 45) axis-angle."""
+    return rot.matrix_to_axis_angle(euler_to_local_rotations(rig, euler)).reshape(-1, NUM_POSE)
 
 
 @functools.lru_cache(maxsize=32)

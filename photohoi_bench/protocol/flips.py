@@ -261,20 +261,17 @@ class FlipReport:
                  "flip rate (all replays) | 95 % upper bound | trials with a flip |", "|---|---|---|---|---|---|---|---|"]
         summary = self.summary()
 
-        def count(e, kind):  # a perturbation left out of the run reads "not run", not 0 / 0
-            return f"{e[kind + '_flips']} / {e[kind + '_replays']}" if kind in self.perturbations else "not run"
+        def row(label: str, e: dict, verdicts: str) -> str:
+            # a perturbation left out of the run reads "not run", not 0 / 0
+            count = {k: f"{e[k + '_flips']} / {e[k + '_replays']}" if k in self.perturbations else "not run"
+                     for k in PERTURBATIONS}
+            return (f"| {label} | {e['judged']} / {e['trials']} | {verdicts}{' ' if verdicts else ''}| {count['pose_1um']} | {count['hull_order']} | "
+                    f"{pct(e['flips'], e['replays'])} | {100 * flip_rate_upper_bound(e['flips'], e['replays']):.1f}% | "
+                    f"{e['trials_flipped']} |")
 
         for m, e in summary.items():
-            lines.append(f"| {m} | {e['judged']} / {e['trials']} | {e['tsr_true']} / {e['scr_true']} | "
-                         f"{count(e, 'pose_1um')} | {count(e, 'hull_order')} | "
-                         f"{pct(e['flips'], e['replays'])} | {100 * flip_rate_upper_bound(e['flips'], e['replays']):.1f}% | "
-                         f"{e['trials_flipped']} |")
-        total_f, total_r = sum(e["flips"] for e in summary.values()), sum(e["replays"] for e in summary.values())
-        lines.append(f"| **all** | {sum(e['judged'] for e in summary.values())} / {sum(e['trials'] for e in summary.values())} "
-                     f"| | {count({k: sum(e[k] for e in summary.values()) for k in ('pose_1um_flips', 'pose_1um_replays')}, 'pose_1um')} "
-                     f"| {count({k: sum(e[k] for e in summary.values()) for k in ('hull_order_flips', 'hull_order_replays')}, 'hull_order')} "
-                     f"| {pct(total_f, total_r)} | {100 * flip_rate_upper_bound(total_f, total_r):.1f}% "
-                     f"| {sum(e['trials_flipped'] for e in summary.values())} |")
+            lines.append(row(m, e, f"{e['tsr_true']} / {e['scr_true']}"))
+        lines.append(row("**all**", {k: sum(e[k] for e in summary.values()) for k in next(iter(summary.values()))}, ""))
         flipped = [r for r in self.rows if r.perturbed and r.flips()]
         if flipped:
             lines += ["", "Flipped trials: " + "; ".join(

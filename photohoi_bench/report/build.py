@@ -251,6 +251,8 @@ def _commit_text(commit: Any, resumed_at: Sequence[str] | None) -> str:
 
 
 def _meta_rows(df: pd.DataFrame, meta: dict) -> list[tuple[str, str]]:
+    from photohoi_bench.protocol.flips import flip_rate_text
+
     run = _run_block(meta)
     return [("run", str(run["run_id"])), ("protocol", str(run["protocol"])), ("seed", str(run["seed"])),
             ("git commit", _commit_text(run["git_commit"], run["resumed_at_commits"])),
@@ -262,13 +264,7 @@ def _meta_rows(df: pd.DataFrame, meta: dict) -> list[tuple[str, str]]:
         for m in (meta or {}).get("runs", ())] + (
         [("trials compared", str(meta["common_trials"]))] if (meta or {}).get("common_trials") else []) + [
         ("IV definition", _iv_text(meta)), ("judge", judge_version_of(meta)),
-        ("verdict flips", _flip_text(judge_version_of(meta)))]
-
-
-def _flip_text(judge_version: str) -> str:
-    from photohoi_bench.protocol.flips import flip_rate_text
-
-    return flip_rate_text(judge_version)
+        ("verdict flips", flip_rate_text(judge_version_of(meta)))]
 
 
 def _iv_text(meta: dict) -> str:

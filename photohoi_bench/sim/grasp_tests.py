@@ -300,7 +300,7 @@ class _Runner:
         self.body = sim._obj_body
         self.wrist = sim._wrist_body
         self.mocap = sim._mocap
-        self.mass = float(self.m.body_mass[self.body])
+        self.mass = sim.object_mass_kg
         self.bend = np.array([n.endswith(BEND_SUFFIX) for n in sim.hinge_names], dtype=np.float64)
         self.fingers0 = sim.physics_scene.fingers0.copy()
         self.backout: dict = {}
@@ -654,7 +654,7 @@ def pickup_test(rig, params, object_geometry, object_pose, *, backend: str = "mu
 
         r = _Runner(sim, config)  # backs the grasp out of the object (at the grasp pose) if configured
         m, d = r.m, r.d
-        free = r.grip.hand.free_qadr if hasattr(r.grip, "hand") else _free_qadr(sim)
+        free = _free_qadr(sim)
         grasp_wrist = d.mocap_pos[r.mocap].copy()
         grasp = r.fingers0.copy()
         pre = PICKUP_PRESHAPE * grasp

@@ -305,14 +305,11 @@ class _PybulletContacts:
     Jacobian is in the base's inertial frame; the weights are frame-free dot products)."""
 
     def __init__(self, sim) -> None:
-        from photohoi_bench.hand.export import hinge_list
-
         self.p, self.cid = sim._p, sim._cid
         self.hand_uid, self.obj_uid = sim._hand, sim._obj.uid
         self.joints = list(sim._joints)
         self.hinge_names = tuple(sim.hinge_names)
         self.rig = sim.physics_scene.rig
-        self.hinges = [(jid, axis) for jid, axis, _, _ in hinge_list(self.rig)]
         n = self.p.getNumJoints(self.hand_uid, physicsClientId=self.cid)
         chain = np.full(n + 1, PALM, dtype=np.int64)  # entry link + 1; the base (-1) is the palm
         for j in range(n):
@@ -331,17 +328,17 @@ class _PybulletContacts:
 
     def closing_directions(self, thumb_opposition: bool) -> np.ndarray:
         q = np.array([s[0] for s in self.p.getJointStates(self.hand_uid, self.joints, physicsClientId=self.cid)])
-        return fk_closing_directions(self.rig, self.hinges, self.hinge_names, q, thumb_opposition)
+        return fk_closing_directions(self.rig, self.hinge_names, q, thumb_opposition)
 
 
-def fk_closing_directions(rig, hinges, hinge_names, q: np.ndarray, thumb_opposition: bool,
-                          eps: float = 1e-6) -> np.ndarray:
+def fk_closing_directions(rig, hinge_names, q: np.ndarray, thumb_opposition: bool, eps: float = 1e-6) -> np.ndarray:
     """(5, J) closing directions (as :func:`_closing_directions`) from the rig's kinematics at
     hinge angles q (J,): the thumb's non-flexion hinges weighted by how fast each moves the
     thumb's distal joint towards the finger distal joints' centroid (central differences)."""
-    from photohoi_bench.geometry import rotations as rot
     from photohoi_bench.hand.constants import FINGER_JOINTS
+    from photohoi_bench.hand.export import qpos_to_euler
     from photohoi_bench.hand.kinematics import forward_kinematics
+    from photohoi_bench.hand.params import euler_to_local_rotations
 
     dirs = np.zeros((len(CHAINS), len(hinge_names)))
     bend = np.array([n.endswith(BEND_SUFFIX) for n in hinge_names])
@@ -352,15 +349,10 @@ def fk_closing_directions(rig, hinges, hinge_names, q: np.ndarray, thumb_opposit
         return dirs
     t = CHAINS.index("thumb")
     k = np.flatnonzero(chain == t)
-    batch = np.repeat(q[None], 1 + 2 * len(k), 0)
-    for i, h in enumerate(k):
-        batch[1 + 2 * i, h] += eps
-        batch[2 + 2 * i, h] -= eps
-    euler = np.zeros((len(batch), rig.joints.shape[0] - 1, 3))
-    for h, (jid, axis) in enumerate(hinges):
-        euler[:, jid - 1, axis] = batch[:, h]
-    a = rig.frames[1:]
-    local = a @ rot.euler_to_matrix(euler, rig.euler_sequence) @ np.swapaxes(a, -1, -2)
+    batch = np.repeat(q[None], 1 + 2 * len(k), 0)  # q, then q +- eps on each thumb hinge
+    batch[1 + 2 * np.arange(len(k)), k] += eps
+    batch[2 + 2 * np.arange(len(k)), k] -= eps
+    local = euler_to_local_rotations(rig, qpos_to_euler(rig, batch))
     rots = np.concatenate([np.broadcast_to(np.eye(3), (len(batch), 1, 3, 3)), local], 1)
     _, pos = forward_kinematics(rots, rig.joints)
     tip = pos[:, FINGER_JOINTS["thumb"][-1]]
@@ -387,8 +379,6 @@ class GripController:
 
     def __init__(self, sim, config, object_mass_kg: float) -> None:
         self.reader = _MujocoContacts(sim) if getattr(sim, "name", "") == "mujoco" else _PybulletContacts(sim)
-        if isinstance(self.reader, _MujocoContacts):
-            self.hand = self.reader.hand  # the static tests' palm back-out reads the hand's indices
         self.config = config
         self.hinge_names = tuple(sim.hinge_names)
         self.force_target = config.grip_force_n + config.grip_load_share * object_mass_kg * config.gravity

@@ -147,6 +147,11 @@ class MujocoBackend(Backend):
         # counted here: MuJoCo resets data.time when it resets a diverged simulation
         return self._steps * self.config.timestep
 
+    @property
+    def object_mass_kg(self) -> float:
+        """The interaction object's simulated mass (the grip's force target scales with it)."""
+        return float(self.model.body_mass[self._obj_body])
+
     def step(self, targets: StepTargets) -> int:
         m, d, mj_step = self.model, self.data, self._mj.mj_step
         mp, mq, ctrl, k = d.mocap_pos, d.mocap_quat, d.ctrl, self._mocap
@@ -198,9 +203,8 @@ class MujocoBackend(Backend):
         counts = np.bincount(code[a >= 0], minlength=self._ncat * self._ncat).reshape(self._ncat, self._ncat)
         hand_obj = np.flatnonzero(code == _HAND * self._ncat + _OBJECT)
         force = 0.0
-        if len(hand_obj):
-            for f in normal_forces(self.model, d, hand_obj, self._force).tolist():
-                force += f  # in contact order, as a loop over mj_contactForce sums
+        for f in normal_forces(self.model, d, hand_obj, self._force).tolist():
+            force += f  # in contact order, as a loop over mj_contactForce sums
         return ContactSummary(
             hand_object=int(counts[_HAND, _OBJECT]),
             hand_object_force=force,

@@ -180,10 +180,7 @@ class EventDetector:
 
 def _object_mass(sim: Backend) -> float:
     """The interaction object's simulated mass (kg), where the backend exposes it (else 0)."""
-    try:
-        return float(sim.model.body_mass[sim._obj_body])  # MuJoCo
-    except AttributeError:
-        return float(getattr(sim, "object_mass_kg", 0.0))  # PyBullet
+    return float(getattr(sim, "object_mass_kg", 0.0))
 
 
 # ---- replay --------------------------------------------------------------------------------
