@@ -132,6 +132,20 @@ def test_batched_depths_equal_one_grasp_at_a_time():
     assert np.array_equal(batched, np.array(single))
 
 
+def test_an_approach_poses_its_hand_once():
+    """plan_approach poses the pre-shape's capsules once and moves them along every candidate
+    path: the clearances equal posing the same hand at every frame, bit for bit."""
+    from photohoi_bench.hand.grasping import posed_capsules
+    from photohoi_bench.methods.motion import capsule_clearance, hand_clearance
+
+    rig = default_rig()
+    euler, wr, wt, planes = _grasps_over_a_box(7, seed=3)
+    held = np.repeat(euler[:1], 7, 0)  # one hand pose along a 7-frame path
+    once = capsule_clearance(rig, np.repeat(posed_capsules(rig, euler[:1]), 7, 0), wr, wt, planes)
+    assert np.array_equal(once, hand_clearance(rig, held, wr, wt, planes))
+    assert np.isfinite(once).all() and once.min() < 0.05  # the path passes near the box
+
+
 def test_nearest_distance_values_and_gradients_equal_the_indexed_min():
     torch.manual_seed(0)
     pts = torch.randn(300, 3) * 0.05

@@ -49,7 +49,7 @@ from photohoi_bench.hand.grasping import (
     HullBounds, _radii, bezier, hull_bounds, hull_planes, hull_sdf, min_jerk, posed_capsules,
 )
 
-__all__ = ["Grasp", "MotionConfig", "canonical_hulls", "closing_schedule", "compose_sequence", "hand_clearance",
+__all__ = ["Grasp", "MotionConfig", "canonical_hulls", "closing_schedule", "capsule_clearance", "compose_sequence", "hand_clearance",
            "object_hulls", "scene_obstacles", "touch_fractions"]
 
 # CoACD settings: those of the physics' hulls (SimConfig defaults), so that the disk cache is shared.
@@ -177,7 +177,16 @@ def hand_clearance(rig, euler: np.ndarray, wrist_r: np.ndarray, wrist_t: np.ndar
     wrist_r (T, 3, 3), wrist_t (T, 3)."""
     if not planes:
         return np.full(len(euler), np.inf)
-    pts = posed_capsules(rig, euler)  # (T, C, S, 3) hand frame
+    return capsule_clearance(rig, posed_capsules(rig, euler), wrist_r, wrist_t, planes, bounds)
+
+
+def capsule_clearance(rig, pts: np.ndarray, wrist_r: np.ndarray, wrist_t: np.ndarray, planes,
+                      bounds: HullBounds | None = None) -> np.ndarray:
+    """:func:`hand_clearance` of capsule axis samples already posed in the hand frame,
+    pts (T, C, S, 3) (from :func:`~photohoi_bench.hand.grasping.posed_capsules`): a path that
+    moves one hand pose reuses its kinematics for every candidate."""
+    if not planes:
+        return np.full(len(pts), np.inf)
     world = np.einsum("tij,tcsj->tcsi", wrist_r, pts) + wrist_t[:, None, None, :]
     t, c, s, _ = world.shape
     d = hull_sdf(world.reshape(-1, 3), planes, bounds).reshape(t, c, s).min(2) - _radii(rig)[None]
@@ -248,7 +257,8 @@ def plan_approach(rig, grasp: Grasp, obstacles, object_planes, n: int, config: M
     frames (module docstring, steps 1-3) and its figures; ``obstacles`` and ``object_planes``
     are (halfspaces, HullBounds) as from :func:`scene_obstacles`."""
     pre = np.asarray(grasp.euler) * config.preshape_fraction
-    euler = np.repeat(pre[None], n, 0)
+    # the approach holds one hand pose: its capsules are posed once for every candidate path
+    pts = np.repeat(posed_capsules(rig, pre[None]), n, 0)
     n_obj = int(round(config.object_check_fraction * n))
     best = None
     tried = 0
@@ -256,9 +266,9 @@ def plan_approach(rig, grasp: Grasp, obstacles, object_planes, n: int, config: M
         for yaw in config.start_yaws_deg:
             tried += 1
             pos, rots = _approach_path(grasp, n, yaw, via, config)
-            d = hand_clearance(rig, euler, rots, pos, *obstacles)
+            d = capsule_clearance(rig, pts, rots, pos, *obstacles)
             if n_obj > 0 and object_planes[0]:
-                d[:n_obj] = np.minimum(d[:n_obj], hand_clearance(rig, euler[:n_obj], rots[:n_obj], pos[:n_obj], *object_planes))
+                d[:n_obj] = np.minimum(d[:n_obj], capsule_clearance(rig, pts[:n_obj], rots[:n_obj], pos[:n_obj], *object_planes))
             bad = int((d < -config.clearance).sum())
             if best is None or bad < best[0]:
                 best = (bad, pos, rots, yaw, via, float(d.min()))
