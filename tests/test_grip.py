@@ -125,3 +125,48 @@ def test_rig_kinematics_give_mujocos_closing_directions():
         assert np.abs(jac - fk).max() < 1e-6
     thumb = fk[CHAINS.index("thumb")]
     assert np.count_nonzero((thumb > 0) & (thumb < 1)) >= 1  # a weighted non-flexion thumb hinge
+
+
+class _NoContacts:
+    """A contact reader of a hand that touches nothing: every chain reads 0 N."""
+
+    lo, hi = np.full(2, -10.0), np.full(2, 10.0)
+
+    def chain_forces(self):
+        return np.zeros(len(CHAINS) + 1)
+
+    def closing_directions(self, thumb_opposition):
+        return np.ones((len(CHAINS), 2))
+
+
+def _untouching_controller(config):
+    from photohoi_bench.sim.grip import GripController
+
+    grip = GripController.__new__(GripController)  # the loop alone, without a simulation
+    grip.reader, grip.config, grip.hinge_names = _NoContacts(), config, ("a_bend", "b_bend")
+    grip.force_target, grip.extra, grip.dirs = 1.0, np.zeros(len(CHAINS)), None
+    grip.lo, grip.hi, grip.last_force = _NoContacts.lo, _NoContacts.hi, np.zeros(len(CHAINS))
+    return grip
+
+
+@pytest.mark.parametrize("close_in_ramp", [True, False])
+def test_chains_close_during_the_ramp_only_by_default(close_in_ramp):
+    """The judge's loop integrates while the engagement still ramps up (so untouched chains reach
+    the bound before the grip is fully on); ``grip_close_in_ramp=False`` holds them at the floor
+    until the ramp is complete, then closes at the same rate."""
+    cfg = replace(SimConfig(), grip_close_in_ramp=close_in_ramp)
+    grip = _untouching_controller(cfg)
+    tick = cfg.grip_tick_steps
+    ramp_chunks = int(round(cfg.grip_ramp_time / (cfg.timestep * tick)))
+    posed = np.zeros((tick, 2))
+    for k in range(ramp_chunks):
+        grip.chunk(posed, np.full(tick, (k + 1) / (ramp_chunks + 1)))
+    if close_in_ramp:
+        assert np.allclose(grip.extra, cfg.grip_max_extra)
+    else:
+        assert np.allclose(grip.extra, cfg.grip_contact_floor)
+    out = grip.chunk(posed, np.ones(tick))
+    step = cfg.grip_rate * cfg.timestep * tick
+    expected = cfg.grip_max_extra if close_in_ramp else cfg.grip_contact_floor + step
+    assert np.allclose(grip.extra, expected)
+    assert np.allclose(out, expected * len(CHAINS))  # every chain's extra along its (unit) direction

@@ -59,6 +59,7 @@ def _grip_variants() -> dict:
              "grip_contact_floor": 0.0, "grip_settle_damping": 0.0}
     return {
         "judge": {},
+        "judge+engaged": {"grip_close_in_ramp": False},
         "bias": {"grip_mode": "bias", "grip_backout": False, "grip_settle_damping": 0.0},
         "contact": plain,
         "contact+thumb": plain | {"grip_thumb_opposition": True},

@@ -46,7 +46,8 @@ class SimConfig:
             ``grip_ramp_time``). ``grip_mode`` "contact" (judge-v2): close each finger chain
             until its contact force reaches ``grip_force_n + grip_load_share m g``, at
             ``grip_rate`` rad/s, by at most ``grip_max_extra`` past the pose (``grip_max_open``
-            back), re-read every ``grip_tick_steps`` steps; ``grip_thumb_opposition`` closes
+            back), re-read every ``grip_tick_steps`` steps (``grip_close_in_ramp``: already
+            while the engagement ramps up, the judge's default; False waits for the full grip); ``grip_thumb_opposition`` closes
             the thumb towards the fingers; ``grip_backout`` (static tests) first opens fingers
             posed inside the object and moves the hand out by at most
             ``grip_palm_backout_max_m``; ``grip_settle_damping`` (N s/m, static tests only)
@@ -97,6 +98,7 @@ class SimConfig:
     grip_palm_backout_max_m: float = 0.01
     grip_settle_damping: float = 0.0
     grip_contact_floor: float = 0.12
+    grip_close_in_ramp: bool = True
     grip_contact_backends: tuple[str, ...] = ("mujoco",)
     weld_timeconst: float = 0.01
     weld_dampratio: float = 1.0

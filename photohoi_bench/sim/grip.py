@@ -31,6 +31,14 @@ Modes (``SimConfig.grip_mode``):
   opening lets a finger posed inside the object back off towards its surface. The servos keep
   their human torque caps (``hand.export``: MCP 1.5, PIP 0.8, DIP 0.4 N m ...), so no chain
   squeezes harder than a hand can.
+- What the loop does in practice (measured in session 11, ``docs/judge.md``): ``extra`` is
+  integrated from the first engaged step, while the engagement ramp (``grip_ramp_time``, 0.2 s)
+  still scales what reaches the servos. The applied closing ``weight x extra`` stays small, the
+  chains read little force, and at 2 rad/s most chains reach ``grip_max_extra`` before the ramp
+  ends: the default is a squeeze to the bound, not a regulated force. ``grip_close_in_ramp=False``
+  holds every chain at the floor until the ramp is complete, then regulates. On the same draws
+  that literal loop held 10 of 20 human grasps (default 14) and carried 10 of 20 good controls
+  (default 9), so the judge keeps the default; the switch exists to reproduce the comparison.
 - Back-out of initial penetration (``grip_backout``, the static tests only, where the hand is
   spawned at the grasp pose rather than closing onto the object): before the first physics
   step, every finger chain whose capsules start more than ``grip_backout_tol_m`` inside the
@@ -405,10 +413,11 @@ class GripController:
             self.extra[:] = c.grip_contact_floor
         f = self.reader.chain_forces()[:len(CHAINS)]
         self.last_force = f
-        dq = c.grip_rate * c.timestep * len(weight)
-        closing = f < self.force_target
-        opening = (c.grip_release_ratio > 0) & (f > c.grip_release_ratio * self.force_target)
-        self.extra = np.clip(self.extra + dq * closing - dq * opening, -c.grip_max_open, c.grip_max_extra)
+        if c.grip_close_in_ramp or weight[0] >= 1.0:
+            dq = c.grip_rate * c.timestep * len(weight)
+            closing = f < self.force_target
+            opening = (c.grip_release_ratio > 0) & (f > c.grip_release_ratio * self.force_target)
+            self.extra = np.clip(self.extra + dq * closing - dq * opening, -c.grip_max_open, c.grip_max_extra)
         out = posed + weight[:, None] * (self.extra @ self.dirs)[None, :]
         return np.minimum(np.maximum(out, self.lo), self.hi)  # np.clip, without its dispatch cost
 
