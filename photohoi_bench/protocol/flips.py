@@ -167,19 +167,6 @@ def majority_verdict(verdicts: list[tuple[bool, bool]]) -> tuple[bool, bool]:
     return (sum(v[0] for v in verdicts) * 2 > n, sum(v[1] for v in verdicts) * 2 > n)
 
 
-def _specs(n: int, start: int = 0, protocol_id: str = "real-photo-v1"):
-    """Trials ``start`` .. ``start + n - 1`` of the order: trial index 0 of every object, then 1, ..."""
-    from photohoi_bench.protocol.spec import get_protocol
-
-    protocol = get_protocol(protocol_id)
-    out = []
-    index = 0
-    while len(out) < start + n:
-        out += [protocol.trial_spec(o, index) for o in protocol.objects]
-        index += 1
-    return out[start:start + n]
-
-
 def measure_flips(methods=DEFAULT_METHODS, trials: int = 20, seed: int = 0, *, start: int = 0, progress=None,
                   perturbations: tuple[str, ...] = PERTURBATIONS) -> FlipReport:
     """Run ``trials`` protocol trials per method (from the ``start``-th of the order) and their
@@ -188,12 +175,13 @@ def measure_flips(methods=DEFAULT_METHODS, trials: int = 20, seed: int = 0, *, s
     unknown = set(perturbations) - set(PERTURBATIONS)
     if unknown or not perturbations:
         raise ValueError(f"perturbations: expected a non-empty subset of {PERTURBATIONS}, got {perturbations}")
+    from photohoi_bench.protocol.spec import get_protocol
     from photohoi_bench.protocol.trial import execute_trial
 
     rows: list[TrialFlips] = []
     t0 = time.perf_counter()
     for method in methods:
-        for spec in _specs(trials, start):
+        for spec in get_protocol("real-photo-v1").first_trials(trials, start):
             t1 = time.perf_counter()
             outcome = execute_trial(spec, method, sim_displacement=False)
             if outcome.replay is None or outcome.evaluation is None:

@@ -197,6 +197,14 @@ class Protocol:
             for i in range(n):
                 yield self.trial_spec(oid, i, method)
 
+    def first_trials(self, n: int, start: int = 0) -> list[TrialSpec]:
+        """Trials ``start`` .. ``start + n - 1`` of the runner's order (trial index 0 of every
+        object, then index 1, ...): a prefix that samples every object evenly."""
+        if n < 0 or start < 0:
+            raise SchemaError(f"first_trials: expected n, start >= 0, got {n}, {start}")
+        k = len(self.objects)
+        return [self.trial_spec(self.objects[j % k], j // k) for j in range(start, start + n)]
+
     def to_dict(self) -> dict:
         return {"protocol_id": self.protocol_id, "seed": self.seed, "objects": list(self.objects),
                 "trials_per_object": self.trials_per_object, "randomization": self.randomization.to_dict(),
