@@ -67,7 +67,7 @@ def _episode(scene, seq, cond, config, grip: bool) -> tuple[float, float, int]:
     env_s -= logged.cost
     steps = env._steps
     env.reset()  # a fresh model and data for the raw loop
-    m, d, k = env.sim.model, env.sim.data, env.sim._mocap
+    m, d, k = env.sim.model, env.sim.data, env.sim.mocap_index
     mj_step = mujoco.mj_step
     wp = np.concatenate([t.wrist_pos for t in applied])
     wq = np.concatenate([t.wrist_quat for t in applied])

@@ -167,6 +167,7 @@ class TrialEnv(dm_env.Environment):
         self._lo, self._hi = m.actuator_ctrlrange[:, 0].copy(), m.actuator_ctrlrange[:, 1].copy()
         self._hinge_dof = np.array([m.jnt_dofadr[m.actuator_trnid[k, 0]] for k in range(m.nu)], dtype=np.int64)
         self._geom_chain = _hand_geom_chains(self.sim)
+        self._object_geoms = self.sim.object_geoms()  # (ngeom,) bool
 
     def _reset_state(self) -> None:
         self._tick = 0
@@ -314,7 +315,7 @@ class TrialEnv(dm_env.Environment):
             return out
         geoms = np.asarray(d.contact.geom[:n])  # (n, 2)
         chain = self._geom_chain[geoms]
-        obj = self.sim._geom_cat[geoms] == 1  # the interaction object's geoms
+        obj = self._object_geoms[geoms]
         for hand_side, obj_side in ((0, 1), (1, 0)):
             hit = (chain[:, hand_side] >= 0) & obj[:, obj_side]
             out[chain[hit, hand_side]] = 1.0
@@ -415,7 +416,7 @@ def _hand_geom_chains(sim) -> np.ndarray:
 
     m = sim.model
     out = np.full(m.ngeom, -1, dtype=np.int64)
-    hand_root = m.body_rootid[sim._wrist_body]
+    hand_root = m.body_rootid[sim.wrist_body]
     for g in range(m.ngeom):
         b = m.geom_bodyid[g]
         if m.body_rootid[b] != hand_root or (m.geom_contype[g] == 0 and m.geom_conaffinity[g] == 0):

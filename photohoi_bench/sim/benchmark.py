@@ -34,7 +34,7 @@ def raw_mj_step_rate(scene, seq, cond, config: SimConfig) -> tuple[float, int]:
     sim = MujocoBackend.build(scene, seq, cond, config)
     targets, _ = step_targets(seq, default_rig(seq.hand.side), sim.hinge_names, config)
     every = int(round(config.record_dt / config.timestep))
-    m, d, k = sim.model, sim.data, sim._mocap
+    m, d, k = sim.model, sim.data, sim.mocap_index
     t0 = time.perf_counter()
     for i in range(0, len(targets), every):
         j = min(len(targets), i + every) - 1

@@ -297,9 +297,9 @@ class _Runner:
         self.sim = sim
         self.m, self.d = sim.model, sim.data
         self.config = config
-        self.body = sim._obj_body
-        self.wrist = sim._wrist_body
-        self.mocap = sim._mocap
+        self.body = sim.object_body
+        self.wrist = sim.wrist_body
+        self.mocap = sim.mocap_index
         self.mass = sim.object_mass_kg
         self.bend = np.array([n.endswith(BEND_SUFFIX) for n in sim.hinge_names], dtype=np.float64)
         self.fingers0 = sim.physics_scene.fingers0.copy()
@@ -662,7 +662,7 @@ def pickup_test(rig, params, object_geometry, object_pose, *, backend: str = "mu
         # teleport the hand to its start (weld pose and hinge angles), object untouched
         d.qpos[free:free + 3] += start - grasp_wrist
         d.mocap_pos[r.mocap] = start
-        d.qpos[sim._hinge_qadr] = pre
+        d.qpos[sim.hinge_qpos_adr] = pre
         d.qvel[:] = 0.0
         mujoco.mj_forward(m, d)
         p_rest = d.xipos[r.body].copy()
@@ -711,7 +711,7 @@ def _free_qadr(sim) -> int:
 
     m = sim.model
     for j in range(m.njnt):
-        if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE and m.jnt_bodyid[j] == sim._wrist_body:
+        if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE and m.jnt_bodyid[j] == sim.wrist_body:
             return int(m.jnt_qposadr[j])
     raise RuntimeError("the hand has no free joint")
 

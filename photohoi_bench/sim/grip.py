@@ -138,7 +138,7 @@ def _mj_hand(sim) -> _MjHand:
     hinges = sim.hinge_names
     jnt = mujoco.mjtObj.mjOBJ_JOINT
     jid = [mujoco.mj_name2id(m, jnt, h) for h in hinges]
-    wrist = sim._wrist_body
+    wrist = sim.wrist_body
     root = m.body_rootid[m.geom_bodyid]
     hand_root = m.body_rootid[wrist]
     gchain = np.full(m.ngeom, -1, dtype=np.int64)
@@ -148,7 +148,7 @@ def _mj_hand(sim) -> _MjHand:
         b = m.geom_bodyid[g]
         c = chain_of_name(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) or "")
         gchain[g] = PALM if c < 0 else c
-    obj = m.geom_bodyid == sim._obj_body
+    obj = m.geom_bodyid == sim.object_body
     free = -1
     for j in range(m.njnt):
         if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE and m.jnt_bodyid[j] == wrist:
@@ -281,7 +281,7 @@ def backout_penetration(sim, config, fingers: np.ndarray) -> tuple[np.ndarray, n
             step = nrm[k] * min(dep[k], room)
             shift += step
             d.qpos[hand.free_qadr:hand.free_qadr + 3] += step
-            d.mocap_pos[sim._mocap] += step
+            d.mocap_pos[sim.mocap_index] += step
     _, depth1, _ = probe(q)
     d.qvel[:] = 0.0
     mujoco.mj_forward(m, d)
@@ -313,9 +313,9 @@ class _PybulletContacts:
     Jacobian is in the base's inertial frame; the weights are frame-free dot products)."""
 
     def __init__(self, sim) -> None:
-        self.p, self.cid = sim._p, sim._cid
-        self.hand_uid, self.obj_uid = sim._hand, sim._obj.uid
-        self.joints = list(sim._joints)
+        self.p, self.cid = sim.bullet, sim.client_id
+        self.hand_uid, self.obj_uid = sim.hand_uid, sim.object_uid
+        self.joints = list(sim.joint_indices)
         self.hinge_names = tuple(sim.hinge_names)
         self.rig = sim.physics_scene.rig
         n = self.p.getNumJoints(self.hand_uid, physicsClientId=self.cid)

@@ -152,6 +152,31 @@ class MujocoBackend(Backend):
         """The interaction object's simulated mass (the grip's force target scales with it)."""
         return float(self.model.body_mass[self._obj_body])
 
+    # ---- handles for the judge's own MuJoCo-side readers (grip, grasp tests, environment) ----
+    @property
+    def wrist_body(self) -> int:
+        """Body id of the hand's root (the wrist, on its free joint)."""
+        return self._wrist_body
+
+    @property
+    def object_body(self) -> int:
+        """Body id of the interaction object."""
+        return self._obj_body
+
+    @property
+    def mocap_index(self) -> int:
+        """Index into ``data.mocap_pos`` / ``mocap_quat`` of the wrist's target."""
+        return self._mocap
+
+    @property
+    def hinge_qpos_adr(self) -> np.ndarray:
+        """(J,) qpos address of every finger hinge, in ``hinge_names`` order (a copy)."""
+        return self._hinge_qadr.copy()
+
+    def object_geoms(self) -> np.ndarray:
+        """(ngeom,) bool: the interaction object's geoms."""
+        return self._geom_cat == _OBJECT
+
     def step(self, targets: StepTargets) -> int:
         m, d, mj_step = self.model, self.data, self._mj.mj_step
         mp, mq, ctrl, k = d.mocap_pos, d.mocap_quat, d.ctrl, self._mocap

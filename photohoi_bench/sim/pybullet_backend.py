@@ -265,6 +265,30 @@ class PybulletBackend(Backend):
         """The interaction object's simulated mass (the grip's force target scales with it)."""
         return float(self._p.getDynamicsInfo(self._obj.uid, -1, physicsClientId=self._cid)[0])
 
+    # ---- handles for the judge's own PyBullet-side reader (the grip's contact points) --------
+    @property
+    def bullet(self):
+        """The ``pybullet`` module this backend drives (its calls take ``client_id``)."""
+        return self._p
+
+    @property
+    def client_id(self) -> int:
+        """This backend's own physics client (DIRECT)."""
+        return self._cid
+
+    @property
+    def hand_uid(self) -> int:
+        return self._hand
+
+    @property
+    def object_uid(self) -> int:
+        return self._obj.uid
+
+    @property
+    def joint_indices(self) -> tuple[int, ...]:
+        """The finger hinges' joint indices in the hand's multibody, in ``hinge_names`` order."""
+        return tuple(self._joints)
+
     def step(self, targets: StepTargets) -> int:
         p, c, cid, f = self._p, self._cid, self._constraint, self.config.wrist_max_force
         for i in range(len(targets)):
