@@ -4,7 +4,6 @@ the protocol's randomisation, the mix against human grasps."""
 from __future__ import annotations
 
 import types
-from dataclasses import replace
 
 import numpy as np
 import pytest

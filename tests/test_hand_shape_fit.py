@@ -3,7 +3,6 @@
 import json
 
 import numpy as np
-import pytest
 
 from photohoi_bench.core.types import HandSequence, HandState
 from photohoi_bench.hand import default_rig, forward, make_params, rig_for, sample_pose_within_limits

@@ -68,7 +68,7 @@ from photohoi_bench.core.types import ACTIONS
 from photohoi_bench.datagen.corpus import ShapeSpec, build_corpus, build_shape
 from photohoi_bench.datagen.energy import TERM_NAMES
 from photohoi_bench.datagen.labels import contact_map, sample_surface
-from photohoi_bench.datagen.closing import _resolve_self, close_onto_hulls, hull_set
+from photohoi_bench.datagen.closing import _resolve_self, hull_set
 from photohoi_bench.geometry import rotations as rot
 from photohoi_bench.datagen.synthesis import (
     GraspProblem, OptConfig, OptResult, candidate_figures, close_grasps, optimise_grasp_groups, optimise_pair_groups,

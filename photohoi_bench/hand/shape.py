@@ -43,7 +43,7 @@ from __future__ import annotations
 import numpy as np
 
 from photohoi_bench.core.errors import SchemaError
-from photohoi_bench.hand.constants import FINGER_JOINTS, NUM_JOINTS, TIP_NAMES, TIP_PARENT_JOINTS
+from photohoi_bench.hand.constants import FINGER_JOINTS, NUM_JOINTS, TIP_NAMES
 
 #: fingers in keypoint order (the order of the per-finger shape entries)
 SHAPE_FINGERS: tuple[str, ...] = ("thumb", "index", "middle", "ring", "pinky")

@@ -32,8 +32,10 @@ def _weights_path(ref: str) -> Path:
     return Path(METHODS.get(ref)().weights)
 
 
-def compare_weights(data: TrainingSet, weights: dict[str, Path], config: TrainConfig = TrainConfig()) -> dict[str, dict]:
-    """{name: validation figures} of each weights file on ``data``'s held-out grasps."""
+def compare_weights(data: TrainingSet, weights: dict[str, Path], config: TrainConfig | None = None) -> dict[str, dict]:
+    """{name: validation figures} of each weights file on ``data``'s held-out grasps (``config``
+    default: ``TrainConfig()``)."""
+    config = config if config is not None else TrainConfig()
     from photohoi_bench.hand import default_rig
 
     rig = default_rig()
