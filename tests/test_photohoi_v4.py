@@ -172,3 +172,27 @@ def test_best_of_draws_equals_the_mode_for_a_head_that_ignores_z():
     torch.manual_seed(0)
     f = validation_figures(default_rig(), ContactCVAE(TEST_NET), GraspCVAE(TEST_NET), _toy_set(), TINY, False)
     assert f[f"wrist_translation_error_best_of_{BEST_OF}_mm"] == pytest.approx(f["wrist_translation_error_mm"], rel=1e-5)
+
+
+def test_v4_ablations_switch_off_one_part_each():
+    """The paper's three ablations at photohoi-v4: each synthesises deterministically, optimises
+    in the space its variant names, and changes the grasp v4 chooses (same scene, task, seed)."""
+    from photohoi_bench.methods.contract import get_method
+    from photohoi_bench.parse import parse_instruction
+    from photohoi_bench.plan.planner import plan_task
+    from photohoi_bench.recover.scene_files import load_scene
+
+    scene = load_scene("kitchen-01")
+    task = parse_instruction(scene.instructions[0].text, scene)
+    traj = plan_task(scene, task).trajectory
+    full = get_method("photohoi-v4").synthesize(scene, task, traj, seed=3)
+    assert full.metadata["mode"] == "latent"
+    for name, mode in (("photohoi-v4-no-contact-prior", "latent"), ("photohoi-v4-no-hand-prior", "direct"),
+                       ("photohoi-v4-no-latent-opt", "direct")):
+        m = get_method(name)
+        assert m.weights == get_method("photohoi-v4").weights and m.optim == get_method("photohoi-v4").optim
+        a = m.synthesize(scene, task, traj, seed=3)
+        b = m.synthesize(scene, task, traj, seed=3)
+        assert np.array_equal(a.hand.hand_pose, b.hand.hand_pose) and np.array_equal(a.hand.transl, b.hand.transl)
+        assert a.metadata["mode"] == mode and a.method == name
+        assert not (np.array_equal(a.hand.hand_pose, full.hand.hand_pose) and np.array_equal(a.hand.transl, full.hand.transl))

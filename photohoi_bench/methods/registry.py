@@ -46,6 +46,12 @@ for _name, _cls, _kind, _desc in (
     ("photohoi-v4", "PhotoHOIV4", "photohoi",
      "photohoi-v3's priors with diverse samples, opposition/palm/clearance energy additions, selection by "
      "grasp closure and the planned path, and an open-hand approach whose digits touch at once"),
+    ("photohoi-v4-no-contact-prior", "PhotoHOIV4NoContactPrior", "ablation",
+     "photohoi-v4's ablation: uniform contact maps in place of the contact prior"),
+    ("photohoi-v4-no-hand-prior", "PhotoHOIV4NoHandPrior", "ablation",
+     "photohoi-v4's ablation: no grasp prior (mean articulation, geometric wrist, direct optimisation)"),
+    ("photohoi-v4-no-latent-opt", "PhotoHOIV4NoLatentOpt", "ablation",
+     "photohoi-v4's ablation: direct articulation optimisation in place of latent optimisation"),
     ("photohoi-no-contact-prior", "PhotoHOINoContactPrior", "ablation",
      "ablation: a uniform contact map in place of the contact prior"),
     ("photohoi-no-hand-prior", "PhotoHOINoHandPrior", "ablation",

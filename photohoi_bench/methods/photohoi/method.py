@@ -362,7 +362,8 @@ class PhotoHOIV4(PhotoHOIMethod):
         from photohoi_bench.methods.motion import canonical_hulls, hand_clearance
         from photohoi_bench.methods.photohoi.closure import closures
 
-        contact_net, grasp_net, _ = _load(self.weights)
+        contact_net, grasp_net, meta = _load(self.weights)
+        v = self.variant
         rig = default_rig(self.side)
         rng = np.random.default_rng(seed)
         gen = torch.Generator().manual_seed(int(rng.integers(0, 2**31 - 1)))
@@ -374,9 +375,15 @@ class PhotoHOIV4(PhotoHOIMethod):
         with torch.no_grad():
             zc = torch.randn(m, contact_net.latent, generator=gen)
             zc[0] = 0.0
-            maps = contact_net.sample(P, N, torch.full((m,), ACTIONS.index(action), dtype=torch.long), zc)
+            if v.contact_prior:
+                maps = contact_net.sample(P, N, torch.full((m,), ACTIONS.index(action), dtype=torch.long), zc)
+            else:  # ablation: the hand is pulled onto the whole surface
+                maps = torch.full((m, len(pts)), UNIFORM_CONTACT)
             y_maps = grasp_net.encode(P, N, maps)
-            r_head, t_head = (x.numpy().astype(np.float64) for x in grasp_net.wrist_pose(y_maps, P, maps))
+            if v.hand_prior:
+                r_head, t_head = (x.numpy().astype(np.float64) for x in grasp_net.wrist_pose(y_maps, P, maps))
+            else:  # ablation: v1's geometric wrist facing each map's contact region
+                r_head, t_head = _geometric_wrists(pts, nrm, maps.numpy(), rng)
         verts, _ = canonical_hulls(object_id, key)
         r_pow, t_pow = power_placements(rig, np.vstack(verts) * float(scale), support)
         # candidate rows: (map, wrist rotation, wrist position, latent sample index, palm flag)
@@ -391,10 +398,14 @@ class PhotoHOIV4(PhotoHOIMethod):
             eps[torch.as_tensor([r[3] == 0 for r in rows])] = 0.0
             z0 = mu + (0.5 * logvar).exp() * eps * self.optim.sample_scale
             theta0 = grasp_net.decode(z0, y).numpy()
+        if not v.hand_prior:  # ablation: every candidate starts at the training set's mean articulation
+            theta0 = np.repeat(np.asarray(meta["mean_theta"], dtype=theta0.dtype)[None], len(rows), 0)
+        latent = v.hand_prior and v.latent_optimisation
         sdf = (_canonical_sdf(object_id, key), float(scale))
         res = optimise_grasp(rig, pts, contact, sdf, support, theta0, np.stack([r[1] for r in rows]),
-                             np.stack([r[2] for r in rows]), mode="latent", prior=grasp_net, y=y, config=self.optim,
-                             init_z=z0, palm=np.array([r[4] for r in rows]))
+                             np.stack([r[2] for r in rows]), mode="latent" if latent else "direct",
+                             prior=grasp_net if latent else None, y=y if latent else None, config=self.optim,
+                             init_z=z0 if latent else None, palm=np.array([r[4] for r in rows]))
         support_halfspace = (np.asarray(support[0], dtype=np.float64)[None], np.array([float(support[1])]))
         hull_set = planes + [support_halfspace]
         # all K at once: the same values as one call per candidate (tests/test_photohoi_v4_speed.py)
@@ -420,11 +431,13 @@ class PhotoHOIV4(PhotoHOIMethod):
                  -float(c["energies"][i])) for i in range(k)]
         best = max(range(k), key=lambda i: keys[i])
         cl = closures[best]
+        v = self.variant
         figures = {"energy": float(c["energies"][best]), "candidate": int(best), "candidates": k,
                    "candidate_kind": str(c["kind"][best]), "power_placements": c["power_placements"],
                    "closure_epsilon": float(cl.epsilon), "closure_digits": list(cl.digits),
                    "feasible_candidates": int(ok.sum()), "closure_candidates": int(sum(x.epsilon > 0 for x in closures)),
-                   "terms": {n: float(v[best]) for n, v in c["terms"].items()}, "mode": "latent"}
+                   "terms": {n: float(t[best]) for n, t in c["terms"].items()},
+                   "mode": "latent" if v.hand_prior and v.latent_optimisation else "direct"}
         return c["euler"][best], c["wrist_r"][best], c["wrist_t"][best], figures
 
     def synthesize(self, scene: Scene, task: TaskSpec, trajectory: ObjectTrajectory | None, *, seed: int) -> HOISequence:
@@ -449,6 +462,42 @@ class PhotoHOIV4(PhotoHOIMethod):
                                config=self.motion, metadata={"method_version": self.version, "seed": int(seed), **figures})
         seq.metadata["synthesis_seconds"] = time.perf_counter() - t0
         return seq
+
+
+def _geometric_wrists(pts: np.ndarray, nrm: np.ndarray, maps: np.ndarray, rng: np.random.Generator
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """Wrist rotations (m, 3, 3) and positions (m, 3) of the no-hand-prior ablation (v1's): the
+    palm 1 cm off each contact map's (m, M) weighted centroid, along its mean normal, facing it,
+    with a random roll."""
+    r, t = np.zeros((len(maps), 3, 3)), np.zeros((len(maps), 3))
+    for i, c in enumerate(maps):
+        w = c / max(c.sum(), 1e-9)
+        centroid, normal = w @ pts, w @ nrm
+        r[i] = _frame_facing(normal, rng)
+        t[i] = centroid + 0.01 * normal / max(np.linalg.norm(normal), 1e-9) - r[i] @ PALM_POINT
+    return r, t
+
+
+class PhotoHOIV4NoContactPrior(PhotoHOIV4):
+    """photohoi-v4's ablation: uniform contact maps in place of the contact prior (the rest of v4 as is)."""
+
+    name = "photohoi-v4-no-contact-prior"
+    variant = Variant(contact_prior=False)
+
+
+class PhotoHOIV4NoHandPrior(PhotoHOIV4):
+    """photohoi-v4's ablation: no grasp prior (the mean articulation, v1's geometric wrist for the
+    head's candidates, the power placements as in v4; direct optimisation)."""
+
+    name = "photohoi-v4-no-hand-prior"
+    variant = Variant(hand_prior=False, latent_optimisation=False)
+
+
+class PhotoHOIV4NoLatentOpt(PhotoHOIV4):
+    """photohoi-v4's ablation: the decoded grasps optimised directly in articulation space (no E_prior)."""
+
+    name = "photohoi-v4-no-latent-opt"
+    variant = Variant(latent_optimisation=False)
 
 
 def hand_clearance_min(rig, euler: np.ndarray, wrist_r: np.ndarray, wrist_t: np.ndarray, planes) -> float:
