@@ -28,6 +28,10 @@ Ablations (registered ids; everything else as in ``photohoi-v1``):
 - ``photohoi-no-latent-opt``: the grasp prior's decoded grasp, then direct optimisation of the
   45-D articulation (no E_prior) in place of the latent optimisation.
 
+The same three switches at ``photohoi-v4`` (:class:`PhotoHOIV4`'s additions kept):
+``photohoi-v4-no-contact-prior``, ``photohoi-v4-no-hand-prior`` (v4's power placements stay:
+they are geometric, not learned) and ``photohoi-v4-no-latent-opt``.
+
 ``photohoi-v2`` is the same method with priors trained on the first 500 shapes of the data
 engine's larger ``out/grasps-v2`` (antipodal-pair candidates; ``weights/photohoi-v2.npz``);
 ``photohoi-v3`` on its first 800 (``weights/photohoi-v3.npz``, the dataset extended by 300
