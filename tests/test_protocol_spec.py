@@ -158,3 +158,13 @@ def test_common_trials_compare_unfinished_runs_fairly(tmp_path):
     fair, fmeta = common_trials(df, meta)
     assert sorted(fair["trial_id"].unique()) == ["real-photo-v1/can/000"] and len(fair) == 2
     assert "1 trials every method has (2 of 3 rows)" in fmeta["common_trials"]
+
+
+def test_first_trials_sample_every_object_before_the_next_index():
+    """Protocol.first_trials is the runner's order (index 0 of every object, then index 1, ...)."""
+    k = len(REAL_PHOTO_V1.objects)
+    specs = REAL_PHOTO_V1.first_trials(3, k - 1)
+    assert [(s.object_id, s.trial_index) for s in specs] == [
+        (REAL_PHOTO_V1.objects[-1], 0), (REAL_PHOTO_V1.objects[0], 1), (REAL_PHOTO_V1.objects[1], 1)]
+    assert [s.trial_id for s in REAL_PHOTO_V1.first_trials(2)] == [
+        REAL_PHOTO_V1.trial_spec(o, 0).trial_id for o in REAL_PHOTO_V1.objects[:2]]
