@@ -141,6 +141,20 @@ def _frame_facing(normal: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     return np.stack([x, y, np.cross(x, y)], axis=1)
 
 
+def _geometric_wrists(pts: np.ndarray, nrm: np.ndarray, maps: np.ndarray, rng: np.random.Generator
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """Wrist rotations (m, 3, 3) and positions (m, 3) of the no-hand-prior ablations: the
+    palm 1 cm off each contact map's (m, M) weighted centroid, along its mean normal, facing it,
+    with a random roll."""
+    r, t = np.zeros((len(maps), 3, 3)), np.zeros((len(maps), 3))
+    for i, c in enumerate(maps):
+        w = c / max(c.sum(), 1e-9)
+        centroid, normal = w @ pts, w @ nrm
+        r[i] = _frame_facing(normal, rng)
+        t[i] = centroid + 0.01 * normal / max(np.linalg.norm(normal), 1e-9) - r[i] @ PALM_POINT
+    return r, t
+
+
 class PhotoHOIMethod(Method):
     """PhotoHOI's hand synthesis (module docstring)."""
 
@@ -187,13 +201,7 @@ class PhotoHOIMethod(Method):
                 r0, t0 = (x.numpy() for x in grasp_net.wrist_pose(y, P, contact))
             else:
                 theta0 = np.repeat(np.asarray(meta["mean_theta"], dtype=np.float64)[None], k, 0)
-                c = contact.numpy()
-                r0, t0 = np.zeros((k, 3, 3)), np.zeros((k, 3))
-                for i in range(k):
-                    w = c[i] / max(c[i].sum(), 1e-9)
-                    centroid, normal = w @ pts, w @ nrm
-                    r0[i] = _frame_facing(normal, rng)
-                    t0[i] = centroid + 0.01 * normal / max(np.linalg.norm(normal), 1e-9) - r0[i] @ PALM_POINT
+                r0, t0 = _geometric_wrists(pts, nrm, contact.numpy(), rng)
         mode = "latent" if (v.hand_prior and v.latent_optimisation) else "direct"
         sdf = (_canonical_sdf(object_id, tuple(sorted(params.items()))), float(scale))
         res = optimise_grasp(default_rig(self.side), pts, contact.numpy(), sdf, support, theta0, r0, t0, mode=mode,
@@ -466,20 +474,6 @@ class PhotoHOIV4(PhotoHOIMethod):
                                config=self.motion, metadata={"method_version": self.version, "seed": int(seed), **figures})
         seq.metadata["synthesis_seconds"] = time.perf_counter() - t0
         return seq
-
-
-def _geometric_wrists(pts: np.ndarray, nrm: np.ndarray, maps: np.ndarray, rng: np.random.Generator
-                      ) -> tuple[np.ndarray, np.ndarray]:
-    """Wrist rotations (m, 3, 3) and positions (m, 3) of the no-hand-prior ablation (v1's): the
-    palm 1 cm off each contact map's (m, M) weighted centroid, along its mean normal, facing it,
-    with a random roll."""
-    r, t = np.zeros((len(maps), 3, 3)), np.zeros((len(maps), 3))
-    for i, c in enumerate(maps):
-        w = c / max(c.sum(), 1e-9)
-        centroid, normal = w @ pts, w @ nrm
-        r[i] = _frame_facing(normal, rng)
-        t[i] = centroid + 0.01 * normal / max(np.linalg.norm(normal), 1e-9) - r[i] @ PALM_POINT
-    return r, t
 
 
 class PhotoHOIV4NoContactPrior(PhotoHOIV4):
