@@ -241,3 +241,10 @@ def test_store_style_meta_keys(df):
 def test_empty_frame_is_an_error(df, meta, tmp_path):
     with pytest.raises(ValueError, match="no rows"):
         write_report(df.iloc[:0], meta, tmp_path)
+
+
+def test_versioned_ablations_are_ablations_of_their_version():
+    ms = ["heuristic-grasp-v1", "photohoi-v4", "photohoi-v4-no-hand-prior", "photohoi-v4-no-contact-prior"]
+    assert [agg.is_ablation(m) for m in ms] == [False, False, True, True]
+    assert agg.ablation_methods(ms) == ["photohoi-v4-no-contact-prior", "photohoi-v4-no-hand-prior", "photohoi-v4"]
+    assert agg.paper_methods(ms) == ["heuristic-grasp-v1", "photohoi-v4"]

@@ -31,6 +31,7 @@ the PhotoHOI ablations (``photohoi-no-*``) alphabetically, then the PhotoHOI mai
 from __future__ import annotations
 
 import math
+import re
 import zlib
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -41,7 +42,6 @@ import pandas as pd
 from photohoi_bench.core.types import FAILURE_CATEGORIES
 
 __all__ = [
-    "ABLATION_PREFIX",
     "BOOTSTRAP_RESAMPLES",
     "BOOTSTRAP_SEED",
     "CONFIDENCE",
@@ -98,7 +98,8 @@ BOOTSTRAP_SEED = 0
 #: confidence level of the intervals
 CONFIDENCE = 0.95
 
-ABLATION_PREFIX = "photohoi-no-"
+#: an ablation's id: PhotoHOI's (optionally versioned: ``photohoi-v4-no-...``) with one part removed
+_ABLATION_ID = re.compile(r"^photohoi(-v\d+)?-no-")
 #: label of a success (no failure category) in failure tables
 SUCCESS_LABEL = "success"
 
@@ -148,7 +149,8 @@ def validate_results(df: pd.DataFrame) -> pd.DataFrame:
 
 
 def is_ablation(method: str) -> bool:
-    return method.startswith(ABLATION_PREFIX)
+    """``photohoi-no-*`` (photohoi-v1's ablations) or ``photohoi-vN-no-*`` (a version's)."""
+    return _ABLATION_ID.match(method) is not None
 
 
 def is_photohoi_main(method: str) -> bool:
