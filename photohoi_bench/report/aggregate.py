@@ -24,7 +24,7 @@ Aggregation policy (the same everywhere: tables, plots, ``results --json``)
   gives NaN.
 
 Method order (deterministic): baselines (ids not starting with ``photohoi``) alphabetically, then
-the PhotoHOI ablations (``photohoi-no-*``) alphabetically, then the PhotoHOI main method(s)
+the PhotoHOI ablations (``photohoi-no-*``, ``photohoi-vN-no-*``) alphabetically, then the PhotoHOI main method(s)
 (as in the paper: PhotoHOI last, under a rule).
 """
 

@@ -47,8 +47,8 @@ class SimConfig:
             until its contact force reaches ``grip_force_n + grip_load_share m g``, at
             ``grip_rate`` rad/s, by at most ``grip_max_extra`` past the pose (``grip_max_open``
             back), re-read every ``grip_tick_steps`` steps (``grip_close_in_ramp``: already
-            while the engagement ramps up, the judge's default; False waits for the full grip); ``grip_thumb_opposition`` closes
-            the thumb towards the fingers; ``grip_backout`` (static tests) first opens fingers
+            while the engagement ramps up, the judge's default; False waits for the full
+            grip); ``grip_thumb_opposition`` closes the thumb towards the fingers; ``grip_backout`` (static tests) first opens fingers
             posed inside the object and moves the hand out by at most
             ``grip_palm_backout_max_m``; ``grip_settle_damping`` (N s/m, static tests only)
             damps the object while the grip engages. ``grip_mode`` "bias" (judge-v1): a fixed

@@ -654,7 +654,9 @@ def pickup_test(rig, params, object_geometry, object_pose, *, backend: str = "mu
 
         r = _Runner(sim, config)  # backs the grasp out of the object (at the grasp pose) if configured
         m, d = r.m, r.d
-        free = _free_qadr(sim)
+        free = sim.hand_free_qpos_adr
+        if free < 0:
+            raise RuntimeError("the hand has no free joint")
         grasp_wrist = d.mocap_pos[r.mocap].copy()
         grasp = r.fingers0.copy()
         pre = PICKUP_PRESHAPE * grasp
@@ -705,15 +707,6 @@ def pickup_test(rig, params, object_geometry, object_pose, *, backend: str = "mu
     finally:
         sim.close()
 
-
-def _free_qadr(sim) -> int:
-    import mujoco
-
-    m = sim.model
-    for j in range(m.njnt):
-        if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE and m.jnt_bodyid[j] == sim.wrist_body:
-            return int(m.jnt_qposadr[j])
-    raise RuntimeError("the hand has no free joint")
 
 
 def state_params(state):

@@ -148,11 +148,8 @@ def _mj_hand(sim) -> _MjHand:
         b = m.geom_bodyid[g]
         c = chain_of_name(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) or "")
         gchain[g] = PALM if c < 0 else c
-    obj = m.geom_bodyid == sim.object_body
-    free = -1
-    for j in range(m.njnt):
-        if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE and m.jnt_bodyid[j] == wrist:
-            free = int(m.jnt_qposadr[j])
+    obj = sim.object_geoms()
+    free = sim.hand_free_qpos_adr
     tips = []
     for c in CHAINS:
         ids = [b for b in range(m.nbody) if chain_of_name(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) or "")

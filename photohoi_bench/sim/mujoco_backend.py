@@ -109,6 +109,9 @@ class MujocoBackend(Backend):
         self._free_dofs = np.array([m.jnt_dofadr[j] for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE],
                                    dtype=np.int64)
         self._free_vel = (self._free_dofs[:, None] + np.arange(6)).ravel()  # the free joints' 6 velocities
+        hand_free = [j for j in range(m.njnt) if m.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE
+                     and m.jnt_bodyid[j] == self._wrist_body]
+        self._hand_free_qadr = int(m.jnt_qposadr[hand_free[0]]) if hand_free else -1
         # actuator k drives hinge k (rig_model writes them in the same order)
         act_joint = m.actuator_trnid[:, 0]
         if not np.array_equal(m.jnt_qposadr[act_joint], self._hinge_qadr):
@@ -167,6 +170,11 @@ class MujocoBackend(Backend):
     def mocap_index(self) -> int:
         """Index into ``data.mocap_pos`` / ``mocap_quat`` of the wrist's target."""
         return self._mocap
+
+    @property
+    def hand_free_qpos_adr(self) -> int:
+        """qpos address of the hand's free joint (position, then quaternion), -1 if it has none."""
+        return self._hand_free_qadr
 
     @property
     def hinge_qpos_adr(self) -> np.ndarray:

@@ -85,6 +85,11 @@ class Variant:
     hand_prior: bool = True
     latent_optimisation: bool = True
 
+    @property
+    def mode(self) -> str:
+        """The optimiser's mode: ``"latent"`` needs the grasp prior; else ``"direct"``."""
+        return "latent" if self.hand_prior and self.latent_optimisation else "direct"
+
 
 @functools.lru_cache(maxsize=4)
 def _load(path: str):
@@ -202,7 +207,7 @@ class PhotoHOIMethod(Method):
             else:
                 theta0 = np.repeat(np.asarray(meta["mean_theta"], dtype=np.float64)[None], k, 0)
                 r0, t0 = _geometric_wrists(pts, nrm, contact.numpy(), rng)
-        mode = "latent" if (v.hand_prior and v.latent_optimisation) else "direct"
+        mode = v.mode
         sdf = (_canonical_sdf(object_id, tuple(sorted(params.items()))), float(scale))
         res = optimise_grasp(default_rig(self.side), pts, contact.numpy(), sdf, support, theta0, r0, t0, mode=mode,
                              prior=grasp_net if mode == "latent" else None, y=y if mode == "latent" else None,
@@ -412,10 +417,10 @@ class PhotoHOIV4(PhotoHOIMethod):
             theta0 = grasp_net.decode(z0, y).numpy()
         if not v.hand_prior:  # ablation: every candidate starts at the training set's mean articulation
             theta0 = np.repeat(np.asarray(meta["mean_theta"], dtype=theta0.dtype)[None], len(rows), 0)
-        latent = v.hand_prior and v.latent_optimisation
+        latent = v.mode == "latent"
         sdf = (_canonical_sdf(object_id, key), float(scale))
         res = optimise_grasp(rig, pts, contact, sdf, support, theta0, np.stack([r[1] for r in rows]),
-                             np.stack([r[2] for r in rows]), mode="latent" if latent else "direct",
+                             np.stack([r[2] for r in rows]), mode=v.mode,
                              prior=grasp_net if latent else None, y=y if latent else None, config=self.optim,
                              init_z=z0 if latent else None, palm=np.array([r[4] for r in rows]))
         support_halfspace = (np.asarray(support[0], dtype=np.float64)[None], np.array([float(support[1])]))
@@ -443,13 +448,12 @@ class PhotoHOIV4(PhotoHOIMethod):
                  -float(c["energies"][i])) for i in range(k)]
         best = max(range(k), key=lambda i: keys[i])
         cl = closures[best]
-        v = self.variant
         figures = {"energy": float(c["energies"][best]), "candidate": int(best), "candidates": k,
                    "candidate_kind": str(c["kind"][best]), "power_placements": c["power_placements"],
                    "closure_epsilon": float(cl.epsilon), "closure_digits": list(cl.digits),
                    "feasible_candidates": int(ok.sum()), "closure_candidates": int(sum(x.epsilon > 0 for x in closures)),
                    "terms": {n: float(t[best]) for n, t in c["terms"].items()},
-                   "mode": "latent" if v.hand_prior and v.latent_optimisation else "direct"}
+                   "mode": self.variant.mode}
         return c["euler"][best], c["wrist_r"][best], c["wrist_t"][best], figures
 
     def synthesize(self, scene: Scene, task: TaskSpec, trajectory: ObjectTrajectory | None, *, seed: int) -> HOISequence:
