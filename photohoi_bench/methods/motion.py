@@ -21,7 +21,16 @@ world frame, at the object's pose at the start of the planned trajectory):
 4. **Manipulation**: the hand keeps its relative transform to the object along the planned
    object trajectory (rotation included), then holds.
 5. **Release and retreat** (unless the task ends holding the object: pick-up or "lifted"):
-   the fingers open, the wrist backs off along the palm normal and rises.
+   the fingers open, the wrist backs off along the palm normal and rises. With
+   ``plan_release`` (photohoi-v5; an addition to the paper) the release is checked like the
+   approach: the opening fingers at the placement and the retreating open hand are tested
+   against the non-interaction geometry and the support (the retreat, after its first
+   ``1 - object_check_fraction``, against the placed object too); on a collision the fingers open
+   less (``release_fractions`` of the grasp's articulation) and the wrist leaves another way
+   (``retreat_moves``: back along the palm normal and up, in metres), the first clear pair
+   taken, else the one with the fewest colliding frames. v4 released next to a neighbour with
+   its fingers opening flat into it, and backed out through it (32 of photohoi-v4's 80
+   kinematic collisions on the 980 common judge-v2.1 trials).
 
 With ``synchronous_close`` (photohoi-v4; an addition to the paper) the digits do not close at
 one rate: each digit's share of its closure at which it first touches the object (the hulls at
@@ -49,7 +58,7 @@ from photohoi_bench.hand.grasping import (
     HullBounds, _radii, bezier, hull_bounds, hull_planes, hull_sdf, min_jerk, posed_capsules,
 )
 
-__all__ = ["Grasp", "MotionConfig", "canonical_hulls", "closing_schedule", "capsule_clearance", "compose_sequence", "hand_clearance",
+__all__ = ["Grasp", "MotionConfig", "canonical_hulls", "closing_schedule", "capsule_clearance", "compose_sequence", "hand_clearance", "plan_release",
            "object_hulls", "scene_obstacles", "touch_fractions"]
 
 # CoACD settings: those of the physics' hulls (SimConfig defaults), so that the disk cache is shared.
@@ -100,11 +109,19 @@ class MotionConfig:
     object_check_fraction: float = 0.8  # the interaction object is an obstacle over this share of the approach
     synchronous_close: bool = False
     touch_time: float = 0.7  # share of the closing phase at which all digits touch (synchronous_close)
+    plan_release: bool = False
+    #: with plan_release: articulation shares the fingers open to, tried after preshape_fraction
+    release_fractions: tuple[float, ...] = (0.5, 0.8)
+    #: with plan_release: retreat moves (back along the palm normal, up) in m, tried after
+    #: (retreat_distance, retreat_lift)
+    retreat_moves: tuple[tuple[float, float], ...] = ((0.0, 0.12), (0.05, 0.12), (0.10, 0.12), (-0.05, 0.12))
 
     def to_dict(self) -> dict:
         d = asdict(self)
         d["start_yaws_deg"] = list(self.start_yaws_deg)
         d["via_heights"] = list(self.via_heights)
+        d["release_fractions"] = list(self.release_fractions)
+        d["retreat_moves"] = [list(m) for m in self.retreat_moves]
         return d
 
 
@@ -281,6 +298,51 @@ def plan_approach(rig, grasp: Grasp, obstacles, object_planes, n: int, config: M
                        "approach_via_height_m": via, "approach_min_clearance_m": dmin}
 
 
+def plan_release(rig, closed: np.ndarray, wrist_r: np.ndarray, wrist_t: np.ndarray, obstacles, object_planes,
+                 n_rel: int, n_ret: int, config: MotionConfig) -> tuple[float, np.ndarray, dict]:
+    """(articulation share the fingers open to, retreat move (3,) m, figures) of the release at
+    the placement (module docstring, step 5): closed (15, 3) the grasp's articulation, wrist_r
+    (3, 3) and wrist_t (3,) the wrist at the end of the manipulation; ``obstacles`` and
+    ``object_planes`` (the placed object) as from :func:`scene_obstacles`. The first candidate
+    is the unplanned release, so a clear one is kept as it was."""
+    c = config
+    closed = np.asarray(closed, dtype=np.float64)
+    normal = -np.asarray(wrist_r)[:, 1]
+    up = np.array([0.0, 0.0, 1.0])
+    opening = min_jerk(np.linspace(0.0, 1.0, n_rel))
+    ret = min_jerk(np.linspace(0.0, 1.0, n_ret))
+    n_free = int(round((1.0 - c.object_check_fraction) * n_ret))
+    best = None
+    tried = 0
+    for frac in (c.preshape_fraction, *c.release_fractions):
+        target = closed * frac
+        euler = closed[None] + opening[:, None, None] * (target - closed)[None]
+        pts_rel = posed_capsules(rig, euler)
+        rots = np.repeat(np.asarray(wrist_r)[None], n_rel, 0)
+        d_rel = capsule_clearance(rig, pts_rel, rots, np.repeat(np.asarray(wrist_t)[None], n_rel, 0), *obstacles)
+        bad_rel = int((d_rel < -c.clearance).sum())
+        pts_ret = np.repeat(pts_rel[-1:], n_ret, 0)
+        rots = np.repeat(np.asarray(wrist_r)[None], n_ret, 0)
+        for back, lift in ((c.retreat_distance, c.retreat_lift), *c.retreat_moves):
+            tried += 1
+            move = -back * normal + lift * up
+            pos = wrist_t[None] + ret[:, None] * move[None]
+            d = capsule_clearance(rig, pts_ret, rots, pos, *obstacles)
+            if object_planes[0] and n_free < n_ret:
+                d[n_free:] = np.minimum(d[n_free:], capsule_clearance(rig, pts_ret[n_free:], rots[n_free:], pos[n_free:],
+                                                                      *object_planes))
+            bad = bad_rel + int((d < -c.clearance).sum())
+            if best is None or bad < best[0]:
+                best = (bad, frac, move)
+            if bad == 0:
+                break
+        if best[0] == 0:
+            break
+    bad, frac, move = best
+    return frac, move, {"release_candidates_tried": tried, "release_colliding_frames": bad,
+                        "release_fraction": float(frac), "retreat_move_m": move.tolist()}
+
+
 def compose_sequence(scene: Scene, task: TaskSpec, trajectory: ObjectTrajectory, grasp: Grasp, *, rig, method: str,
                      side: str = "right", config: MotionConfig = MotionConfig(), metadata: dict | None = None,
                      check_collisions: bool = True) -> HOISequence:
@@ -321,14 +383,22 @@ def compose_sequence(scene: Scene, task: TaskSpec, trajectory: ObjectTrajectory,
     wrist[:n_app] = app_pos
     wrist_rot[:n_app] = app_rot
     rel_end = n_app + n_grasp + n_man + n_rel
+    closed = np.asarray(grasp.euler, dtype=np.float64)
+    pre = closed * c.preshape_fraction
+    released = pre
     if n_ret:
         normal_end = -wrist_rot[rel_end - 1][:, 1]
         back = -c.retreat_distance * normal_end + np.array([0.0, 0.0, c.retreat_lift])
+        if c.plan_release and check_collisions:
+            end = trajectory.num_frames - 1
+            frac, back, rel_info = plan_release(
+                rig, closed, wrist_rot[rel_end - 1], wrist[rel_end - 1], obstacles,
+                _object_planes(obj, trajectory.rotation_matrices[end], trajectory.positions[end]), n_rel, n_ret, c)
+            released = closed * frac
+            info = {**info, **rel_info}
         s = min_jerk(np.linspace(0.0, 1.0, n_ret))
         wrist[rel_end:] = wrist[rel_end - 1] + np.outer(s, back)
 
-    closed = np.asarray(grasp.euler, dtype=np.float64)
-    pre = closed * c.preshape_fraction
     euler = np.zeros((total, *closed.shape))
     euler[:n_app] = pre
     if c.synchronous_close:
@@ -341,8 +411,8 @@ def compose_sequence(scene: Scene, task: TaskSpec, trajectory: ObjectTrajectory,
     euler[n_app + n_close:rel_end - n_rel] = closed
     if n_rel:
         s = min_jerk(np.linspace(0.0, 1.0, n_rel))[:, None, None]
-        euler[rel_end - n_rel:rel_end] = closed[None] + s * (pre - closed)[None]
-        euler[rel_end:] = pre
+        euler[rel_end - n_rel:rel_end] = closed[None] + s * (released - closed)[None]
+        euler[rel_end:] = released
 
     hand = HandSequence(global_orient=rot.matrix_to_axis_angle(wrist_rot), hand_pose=euler_to_hand_pose(rig, euler),
                         transl=wrist, scale=1.0, side=side, fps=fps)

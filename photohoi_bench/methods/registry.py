@@ -46,6 +46,9 @@ for _name, _cls, _kind, _desc in (
     ("photohoi-v4", "PhotoHOIV4", "photohoi",
      "photohoi-v3's priors with diverse samples, opposition/palm/clearance energy additions, selection by "
      "grasp closure and the planned path, and an open-hand approach whose digits touch at once"),
+    ("photohoi-v5", "PhotoHOIV5", "photohoi",
+     "photohoi-v4 whose open hand at the grasp must be clear of the scene and whose release and retreat "
+     "are planned against it (v4's sequence wherever v4's was already clear)"),
     ("photohoi-v4-no-contact-prior", "PhotoHOIV4NoContactPrior", "ablation",
      "photohoi-v4's ablation: uniform contact maps in place of the contact prior"),
     ("photohoi-v4-no-hand-prior", "PhotoHOIV4NoHandPrior", "ablation",

@@ -45,6 +45,7 @@ card, ``weights/<id>.md``) are all it knows of the data engine.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import functools
 import logging
 import time
@@ -281,6 +282,8 @@ V4_OPTIM = OptimConfig(w_opp=2.0, w_palm=1.0, table_margin=0.006, palmar_contact
 #: v4's approach: the hand arrives open (no pre-shape) along the palm normal and the digits close
 #: so that they touch at once (motion.py's docstring)
 V4_MOTION = MotionConfig(preshape_fraction=0.0, synchronous_close=True)
+#: v5's: v4's, with the release planned against the scene (motion.py's docstring, step 5)
+V5_MOTION = dataclasses.replace(V4_MOTION, plan_release=True)
 V4_CONTACT_MAPS = 3  # contact maps drawn (z_c = 0, then z_c ~ N(0, I))
 V4_LATENTS = 2  # grasp latents per map with the wrist head's wrist (z = mu_p, then mu_p + sigma_p eps)
 V4_POWER_LATENTS = 1  # grasp latents per power placement
@@ -366,6 +369,8 @@ class PhotoHOIV4(PhotoHOIMethod):
     name = "photohoi-v4"
     version = "4.0"
     default_weights = V3_WEIGHTS
+    #: the open hand at the grasp is checked against the scene (photohoi-v5, :func:`path_feasibility`)
+    open_hand_at_grasp = False
 
     def __init__(self, weights=None, candidates: int = CANDIDATES, optim: OptimConfig | None = None,
                  motion: MotionConfig | None = None, side: str = "right") -> None:
@@ -469,7 +474,8 @@ class PhotoHOIV4(PhotoHOIMethod):
         obj = scene.object(task.interaction_object)
         r0, p0 = trajectory.rotation_matrices[0], trajectory.positions[0]
         support = (r0.T @ np.array([0.0, 0.0, 1.0]), float(scene.support.top_height - p0[2]))
-        feasible = path_feasibility(scene, task, trajectory, default_rig(self.side), self.motion)
+        feasible = path_feasibility(scene, task, trajectory, default_rig(self.side), self.motion,
+                                    open_hand_at_grasp=self.open_hand_at_grasp)
         euler, wr, wt, figures = self.grasp_in_object_frame(obj.object_id, dict(obj.params or {}), float(obj.pose.scale),
                                                             task.action, support, seed, feasible=feasible)
         grasp = Grasp(r0 @ wr, r0 @ wt + p0, euler)
@@ -478,6 +484,28 @@ class PhotoHOIV4(PhotoHOIMethod):
                                config=self.motion, metadata={"method_version": self.version, "seed": int(seed), **figures})
         seq.metadata["synthesis_seconds"] = time.perf_counter() - t0
         return seq
+
+
+class PhotoHOIV5(PhotoHOIV4):
+    """photohoi-v4 with a release and an approach that avoid the neighbours (additions to the paper):
+
+    1. the open hand at the grasp, where the digits start to close, must be clear of the scene for
+       a candidate to be feasible (:func:`path_feasibility`);
+    2. the release is planned like the approach (``plan_release``, :func:`..motion.plan_release`):
+       the fingers open less and the wrist leaves another way where v4's release would pass
+       through a neighbour.
+
+    Everything else is v4's: where v4's grasp, release and retreat were already clear of the
+    scene the method sees, the sequence is v4's bit for bit.
+    """
+
+    name = "photohoi-v5"
+    version = "5.0"
+    open_hand_at_grasp = True
+
+    def __init__(self, weights=None, candidates: int = CANDIDATES, optim: OptimConfig | None = None,
+                 motion: MotionConfig | None = None, side: str = "right") -> None:
+        super().__init__(weights, candidates, optim, motion or V5_MOTION, side)
 
 
 class PhotoHOIV4NoContactPrior(PhotoHOIV4):
@@ -509,13 +537,16 @@ def hand_clearance_min(rig, euler: np.ndarray, wrist_r: np.ndarray, wrist_t: np.
     return float(hand_clearance(rig, np.asarray(euler)[None], np.asarray(wrist_r)[None], np.asarray(wrist_t)[None], planes)[0])
 
 
-def path_feasibility(scene: Scene, task: TaskSpec, trajectory: ObjectTrajectory, rig, motion: MotionConfig):
+def path_feasibility(scene: Scene, task: TaskSpec, trajectory: ObjectTrajectory, rig, motion: MotionConfig,
+                     open_hand_at_grasp: bool = False):
     """A ``feasible`` test for :meth:`PhotoHOIV4.grasp_in_object_frame`: a candidate grasp
     (object frame) passes when its hand, riding with the object, stays clear of the rest of the
     scene (other objects, the goal, the support) at ``V4_PATH_FRAMES`` frames of the planned
     trajectory (the last included: it must not block the placement), and its open hand at the
     pre-grasp (``motion.pregrasp_distance`` back along the palm normal) is clear of the scene
-    and of the object (it reaches the grasp from free space)."""
+    and of the object (it reaches the grasp from free space). With ``open_hand_at_grasp``
+    (photohoi-v5) the open hand at the grasp itself, where the digits start to close, must be
+    clear of the scene too (v4's open hand reached into a neighbour there)."""
     from photohoi_bench.methods.motion import _object_planes, hand_clearance, scene_obstacles
 
     obstacles = scene_obstacles(scene, task.interaction_object)
@@ -536,6 +567,8 @@ def path_feasibility(scene: Scene, task: TaskSpec, trajectory: ObjectTrajectory,
             pre_e = (euler[i] * motion.preshape_fraction)[None]
             d_pre = min(hand_clearance(rig, pre_e, wr[:1], pre_t, *obstacles)[0],
                         hand_clearance(rig, pre_e, wr[:1], pre_t, *obj_planes)[0])
+            if open_hand_at_grasp:
+                d_pre = min(d_pre, hand_clearance(rig, pre_e, wr[:1], wt[:1], *obstacles)[0])
             out[i] = bool(d.min() >= -tol and d_pre >= -tol)
         return out
 

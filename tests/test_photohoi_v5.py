@@ -1,0 +1,74 @@
+"""photohoi-v5's additions (issue 19 part 3, "the hand must not block the placement"): the release
+and retreat planned against the scene, and the open hand at the grasp checked for feasibility."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from photohoi_bench.hand import default_rig
+from photohoi_bench.hand.grasping import HullBounds
+from photohoi_bench.methods.motion import MotionConfig, capsule_clearance, plan_release
+from photohoi_bench.hand.grasping import posed_capsules
+
+
+def _box_planes(lo, hi):
+    """Halfspaces (normals (6, 3), offsets (6,)) of an axis-aligned box, as one hull."""
+    n = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], dtype=np.float64)
+    off = np.array([hi[0], -lo[0], hi[1], -lo[1], hi[2], -lo[2]], dtype=np.float64)
+    return [(n, off)]
+
+
+def _obstacles(planes):
+    return planes, HullBounds(np.zeros((len(planes), 3)), np.full(len(planes), np.inf), np.zeros(len(planes)))
+
+
+NONE = ([], HullBounds(np.zeros((0, 3)), np.zeros(0), np.zeros(0)))
+CONFIG = MotionConfig(preshape_fraction=0.0, plan_release=True)
+CLOSED = np.zeros((15, 3))
+CLOSED[:, 2] = 0.8  # every finger bent
+
+
+def _unplanned_move(wrist_r, config):
+    normal = -wrist_r[:, 1]
+    return -config.retreat_distance * normal + np.array([0.0, 0.0, config.retreat_lift])
+
+
+def test_a_clear_release_is_the_unplanned_one():
+    rig = default_rig()
+    wrist_r, wrist_t = np.eye(3), np.array([0.0, 0.0, 0.3])
+    frac, move, info = plan_release(rig, CLOSED, wrist_r, wrist_t, NONE, NONE, 12, 18, CONFIG)
+    assert frac == CONFIG.preshape_fraction
+    assert np.allclose(move, _unplanned_move(wrist_r, CONFIG))
+    assert info["release_candidates_tried"] == 1 and info["release_colliding_frames"] == 0
+
+
+def test_the_retreat_leaves_another_way_around_a_neighbour():
+    """A box right where the unplanned retreat goes: the planned one avoids it, and the hand
+    along it is clear of the box at every frame."""
+    rig = default_rig()
+    wrist_r, wrist_t = np.eye(3), np.array([0.0, 0.0, 0.3])
+    move0 = _unplanned_move(wrist_r, CONFIG)
+    centre = wrist_t + move0
+    planes = _box_planes(centre - 0.03, centre + 0.03)
+    obstacles = _obstacles(planes)
+    n_ret = 18
+    pts = np.repeat(posed_capsules(rig, (CLOSED * CONFIG.preshape_fraction)[None]), n_ret, 0)
+    rots = np.repeat(wrist_r[None], n_ret, 0)
+    s = np.linspace(0.0, 1.0, n_ret)[:, None]
+    assert capsule_clearance(rig, pts, rots, wrist_t + s * move0, *obstacles).min() < -CONFIG.clearance
+    frac, move, info = plan_release(rig, CLOSED, wrist_r, wrist_t, obstacles, NONE, 12, n_ret, CONFIG)
+    assert info["release_colliding_frames"] == 0 and info["release_candidates_tried"] > 1
+    assert not np.allclose(move, move0)
+    pts = np.repeat(posed_capsules(rig, (CLOSED * frac)[None]), n_ret, 0)
+    assert capsule_clearance(rig, pts, rots, wrist_t + s * move, *obstacles).min() >= -CONFIG.clearance
+
+
+def test_photohoi_v5_is_v4_with_the_release_planned():
+    from photohoi_bench.methods.registry import METHODS
+
+    v4, v5 = METHODS.get("photohoi-v4")(), METHODS.get("photohoi-v5")()
+    assert v5.name == "photohoi-v5" and v5.weights == v4.weights and v5.optim == v4.optim
+    assert v5.motion.plan_release and not v4.motion.plan_release and v5.open_hand_at_grasp and not v4.open_hand_at_grasp
+    from dataclasses import replace
+
+    assert replace(v5.motion, plan_release=False) == v4.motion
