@@ -71,4 +71,37 @@ def test_photohoi_v5_is_v4_with_the_release_planned():
     assert v5.motion.plan_release and not v4.motion.plan_release and v5.open_hand_at_grasp and not v4.open_hand_at_grasp
     from dataclasses import replace
 
-    assert replace(v5.motion, plan_release=False) == v4.motion
+    assert replace(v5.motion, plan_release=False, surface_tolerance=None) == v4.motion
+    assert v5.motion.surface_tolerance is not None and v4.motion.surface_tolerance is None
+
+
+def test_a_digit_that_would_pass_through_the_object_stops_on_its_surface():
+    """The hand's flat open pose over a slab whose top is just below the curled fingers: the
+    fingers closing into it stop on it (within the tolerance); the thumb, which never reaches the
+    slab, keeps its closed pose exactly."""
+    from photohoi_bench.hand.constants import FINGER_JOINTS
+    from photohoi_bench.hand.grasping import _radii, hull_sdf
+    from photohoi_bench.methods.motion import stop_on_surface
+
+    rig = default_rig()
+    pre, closed = np.zeros((15, 3)), np.zeros((15, 3))
+    for f in ("index", "middle", "ring", "pinky"):
+        closed[np.array(FINGER_JOINTS[f]) - 1, 2] = 1.2
+    wrist_r, wrist_t = np.eye(3), np.zeros(3)
+    caps = posed_capsules(rig, np.stack([pre, closed]))  # (2, C, S, 3)
+    radii = _radii(rig)
+    # a slab below the hand (hand -y is the palm side): its top 1 cm under the open hand's lowest point
+    top = float((caps[0, ..., 1] - radii[:, None]).min()) - 0.01
+    planes = _box_planes(np.array([-0.5, -0.5, -0.5]), np.array([0.5, top, 0.5]))
+    tol = 0.004
+    out, kept = stop_on_surface(rig, pre, closed, wrist_r, wrist_t, planes, tol)
+    thumb = np.array(FINGER_JOINTS["thumb"]) - 1
+    assert kept["thumb"] == 1.0 and np.array_equal(out[thumb], closed[thumb])
+    fingers = [f for f in ("index", "middle", "ring", "pinky") if kept[f] < 1.0]
+    assert fingers, "the test's slab stops no finger"
+    cap_joint = np.array([c.joint for c in rig.capsules])
+    stopped = posed_capsules(rig, out[None])[0]
+    for f in fingers:
+        mask = np.isin(cap_joint, FINGER_JOINTS[f])
+        d = hull_sdf(stopped[mask].reshape(-1, 3), planes).reshape(mask.sum(), -1).min(1) - radii[mask]
+        assert d.min() >= -tol, f

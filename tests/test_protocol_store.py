@@ -101,3 +101,31 @@ def test_a_full_disk_stops_with_the_resume_command_and_stores_nothing_of_the_tri
         assert store.count("r") == 1
         assert store.put_result("r", spec1, failed)
         assert store.count("r") == 2
+
+
+def test_a_run_imported_from_another_store_reads_back_unchanged(tmp_path):
+    """``runs import``: the run's row, sessions and results arrive as stored; a run id the target
+    already has is refused without writing anything."""
+    from photohoi_bench.cli.runs import import_runs
+    from photohoi_bench.core.errors import PhotoHOIError
+    from photohoi_bench.core.types import TrialResult
+    from photohoi_bench.protocol.spec import get_protocol
+
+    src, dst = tmp_path / "src.sqlite", tmp_path / "dst.sqlite"
+    spec = get_protocol("real-photo-v1").trial_spec("mug", 0)
+    with ResultsStore(src) as store:
+        _new_run(store, "shard", "aaaa")
+        store.finish_session("shard", store.start_session("shard", 1, git_commit="aaaa"), complete=True)
+        store.put_result("shard", spec, TrialResult(spec.trial_id, "m-v1", True, False, {"iv_cm3": 1.5}, "collision",
+                                                     "the hand passes through", {}, 2.0))
+        before = store.to_dataframe("shard")
+    with ResultsStore(dst) as store:
+        _new_run(store, "main", "bbbb")
+    assert import_runs(src, ["shard"], dst) == {"shard": 1}
+    with ResultsStore(dst, readonly=True) as store:
+        assert {r["run_id"] for r in store.runs()} == {"main", "shard"}
+        assert store.run("shard")["git_commit"] == "aaaa" and store.run("shard")["status"] == "finished"
+        assert [s["git_commit"] for s in store.sessions("shard")] == ["aaaa"]
+        assert store.to_dataframe("shard").equals(before)
+    with pytest.raises(PhotoHOIError, match="already exists"):
+        import_runs(src, ["shard"], dst)

@@ -1,4 +1,12 @@
-"""``photohoi-bench runs prune``: free the disk a run's recordings and trial artefacts take.
+"""``photohoi-bench runs prune`` and ``runs import``: manage stored runs.
+
+``photohoi-bench runs import --from SRC RUN [RUN ...] [--db PATH]`` copies runs (their rows,
+sessions and results, unchanged) from the store SRC into ``--db``, so that runs measured in
+different stores (other machines, a separate run of one new method) can be reported together
+(``photohoi-bench report RUN_A RUN_B --db PATH``). A run id the target already has is refused.
+Their recordings stay where SRC's runs wrote them.
+
+``runs prune`` frees the disk a run's recordings and trial artefacts take:
 
 ``photohoi-bench runs prune (--run RUN ... | --older-than DAYS) [--db PATH] [--dry-run] [--json]``
 deletes, for each selected run of the store, its ``trials/`` (recordings, sequences, replays,
@@ -22,7 +30,7 @@ from pathlib import Path
 from photohoi_bench.cli.vocabulary import DB_HELP, JSON_HELP
 from photohoi_bench.core.errors import SchemaError
 
-__all__ = ["PRUNED_SUBFOLDERS", "add_runs_commands", "prune_runs"]
+__all__ = ["PRUNED_SUBFOLDERS", "add_runs_commands", "import_runs", "prune_runs"]
 
 #: what pruning deletes in a run's folder (the report and the store's rows are kept)
 PRUNED_SUBFOLDERS = ("trials", "assets")
@@ -94,6 +102,25 @@ def cmd_runs_prune(args) -> int:
     return 0
 
 
+def import_runs(source_db, run_ids: list[str], db) -> dict[str, int]:
+    """{run: results copied} of ``runs import`` (module docstring): every run is checked in the
+    source before anything is written; each is copied in its own transaction."""
+    from photohoi_bench.protocol.store import ResultsStore
+
+    with ResultsStore(source_db, readonly=True) as source:
+        for r in run_ids:
+            source.run(r)
+        with ResultsStore(db) as target:
+            return {r: target.import_run(source, r) for r in dict.fromkeys(run_ids)}
+
+
+def cmd_runs_import(args) -> int:
+    copied = import_runs(args.source, args.run, args.db)
+    for r, n in copied.items():
+        sys.stdout.write(f"{r}: {n} results imported from {args.source} into {args.db}\n")
+    return 0
+
+
 def add_runs_commands(sub) -> None:
     from photohoi_bench.protocol.store import DEFAULT_DB_PATH
 
@@ -105,3 +132,8 @@ def add_runs_commands(sub) -> None:
     p.add_argument("--dry-run", action="store_true", help="print what would be freed; delete nothing")
     p.add_argument("--json", action="store_true", help=JSON_HELP)
     p.set_defaults(func=cmd_runs_prune)
+    p = runs.add_parser("import", help="copy runs from another results store into this one (to report them together)")
+    p.add_argument("run", nargs="+", metavar="RUN", help="a run of the source store")
+    p.add_argument("--from", dest="source", required=True, metavar="SRC", help="the source results store (read only)")
+    p.add_argument("--db", default=DEFAULT_DB_PATH, help=f"the target results store (default {DEFAULT_DB_PATH}; created if absent)")
+    p.set_defaults(func=cmd_runs_import)

@@ -32,6 +32,12 @@ world frame, at the object's pose at the start of the planned trajectory):
    its fingers opening flat into it, and backed out through it (32 of photohoi-v4's 80
    kinematic collisions on the 980 common judge-v2.1 trials).
 
+With ``surface_tolerance`` (photohoi-v5) a digit whose closure from the pre-shape to the grasp
+would sink deeper than that into the object stops on its surface (:func:`stop_on_surface`),
+as a finger does: v4's synchronous closing swept fingers up to 13-17 mm through the object on
+their way to a grasp pose that lay beyond it (most of v4's 190 penetration failures on the 980
+trials were such frames of the closing, not the held grasp).
+
 With ``synchronous_close`` (photohoi-v4; an addition to the paper) the digits do not close at
 one rate: each digit's share of its closure at which it first touches the object (the hulls at
 the grasp pose, scanned in ``TOUCH_SCAN`` steps) is found, and each digit's closure is re-timed so
@@ -58,7 +64,7 @@ from photohoi_bench.hand.grasping import (
     HullBounds, _radii, bezier, hull_bounds, hull_planes, hull_sdf, min_jerk, posed_capsules,
 )
 
-__all__ = ["Grasp", "MotionConfig", "canonical_hulls", "closing_schedule", "capsule_clearance", "compose_sequence", "hand_clearance", "plan_release",
+__all__ = ["Grasp", "MotionConfig", "canonical_hulls", "closing_schedule", "capsule_clearance", "compose_sequence", "hand_clearance", "plan_release", "stop_on_surface",
            "object_hulls", "scene_obstacles", "touch_fractions"]
 
 # CoACD settings: those of the physics' hulls (SimConfig defaults), so that the disk cache is shared.
@@ -68,6 +74,7 @@ COACD_RESOLUTION = 2000
 MIN_HULL_VOLUME_M3 = 1e-9
 TOUCH_SCAN = 21  # closure shares scanned for a digit's first touch
 TOUCH_DISTANCE_M = 0.001  # a digit this close to the object touches it
+STOP_SCAN = 41  # closure shares scanned for where a digit would pass into the object (stop_on_surface)
 
 
 @dataclass(frozen=True)
@@ -110,6 +117,9 @@ class MotionConfig:
     synchronous_close: bool = False
     touch_time: float = 0.7  # share of the closing phase at which all digits touch (synchronous_close)
     plan_release: bool = False
+    #: photohoi-v5: a digit whose closure would sink deeper than this (m) into the object stops on
+    #: its surface (stop_on_surface); None: the grasp's articulation as given
+    surface_tolerance: float | None = None
     #: with plan_release: articulation shares the fingers open to, tried after preshape_fraction
     release_fractions: tuple[float, ...] = (0.5, 0.8)
     #: with plan_release: retreat moves (back along the palm normal, up) in m, tried after
@@ -229,6 +239,36 @@ def touch_fractions(rig, pre: np.ndarray, closed: np.ndarray, wrist_r: np.ndarra
         hit = np.flatnonzero(d <= TOUCH_DISTANCE_M)
         out[digit] = float(s[hit[0]]) if len(hit) else 1.0
     return out
+
+
+def stop_on_surface(rig, pre: np.ndarray, closed: np.ndarray, wrist_r: np.ndarray, wrist_t: np.ndarray, planes,
+                    tolerance: float, scan: int = STOP_SCAN) -> tuple[np.ndarray, dict[str, float]]:
+    """(closed (15, 3) with every digit that would pass through the object stopped on its
+    surface, {digit: the share of its closure kept}): each digit closes alone from pre (15, 3)
+    towards closed (``scan`` steps); where its capsules first sink deeper than ``tolerance`` (m)
+    into the halfspaces ``planes`` the digit stops at the step before. A digit whose whole
+    closure stays within the tolerance keeps its closed pose exactly."""
+    s = np.linspace(0.0, 1.0, scan)
+    cap_joint = np.array([c.joint for c in rig.capsules])
+    radii = _radii(rig)
+    out = np.asarray(closed, dtype=np.float64).copy()
+    kept = {}
+    for digit, joints in FINGER_JOINTS.items():
+        rows = np.array(joints) - 1
+        batch = np.repeat(np.asarray(pre, dtype=np.float64)[None], scan, 0)
+        batch[:, rows] = pre[rows][None] + s[:, None, None] * (closed[rows] - pre[rows])[None]
+        mask = np.isin(cap_joint, joints)
+        pts = posed_capsules(rig, batch)[:, mask] @ np.asarray(wrist_r).T + wrist_t
+        n, c, k, _ = pts.shape
+        d = (hull_sdf(pts.reshape(-1, 3), planes).reshape(n, c, k).min(2) - radii[mask][None]).min(1)
+        deep = np.flatnonzero(d < -tolerance)
+        if not len(deep):
+            kept[digit] = 1.0
+            continue
+        stop = float(s[max(int(deep[0]) - 1, 0)])
+        out[rows] = pre[rows] + stop * (closed[rows] - pre[rows])
+        kept[digit] = stop
+    return out, kept
 
 
 def closing_schedule(pre: np.ndarray, closed: np.ndarray, touch: dict[str, float], n: int, touch_time: float) -> np.ndarray:
@@ -385,6 +425,10 @@ def compose_sequence(scene: Scene, task: TaskSpec, trajectory: ObjectTrajectory,
     rel_end = n_app + n_grasp + n_man + n_rel
     closed = np.asarray(grasp.euler, dtype=np.float64)
     pre = closed * c.preshape_fraction
+    if c.surface_tolerance is not None:
+        closed, kept = stop_on_surface(rig, pre, closed, wrist_r0, wrist_t0, hull_planes(*object_hulls(obj, r0, p0)),
+                                       c.surface_tolerance)
+        info = {**info, "closure_kept": kept}
     released = pre
     if n_ret:
         normal_end = -wrist_rot[rel_end - 1][:, 1]

@@ -383,6 +383,34 @@ class ResultsStore:
                 f"the trials stored before it are kept: free space (a run's recordings are under its folder) and "
                 f"continue with `photohoi-bench run --resume {run_id}`") from exc
 
+    def import_run(self, source: ResultsStore, run_id: str) -> int:
+        """Copy run ``run_id`` (its runs row, sessions and results, as stored) from the store
+        ``source`` into this one, in one transaction; returns the number of results copied. A run
+        sharded over machines, or measured in a store of its own, can then be reported beside
+        this store's runs (``photohoi-bench report RUN_A RUN_B``). Refuses a run id this store
+        already has: results are never merged into an existing run."""
+        src = source._conn
+        row = src.execute("SELECT * FROM runs WHERE run_id = ?", (run_id,)).fetchone()
+        if row is None:
+            source.run(run_id)  # RunNotFoundError with the source's latest runs
+        run_cols = list(row.keys())
+        results = src.execute(f"SELECT {', '.join(RESULT_COLUMNS + ('result_json', 'spec_json', 'stored_at'))} "
+                              "FROM results WHERE run_id = ?", (run_id,)).fetchall()
+        sessions = source.sessions(run_id)
+        result_cols = RESULT_COLUMNS + ("result_json", "spec_json", "stored_at")
+        with self.transaction() as c:
+            if c.execute("SELECT 1 FROM runs WHERE run_id = ?", (run_id,)).fetchone():
+                raise PhotoHOIError(f"run {run_id!r} already exists in {self.path}: nothing imported")
+            c.execute(f"INSERT INTO runs ({', '.join(run_cols)}) VALUES ({', '.join('?' * len(run_cols))})", tuple(row))
+            for sess in sessions:
+                cols = [k for k in ("run_id", "session", "started_at", "finished_at", "pending", "host", "pid", "git_commit")
+                        if k in sess]
+                c.execute(f"INSERT INTO run_sessions ({', '.join(cols)}) VALUES ({', '.join('?' * len(cols))})",
+                          tuple(sess[k] for k in cols))
+            c.executemany(f"INSERT INTO results ({', '.join(result_cols)}) VALUES ({', '.join('?' * len(result_cols))})",
+                          [tuple(r) for r in results])
+        return len(results)
+
     def count(self, run_id: str) -> int:
         return int(self._conn.execute("SELECT COUNT(*) FROM results WHERE run_id = ?", (run_id,)).fetchone()[0])
 

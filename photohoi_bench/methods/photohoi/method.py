@@ -282,8 +282,6 @@ V4_OPTIM = OptimConfig(w_opp=2.0, w_palm=1.0, table_margin=0.006, palmar_contact
 #: v4's approach: the hand arrives open (no pre-shape) along the palm normal and the digits close
 #: so that they touch at once (motion.py's docstring)
 V4_MOTION = MotionConfig(preshape_fraction=0.0, synchronous_close=True)
-#: v5's: v4's, with the release planned against the scene (motion.py's docstring, step 5)
-V5_MOTION = dataclasses.replace(V4_MOTION, plan_release=True)
 V4_CONTACT_MAPS = 3  # contact maps drawn (z_c = 0, then z_c ~ N(0, I))
 V4_LATENTS = 2  # grasp latents per map with the wrist head's wrist (z = mu_p, then mu_p + sigma_p eps)
 V4_POWER_LATENTS = 1  # grasp latents per power placement
@@ -292,6 +290,9 @@ V4_MAX_PENETRATION_M = 0.004  # capsules sunk deeper into the hulls rank by dept
 PENETRATION_BUCKET_M = 0.002
 V4_PATH_FRAMES = 8  # trajectory frames at which a candidate's hand is checked against the scene
 V4_POWER_DEPTH_M = 0.09  # the thickest object a power placement wraps (heuristic-grasp-v1's 9 cm)
+#: v5's approach: v4's, with the release planned against the scene and every digit stopped on the
+#: object's surface as deep as v4's selection lets a grasp sit (motion.py's docstring, step 5)
+V5_MOTION = dataclasses.replace(V4_MOTION, plan_release=True, surface_tolerance=V4_MAX_PENETRATION_M)
 
 
 #: torch threads during photohoi-v4's synthesis: those of the protocol's workers
@@ -493,10 +494,12 @@ class PhotoHOIV5(PhotoHOIV4):
        a candidate to be feasible (:func:`path_feasibility`);
     2. the release is planned like the approach (``plan_release``, :func:`..motion.plan_release`):
        the fingers open less and the wrist leaves another way where v4's release would pass
-       through a neighbour.
+       through a neighbour;
+    3. a digit whose closure would pass deeper than ``V4_MAX_PENETRATION_M`` into the object stops
+       on its surface (``surface_tolerance``, :func:`..motion.stop_on_surface`).
 
-    Everything else is v4's: where v4's grasp, release and retreat were already clear of the
-    scene the method sees, the sequence is v4's bit for bit.
+    Everything else is v4's: where v4's grasp, closing, release and retreat were already clear of
+    the scene the method sees, the sequence is v4's bit for bit.
     """
 
     name = "photohoi-v5"
