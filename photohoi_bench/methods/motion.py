@@ -23,12 +23,14 @@ world frame, at the object's pose at the start of the planned trajectory):
 5. **Release and retreat** (unless the task ends holding the object: pick-up or "lifted"):
    the fingers open, the wrist backs off along the palm normal and rises. With
    ``plan_release`` (photohoi-v5; an addition to the paper) the release is checked like the
-   approach: the opening fingers at the placement and the retreating open hand are tested
-   against the non-interaction geometry and the support (the retreat, after its first
-   ``1 - object_check_fraction``, against the placed object too); on a collision the fingers open
+   approach: the opening fingers at the placement are tested against the non-interaction
+   objects (not the support: fingers opening onto the table only rest on it), the retreating
+   open hand against them and the support, and, after its first ``1 - object_check_fraction``,
+   against the placed object, which it must end at least ``RELEASE_END_CLEARANCE_M`` from (the
+   relation has to hold on its own); on a collision the fingers open
    less (``release_fractions`` of the grasp's articulation) and the wrist leaves another way
    (``retreat_moves``: back along the palm normal and up, in metres), the first clear pair
-   taken, else the one with the fewest colliding frames. v4 released next to a neighbour with
+   taken; where none is clear the unplanned release stays. v4 released next to a neighbour with
    its fingers opening flat into it, and backed out through it (32 of photohoi-v4's 80
    kinematic collisions on the 980 common judge-v2.1 trials).
 
@@ -74,6 +76,7 @@ COACD_RESOLUTION = 2000
 MIN_HULL_VOLUME_M3 = 1e-9
 TOUCH_SCAN = 21  # closure shares scanned for a digit's first touch
 TOUCH_DISTANCE_M = 0.001  # a digit this close to the object touches it
+RELEASE_END_CLEARANCE_M = 0.005  # the retreated hand this far from the placed object at least (plan_release)
 STOP_SCAN = 41  # closure shares scanned for where a digit would pass into the object (stop_on_surface)
 
 
@@ -181,9 +184,11 @@ def _object_planes(obj, rotation: np.ndarray | None = None, position: np.ndarray
     return hull_planes(v, f), HullBounds((b.centres * s) @ r.T + t, b.radii * s, b.kappa)
 
 
-def scene_obstacles(scene: Scene, exclude: str) -> tuple[list[tuple[np.ndarray, np.ndarray]], HullBounds]:
-    """Halfspaces of every object but ``exclude`` and of the support (a slab below its top),
-    with their :class:`~photohoi_bench.hand.grasping.HullBounds` (the slab is unbounded)."""
+def scene_obstacles(scene: Scene, exclude: str, *, support: bool = True
+                    ) -> tuple[list[tuple[np.ndarray, np.ndarray]], HullBounds]:
+    """Halfspaces of every object but ``exclude`` and (with ``support``) of the support (a slab
+    below its top), with their :class:`~photohoi_bench.hand.grasping.HullBounds` (the slab is
+    unbounded)."""
     planes, bounds = [], []
     for o in scene.objects:
         if o.instance_id == exclude:
@@ -191,8 +196,11 @@ def scene_obstacles(scene: Scene, exclude: str) -> tuple[list[tuple[np.ndarray, 
         p, b = _object_planes(o)
         planes.extend(p)
         bounds.append(b)
-    planes.append((np.array([[0.0, 0.0, 1.0]]), np.array([float(scene.support.top_height)])))
-    bounds.append(HullBounds(np.zeros((1, 3)), np.array([np.inf]), np.array([0.0])))
+    if support:
+        planes.append((np.array([[0.0, 0.0, 1.0]]), np.array([float(scene.support.top_height)])))
+        bounds.append(HullBounds(np.zeros((1, 3)), np.array([np.inf]), np.array([0.0])))
+    if not bounds:
+        return planes, HullBounds(np.zeros((0, 3)), np.zeros(0), np.zeros(0))
     return planes, HullBounds(np.concatenate([b.centres for b in bounds]), np.concatenate([b.radii for b in bounds]),
                               np.concatenate([b.kappa for b in bounds]))
 
@@ -339,12 +347,16 @@ def plan_approach(rig, grasp: Grasp, obstacles, object_planes, n: int, config: M
 
 
 def plan_release(rig, closed: np.ndarray, wrist_r: np.ndarray, wrist_t: np.ndarray, obstacles, object_planes,
-                 n_rel: int, n_ret: int, config: MotionConfig) -> tuple[float, np.ndarray, dict]:
+                 n_rel: int, n_ret: int, config: MotionConfig, opening_obstacles=None) -> tuple[float, np.ndarray, dict]:
     """(articulation share the fingers open to, retreat move (3,) m, figures) of the release at
     the placement (module docstring, step 5): closed (15, 3) the grasp's articulation, wrist_r
-    (3, 3) and wrist_t (3,) the wrist at the end of the manipulation; ``obstacles`` and
-    ``object_planes`` (the placed object) as from :func:`scene_obstacles`. The first candidate
-    is the unplanned release, so a clear one is kept as it was."""
+    (3, 3) and wrist_t (3,) the wrist at the end of the manipulation; ``obstacles`` (for the
+    retreat), ``opening_obstacles`` (for the opening fingers; default ``obstacles``: the support
+    is left out by :func:`compose_sequence`, as fingers opening onto a table only rest on it) and
+    ``object_planes`` (the placed object) as from :func:`scene_obstacles`. A retreat whose last
+    frame is nearer than RELEASE_END_CLEARANCE_M to the placed object counts as colliding there (the
+    object must stand on its own). The first candidate is the unplanned release, so a clear one is
+    kept as it was."""
     c = config
     closed = np.asarray(closed, dtype=np.float64)
     normal = -np.asarray(wrist_r)[:, 1]
@@ -352,14 +364,15 @@ def plan_release(rig, closed: np.ndarray, wrist_r: np.ndarray, wrist_t: np.ndarr
     opening = min_jerk(np.linspace(0.0, 1.0, n_rel))
     ret = min_jerk(np.linspace(0.0, 1.0, n_ret))
     n_free = int(round((1.0 - c.object_check_fraction) * n_ret))
-    best = None
+    best = first = None
     tried = 0
     for frac in (c.preshape_fraction, *c.release_fractions):
         target = closed * frac
         euler = closed[None] + opening[:, None, None] * (target - closed)[None]
         pts_rel = posed_capsules(rig, euler)
         rots = np.repeat(np.asarray(wrist_r)[None], n_rel, 0)
-        d_rel = capsule_clearance(rig, pts_rel, rots, np.repeat(np.asarray(wrist_t)[None], n_rel, 0), *obstacles)
+        d_rel = capsule_clearance(rig, pts_rel, rots, np.repeat(np.asarray(wrist_t)[None], n_rel, 0),
+                                  *(obstacles if opening_obstacles is None else opening_obstacles))
         bad_rel = int((d_rel < -c.clearance).sum())
         pts_ret = np.repeat(pts_rel[-1:], n_ret, 0)
         rots = np.repeat(np.asarray(wrist_r)[None], n_ret, 0)
@@ -372,13 +385,18 @@ def plan_release(rig, closed: np.ndarray, wrist_r: np.ndarray, wrist_t: np.ndarr
                 d[n_free:] = np.minimum(d[n_free:], capsule_clearance(rig, pts_ret[n_free:], rots[n_free:], pos[n_free:],
                                                                       *object_planes))
             bad = bad_rel + int((d < -c.clearance).sum())
-            if best is None or bad < best[0]:
-                best = (bad, frac, move)
+            if object_planes[0]:
+                end = capsule_clearance(rig, pts_ret[-1:], rots[-1:], pos[-1:], *object_planes)[0]
+                bad += int(end < RELEASE_END_CLEARANCE_M)
+            first = first or (bad, frac, move)
             if bad == 0:
+                best = (bad, frac, move)
                 break
-        if best[0] == 0:
+        if best is not None:
             break
-    bad, frac, move = best
+    # only a clear alternative replaces the unplanned release: where none is clear, the collisions
+    # found may be contacts the judge tolerates (it leaves out the support and the goal's frame-0 overlap)
+    bad, frac, move = best or first
     return frac, move, {"release_candidates_tried": tried, "release_colliding_frames": bad,
                         "release_fraction": float(frac), "retreat_move_m": move.tolist()}
 
@@ -437,7 +455,8 @@ def compose_sequence(scene: Scene, task: TaskSpec, trajectory: ObjectTrajectory,
             end = trajectory.num_frames - 1
             frac, back, rel_info = plan_release(
                 rig, closed, wrist_rot[rel_end - 1], wrist[rel_end - 1], obstacles,
-                _object_planes(obj, trajectory.rotation_matrices[end], trajectory.positions[end]), n_rel, n_ret, c)
+                _object_planes(obj, trajectory.rotation_matrices[end], trajectory.positions[end]), n_rel, n_ret, c,
+                opening_obstacles=scene_obstacles(scene, task.interaction_object, support=False))
             released = closed * frac
             info = {**info, **rel_info}
         s = min_jerk(np.linspace(0.0, 1.0, n_ret))
