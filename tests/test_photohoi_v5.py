@@ -76,32 +76,33 @@ def test_photohoi_v5_is_v4_with_the_release_planned():
 
 
 def test_a_digit_that_would_pass_through_the_object_stops_on_its_surface():
-    """The hand's flat open pose over a slab whose top is just below the curled fingers: the
-    fingers closing into it stop on it (within the tolerance); the thumb, which never reaches the
-    slab, keeps its closed pose exactly."""
+    """A 1 cm cube where the index fingertip passes halfway through its closure, clear of the
+    finger at both ends: the index stops before the cube, within the tolerance; a grasp whose
+    closure stays clear (the cube moved away) keeps its closed pose exactly."""
     from photohoi_bench.hand.constants import FINGER_JOINTS
     from photohoi_bench.hand.grasping import _radii, hull_sdf
     from photohoi_bench.methods.motion import stop_on_surface
 
     rig = default_rig()
     pre, closed = np.zeros((15, 3)), np.zeros((15, 3))
-    for f in ("index", "middle", "ring", "pinky"):
-        closed[np.array(FINGER_JOINTS[f]) - 1, 2] = 1.2
-    wrist_r, wrist_t = np.eye(3), np.zeros(3)
-    caps = posed_capsules(rig, np.stack([pre, closed]))  # (2, C, S, 3)
-    radii = _radii(rig)
-    # a slab below the hand (hand -y is the palm side): its top 1 cm under the open hand's lowest point
-    top = float((caps[0, ..., 1] - radii[:, None]).min()) - 0.01
-    planes = _box_planes(np.array([-0.5, -0.5, -0.5]), np.array([0.5, top, 0.5]))
-    tol = 0.004
-    out, kept = stop_on_surface(rig, pre, closed, wrist_r, wrist_t, planes, tol)
-    thumb = np.array(FINGER_JOINTS["thumb"]) - 1
-    assert kept["thumb"] == 1.0 and np.array_equal(out[thumb], closed[thumb])
-    fingers = [f for f in ("index", "middle", "ring", "pinky") if kept[f] < 1.0]
-    assert fingers, "the test's slab stops no finger"
+    rows = np.array(FINGER_JOINTS["index"]) - 1
+    closed[rows, 2] = 1.2
+    tip = int(max(i for i, c in enumerate(rig.capsules) if c.joint == FINGER_JOINTS["index"][-1]))
+    centre = posed_capsules(rig, (0.5 * closed)[None])[0, tip, -1]  # the fingertip halfway
+    planes = _box_planes(centre - 0.005, centre + 0.005)
+    wrist_r, wrist_t, tol = np.eye(3), np.zeros(3), 0.004
     cap_joint = np.array([c.joint for c in rig.capsules])
-    stopped = posed_capsules(rig, out[None])[0]
-    for f in fingers:
-        mask = np.isin(cap_joint, FINGER_JOINTS[f])
-        d = hull_sdf(stopped[mask].reshape(-1, 3), planes).reshape(mask.sum(), -1).min(1) - radii[mask]
-        assert d.min() >= -tol, f
+    mask = np.isin(cap_joint, FINGER_JOINTS["index"])
+    radii = _radii(rig)
+
+    def depth(euler):
+        pts = posed_capsules(rig, euler[None])[0][mask]
+        return -(hull_sdf(pts.reshape(-1, 3), planes).reshape(mask.sum(), -1).min(1) - radii[mask]).min()
+
+    assert depth(pre) < 0 and depth(closed) < 0 and depth(0.5 * closed) > tol  # clear at both ends only
+    out, kept = stop_on_surface(rig, pre, closed, wrist_r, wrist_t, planes, tol)
+    assert 0.0 < kept["index"] < 0.5 and depth(out) <= tol
+    assert all(kept[d] == 1.0 for d in ("thumb", "ring", "pinky"))
+    away = _box_planes(centre + 0.2, centre + 0.21)
+    same, kept = stop_on_surface(rig, pre, closed, wrist_r, wrist_t, away, tol)
+    assert np.array_equal(same, closed) and set(kept.values()) == {1.0}

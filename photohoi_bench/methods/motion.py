@@ -253,9 +253,11 @@ def stop_on_surface(rig, pre: np.ndarray, closed: np.ndarray, wrist_r: np.ndarra
                     tolerance: float, scan: int = STOP_SCAN) -> tuple[np.ndarray, dict[str, float]]:
     """(closed (15, 3) with every digit that would pass through the object stopped on its
     surface, {digit: the share of its closure kept}): each digit closes alone from pre (15, 3)
-    towards closed (``scan`` steps); where its capsules first sink deeper than ``tolerance`` (m)
-    into the halfspaces ``planes`` the digit stops at the step before. A digit whose whole
-    closure stays within the tolerance keeps its closed pose exactly."""
+    towards closed (``scan`` steps); where its capsules first sink deeper into the halfspaces
+    ``planes`` than ``tolerance`` (m) and than they are in the closed pose, the digit stops at
+    the step before. A digit whose closure never goes deeper than that, or that starts deeper
+    than the tolerance (the wrist's placement, which stopping cannot undo), keeps its closed pose
+    exactly: only a sweep through the object on the way to the grasp is cut."""
     s = np.linspace(0.0, 1.0, scan)
     cap_joint = np.array([c.joint for c in rig.capsules])
     radii = _radii(rig)
@@ -269,8 +271,10 @@ def stop_on_surface(rig, pre: np.ndarray, closed: np.ndarray, wrist_r: np.ndarra
         pts = posed_capsules(rig, batch)[:, mask] @ np.asarray(wrist_r).T + wrist_t
         n, c, k, _ = pts.shape
         d = (hull_sdf(pts.reshape(-1, 3), planes).reshape(n, c, k).min(2) - radii[mask][None]).min(1)
-        deep = np.flatnonzero(d < -tolerance)
-        if not len(deep):
+        # deeper than the tolerance and than the grasp v4's selection already judged; a digit the
+        # wrist already put deeper than the tolerance is left alone (stopping cannot take it out)
+        deep = np.flatnonzero(-d > max(tolerance, -d[-1]))
+        if not len(deep) or -d[0] > tolerance:
             kept[digit] = 1.0
             continue
         stop = float(s[max(int(deep[0]) - 1, 0)])

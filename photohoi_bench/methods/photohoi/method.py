@@ -290,9 +290,12 @@ V4_MAX_PENETRATION_M = 0.004  # capsules sunk deeper into the hulls rank by dept
 PENETRATION_BUCKET_M = 0.002
 V4_PATH_FRAMES = 8  # trajectory frames at which a candidate's hand is checked against the scene
 V4_POWER_DEPTH_M = 0.09  # the thickest object a power placement wraps (heuristic-grasp-v1's 9 cm)
+#: v5: how deep a closing digit may sweep into the object before it stops on the surface: the
+#: protocol's published bound on hand-object penetration (5 mm, docs/judge.md), read as a number
+V5_SURFACE_TOLERANCE_M = 0.005
 #: v5's approach: v4's, with the release planned against the scene and every digit stopped on the
-#: object's surface as deep as v4's selection lets a grasp sit (motion.py's docstring, step 5)
-V5_MOTION = dataclasses.replace(V4_MOTION, plan_release=True, surface_tolerance=V4_MAX_PENETRATION_M)
+#: object's surface (motion.py's docstring, step 5)
+V5_MOTION = dataclasses.replace(V4_MOTION, plan_release=True, surface_tolerance=V5_SURFACE_TOLERANCE_M)
 
 
 #: torch threads during photohoi-v4's synthesis: those of the protocol's workers
@@ -495,8 +498,9 @@ class PhotoHOIV5(PhotoHOIV4):
     2. the release is planned like the approach (``plan_release``, :func:`..motion.plan_release`):
        the fingers open less and the wrist leaves another way where v4's release would pass
        through a neighbour;
-    3. a digit whose closure would pass deeper than ``V4_MAX_PENETRATION_M`` into the object stops
-       on its surface (``surface_tolerance``, :func:`..motion.stop_on_surface`).
+    3. a digit whose closure would sweep deeper than ``V5_SURFACE_TOLERANCE_M`` into the object
+       (and deeper than where it starts and ends) stops on its surface (``surface_tolerance``,
+       :func:`..motion.stop_on_surface`).
 
     Everything else is v4's: where v4's grasp, closing, release and retreat were already clear of
     the scene the method sees, the sequence is v4's bit for bit.
