@@ -66,8 +66,8 @@ from photohoi_bench.hand.grasping import (
     HullBounds, _radii, bezier, hull_bounds, hull_planes, hull_sdf, min_jerk, posed_capsules,
 )
 
-__all__ = ["Grasp", "MotionConfig", "canonical_hulls", "closing_schedule", "capsule_clearance", "compose_sequence", "hand_clearance", "plan_release", "stop_on_surface",
-           "object_hulls", "scene_obstacles", "touch_fractions"]
+__all__ = ["Grasp", "MotionConfig", "canonical_hulls", "closing_schedule", "capsule_clearance", "compose_sequence", "digit_closure_clearance", "hand_clearance", "plan_release", "stop_on_surface",
+           "object_hulls", "scene_obstacles", "touch_fractions", "without_support"]
 
 # CoACD settings: those of the physics' hulls (SimConfig defaults), so that the disk cache is shared.
 COACD_THRESHOLD = 0.05
@@ -184,11 +184,9 @@ def _object_planes(obj, rotation: np.ndarray | None = None, position: np.ndarray
     return hull_planes(v, f), HullBounds((b.centres * s) @ r.T + t, b.radii * s, b.kappa)
 
 
-def scene_obstacles(scene: Scene, exclude: str, *, support: bool = True
-                    ) -> tuple[list[tuple[np.ndarray, np.ndarray]], HullBounds]:
-    """Halfspaces of every object but ``exclude`` and (with ``support``) of the support (a slab
-    below its top), with their :class:`~photohoi_bench.hand.grasping.HullBounds` (the slab is
-    unbounded)."""
+def scene_obstacles(scene: Scene, exclude: str) -> tuple[list[tuple[np.ndarray, np.ndarray]], HullBounds]:
+    """Halfspaces of every object but ``exclude`` and, last, of the support (a slab below its
+    top), with their :class:`~photohoi_bench.hand.grasping.HullBounds` (the slab is unbounded)."""
     planes, bounds = [], []
     for o in scene.objects:
         if o.instance_id == exclude:
@@ -196,13 +194,16 @@ def scene_obstacles(scene: Scene, exclude: str, *, support: bool = True
         p, b = _object_planes(o)
         planes.extend(p)
         bounds.append(b)
-    if support:
-        planes.append((np.array([[0.0, 0.0, 1.0]]), np.array([float(scene.support.top_height)])))
-        bounds.append(HullBounds(np.zeros((1, 3)), np.array([np.inf]), np.array([0.0])))
-    if not bounds:
-        return planes, HullBounds(np.zeros((0, 3)), np.zeros(0), np.zeros(0))
+    planes.append((np.array([[0.0, 0.0, 1.0]]), np.array([float(scene.support.top_height)])))
+    bounds.append(HullBounds(np.zeros((1, 3)), np.array([np.inf]), np.array([0.0])))
     return planes, HullBounds(np.concatenate([b.centres for b in bounds]), np.concatenate([b.radii for b in bounds]),
                               np.concatenate([b.kappa for b in bounds]))
+
+
+def without_support(obstacles) -> tuple[list[tuple[np.ndarray, np.ndarray]], HullBounds]:
+    """:func:`scene_obstacles`' halfspaces and bounds without the support (its last piece)."""
+    planes, b = obstacles
+    return planes[:-1], HullBounds(b.centres[:-1], b.radii[:-1], b.kappa[:-1])
 
 
 def hand_clearance(rig, euler: np.ndarray, wrist_r: np.ndarray, wrist_t: np.ndarray, planes,
@@ -228,22 +229,32 @@ def capsule_clearance(rig, pts: np.ndarray, wrist_r: np.ndarray, wrist_t: np.nda
     return d.min(1)
 
 
-def touch_fractions(rig, pre: np.ndarray, closed: np.ndarray, wrist_r: np.ndarray, wrist_t: np.ndarray, planes
-                    ) -> dict[str, float]:
-    """{digit: the share s of its closure pre + s (closed - pre) at which it first comes within
-    ``TOUCH_DISTANCE_M`` of the halfspaces ``planes`` (1.0 if it never does)}; euler (15, 3)."""
-    s = np.linspace(0.0, 1.0, TOUCH_SCAN)
+def digit_closure_clearance(rig, pre: np.ndarray, closed: np.ndarray, wrist_r: np.ndarray, wrist_t: np.ndarray,
+                            planes, s: np.ndarray) -> dict[str, np.ndarray]:
+    """{digit: (S,) smallest signed distance of its capsules to the halfspaces ``planes`` as it
+    closes alone from pre (15, 3) to closed (15, 3) at the shares ``s`` (S,), the other digits
+    held at pre}; the hand at wrist_r (3, 3), wrist_t (3,)."""
     cap_joint = np.array([c.joint for c in rig.capsules])
     radii = _radii(rig)
     out = {}
     for digit, joints in FINGER_JOINTS.items():
         rows = np.array(joints) - 1
-        batch = np.repeat(np.asarray(pre, dtype=np.float64)[None], TOUCH_SCAN, 0)
+        batch = np.repeat(np.asarray(pre, dtype=np.float64)[None], len(s), 0)
         batch[:, rows] = pre[rows][None] + s[:, None, None] * (closed[rows] - pre[rows])[None]
         mask = np.isin(cap_joint, joints)
         pts = posed_capsules(rig, batch)[:, mask] @ np.asarray(wrist_r).T + wrist_t
         n, c, k, _ = pts.shape
-        d = (hull_sdf(pts.reshape(-1, 3), planes).reshape(n, c, k).min(2) - radii[mask][None]).min(1)
+        out[digit] = (hull_sdf(pts.reshape(-1, 3), planes).reshape(n, c, k).min(2) - radii[mask][None]).min(1)
+    return out
+
+
+def touch_fractions(rig, pre: np.ndarray, closed: np.ndarray, wrist_r: np.ndarray, wrist_t: np.ndarray, planes
+                    ) -> dict[str, float]:
+    """{digit: the share s of its closure pre + s (closed - pre) at which it first comes within
+    ``TOUCH_DISTANCE_M`` of the halfspaces ``planes`` (1.0 if it never does)}; euler (15, 3)."""
+    s = np.linspace(0.0, 1.0, TOUCH_SCAN)
+    out = {}
+    for digit, d in digit_closure_clearance(rig, pre, closed, wrist_r, wrist_t, planes, s).items():
         hit = np.flatnonzero(d <= TOUCH_DISTANCE_M)
         out[digit] = float(s[hit[0]]) if len(hit) else 1.0
     return out
@@ -259,24 +270,16 @@ def stop_on_surface(rig, pre: np.ndarray, closed: np.ndarray, wrist_r: np.ndarra
     than the tolerance (the wrist's placement, which stopping cannot undo), keeps its closed pose
     exactly: only a sweep through the object on the way to the grasp is cut."""
     s = np.linspace(0.0, 1.0, scan)
-    cap_joint = np.array([c.joint for c in rig.capsules])
-    radii = _radii(rig)
     out = np.asarray(closed, dtype=np.float64).copy()
     kept = {}
-    for digit, joints in FINGER_JOINTS.items():
-        rows = np.array(joints) - 1
-        batch = np.repeat(np.asarray(pre, dtype=np.float64)[None], scan, 0)
-        batch[:, rows] = pre[rows][None] + s[:, None, None] * (closed[rows] - pre[rows])[None]
-        mask = np.isin(cap_joint, joints)
-        pts = posed_capsules(rig, batch)[:, mask] @ np.asarray(wrist_r).T + wrist_t
-        n, c, k, _ = pts.shape
-        d = (hull_sdf(pts.reshape(-1, 3), planes).reshape(n, c, k).min(2) - radii[mask][None]).min(1)
+    for digit, d in digit_closure_clearance(rig, pre, closed, wrist_r, wrist_t, planes, s).items():
         # deeper than the tolerance and than the grasp v4's selection already judged; a digit the
         # wrist already put deeper than the tolerance is left alone (stopping cannot take it out)
         deep = np.flatnonzero(-d > max(tolerance, -d[-1]))
         if not len(deep) or -d[0] > tolerance:
             kept[digit] = 1.0
             continue
+        rows = np.array(FINGER_JOINTS[digit]) - 1
         stop = float(s[max(int(deep[0]) - 1, 0)])
         out[rows] = pre[rows] + stop * (closed[rows] - pre[rows])
         kept[digit] = stop
@@ -368,18 +371,17 @@ def plan_release(rig, closed: np.ndarray, wrist_r: np.ndarray, wrist_t: np.ndarr
     opening = min_jerk(np.linspace(0.0, 1.0, n_rel))
     ret = min_jerk(np.linspace(0.0, 1.0, n_ret))
     n_free = int(round((1.0 - c.object_check_fraction) * n_ret))
+    rots_rel, rots = (np.repeat(np.asarray(wrist_r)[None], n, 0) for n in (n_rel, n_ret))
+    at_wrist = np.repeat(np.asarray(wrist_t)[None], n_rel, 0)
     best = first = None
     tried = 0
     for frac in (c.preshape_fraction, *c.release_fractions):
         target = closed * frac
         euler = closed[None] + opening[:, None, None] * (target - closed)[None]
         pts_rel = posed_capsules(rig, euler)
-        rots = np.repeat(np.asarray(wrist_r)[None], n_rel, 0)
-        d_rel = capsule_clearance(rig, pts_rel, rots, np.repeat(np.asarray(wrist_t)[None], n_rel, 0),
-                                  *(obstacles if opening_obstacles is None else opening_obstacles))
+        d_rel = capsule_clearance(rig, pts_rel, rots_rel, at_wrist, *(obstacles if opening_obstacles is None else opening_obstacles))
         bad_rel = int((d_rel < -c.clearance).sum())
         pts_ret = np.repeat(pts_rel[-1:], n_ret, 0)
-        rots = np.repeat(np.asarray(wrist_r)[None], n_ret, 0)
         for back, lift in ((c.retreat_distance, c.retreat_lift), *c.retreat_moves):
             tried += 1
             move = -back * normal + lift * up
@@ -392,7 +394,8 @@ def plan_release(rig, closed: np.ndarray, wrist_r: np.ndarray, wrist_t: np.ndarr
             if object_planes[0]:
                 end = capsule_clearance(rig, pts_ret[-1:], rots[-1:], pos[-1:], *object_planes)[0]
                 bad += int(end < RELEASE_END_CLEARANCE_M)
-            first = first or (bad, frac, move)
+            if first is None:
+                first = (bad, frac, move)
             if bad == 0:
                 best = (bad, frac, move)
                 break
@@ -427,9 +430,12 @@ def compose_sequence(scene: Scene, task: TaskSpec, trajectory: ObjectTrajectory,
     n_ret = 0 if hold else _frames(c.retreat_time_s, fps)
     total = n_app + n_grasp + n_man + n_rel + n_ret
 
+    # the object's halfspaces (and bounds) where it is grasped, for whichever step reads them
+    needs_object = check_collisions or c.surface_tolerance is not None or c.synchronous_close
+    grasp_object = _object_planes(obj, r0, p0) if needs_object else None
     if check_collisions:
         obstacles = scene_obstacles(scene, task.interaction_object)
-        app_pos, app_rot, info = plan_approach(rig, grasp, obstacles, _object_planes(obj, r0, p0), n_app, c)
+        app_pos, app_rot, info = plan_approach(rig, grasp, obstacles, grasp_object, n_app, c)
     else:
         app_pos, app_rot = _approach_path(grasp, n_app, c.start_yaws_deg[0], c.via_heights[0], c)
         info = {"approach_candidates_tried": 0}
@@ -448,8 +454,7 @@ def compose_sequence(scene: Scene, task: TaskSpec, trajectory: ObjectTrajectory,
     closed = np.asarray(grasp.euler, dtype=np.float64)
     pre = closed * c.preshape_fraction
     if c.surface_tolerance is not None:
-        closed, kept = stop_on_surface(rig, pre, closed, wrist_r0, wrist_t0, hull_planes(*object_hulls(obj, r0, p0)),
-                                       c.surface_tolerance)
+        closed, kept = stop_on_surface(rig, pre, closed, wrist_r0, wrist_t0, grasp_object[0], c.surface_tolerance)
         info = {**info, "closure_kept": kept}
     released = pre
     if n_ret:
@@ -460,7 +465,7 @@ def compose_sequence(scene: Scene, task: TaskSpec, trajectory: ObjectTrajectory,
             frac, back, rel_info = plan_release(
                 rig, closed, wrist_rot[rel_end - 1], wrist[rel_end - 1], obstacles,
                 _object_planes(obj, trajectory.rotation_matrices[end], trajectory.positions[end]), n_rel, n_ret, c,
-                opening_obstacles=scene_obstacles(scene, task.interaction_object, support=False))
+                opening_obstacles=without_support(obstacles))
             released = closed * frac
             info = {**info, **rel_info}
         s = min_jerk(np.linspace(0.0, 1.0, n_ret))
@@ -469,7 +474,7 @@ def compose_sequence(scene: Scene, task: TaskSpec, trajectory: ObjectTrajectory,
     euler = np.zeros((total, *closed.shape))
     euler[:n_app] = pre
     if c.synchronous_close:
-        touch = touch_fractions(rig, pre, closed, wrist_r0, wrist_t0, hull_planes(*object_hulls(obj, r0, p0)))
+        touch = touch_fractions(rig, pre, closed, wrist_r0, wrist_t0, grasp_object[0])
         euler[n_app:n_app + n_close] = closing_schedule(pre, closed, touch, n_close, c.touch_time)
         info = {**info, "touch_fractions": touch}
     else:

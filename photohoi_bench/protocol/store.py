@@ -89,6 +89,8 @@ RESULT_COLUMNS = (
     "tsr", "scr", "iv_cm3", "id_mm", "cr_percent", "cr_coupled_percent", "sp_mm", "sim_displacement_cm",
     "failure_category", "failure_message", "duration_s", "recording_path",
 )
+#: every column a results row stores: the DataFrame's, the full records and when it was stored
+STORED_COLUMNS = RESULT_COLUMNS + ("result_json", "spec_json", "stored_at")
 FLOAT_COLUMNS = ("iv_cm3", "id_mm", "cr_percent", "cr_coupled_percent", "sp_mm", "sim_displacement_cm", "duration_s")
 METRIC_COLUMNS = FLOAT_COLUMNS[:-1]
 
@@ -370,10 +372,10 @@ class ResultsStore:
             json.dumps(result.to_dict(), sort_keys=True, allow_nan=True), json.dumps(spec.to_dict(), sort_keys=True),
             utc_now(),
         )
-        cols = RESULT_COLUMNS + ("result_json", "spec_json", "stored_at")
         try:
             with self.transaction() as c:
-                cur = c.execute(f"INSERT OR IGNORE INTO results ({', '.join(cols)}) VALUES ({', '.join('?' * len(cols))})", row)
+                cur = c.execute(f"INSERT OR IGNORE INTO results ({', '.join(STORED_COLUMNS)}) "
+                                f"VALUES ({', '.join('?' * len(STORED_COLUMNS))})", row)
                 return cur.rowcount == 1
         except sqlite3.OperationalError as exc:
             if not _out_of_space(exc):
@@ -393,22 +395,18 @@ class ResultsStore:
         row = src.execute("SELECT * FROM runs WHERE run_id = ?", (run_id,)).fetchone()
         if row is None:
             source.run(run_id)  # RunNotFoundError with the source's latest runs
-        run_cols = list(row.keys())
-        results = src.execute(f"SELECT {', '.join(RESULT_COLUMNS + ('result_json', 'spec_json', 'stored_at'))} "
-                              "FROM results WHERE run_id = ?", (run_id,)).fetchall()
-        sessions = source.sessions(run_id)
-        result_cols = RESULT_COLUMNS + ("result_json", "spec_json", "stored_at")
+        results = src.execute(f"SELECT {', '.join(STORED_COLUMNS)} FROM results WHERE run_id = ?", (run_id,)).fetchall()
+
+        def insert(table: str, cols) -> str:
+            return f"INSERT INTO {table} ({', '.join(cols)}) VALUES ({', '.join('?' * len(cols))})"
+
         with self.transaction() as c:
             if c.execute("SELECT 1 FROM runs WHERE run_id = ?", (run_id,)).fetchone():
                 raise PhotoHOIError(f"run {run_id!r} already exists in {self.path}: nothing imported")
-            c.execute(f"INSERT INTO runs ({', '.join(run_cols)}) VALUES ({', '.join('?' * len(run_cols))})", tuple(row))
-            for sess in sessions:
-                cols = [k for k in ("run_id", "session", "started_at", "finished_at", "pending", "host", "pid", "git_commit")
-                        if k in sess]
-                c.execute(f"INSERT INTO run_sessions ({', '.join(cols)}) VALUES ({', '.join('?' * len(cols))})",
-                          tuple(sess[k] for k in cols))
-            c.executemany(f"INSERT INTO results ({', '.join(result_cols)}) VALUES ({', '.join('?' * len(result_cols))})",
-                          [tuple(r) for r in results])
+            c.execute(insert("runs", row.keys()), tuple(row))
+            for sess in source.sessions(run_id):
+                c.execute(insert("run_sessions", list(sess)), tuple(sess.values()))
+            c.executemany(insert("results", STORED_COLUMNS), [tuple(r) for r in results])
         return len(results)
 
     def count(self, run_id: str) -> int:
