@@ -49,6 +49,15 @@ for _name, _cls, _kind, _desc in (
     ("photohoi-v5", "PhotoHOIV5", "photohoi",
      "photohoi-v4 whose open hand at the grasp must be clear of the scene and whose release and retreat "
      "are planned against it (v4's sequence wherever v4's was already clear)"),
+    ("photohoi-v6", "PhotoHOIV6", "photohoi",
+     "photohoi-v5 with geometric palm wraps among the candidates, ranked first where feasible (the priors' "
+     "candidates for what cannot be wrapped)"),
+    ("photohoi-v6-no-contact-prior", "PhotoHOIV6NoContactPrior", "ablation",
+     "photohoi-v6's ablation: uniform contact maps in place of the contact prior"),
+    ("photohoi-v6-no-hand-prior", "PhotoHOIV6NoHandPrior", "ablation",
+     "photohoi-v6's ablation: no grasp prior (mean articulation, geometric wrist, direct optimisation)"),
+    ("photohoi-v6-no-latent-opt", "PhotoHOIV6NoLatentOpt", "ablation",
+     "photohoi-v6's ablation: direct articulation optimisation in place of latent optimisation"),
     ("photohoi-v4-no-contact-prior", "PhotoHOIV4NoContactPrior", "ablation",
      "photohoi-v4's ablation: uniform contact maps in place of the contact prior"),
     ("photohoi-v4-no-hand-prior", "PhotoHOIV4NoHandPrior", "ablation",

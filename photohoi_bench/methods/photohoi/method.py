@@ -351,6 +351,33 @@ def power_placements(rig, hull_vertices: np.ndarray, support: tuple) -> tuple[np
     return np.asarray(rs).reshape(-1, 3, 3), np.asarray(ts).reshape(-1, 3)
 
 
+def palm_wraps(rig, wrist_r: np.ndarray, wrist_t: np.ndarray, planes) -> np.ndarray:
+    """Euler angles (P, 15, 3) of the hand at each power placement (wrist_r (P, 3, 3), wrist_t
+    (P, 3), object frame) closed round the object: every digit bends joint by joint, proximal
+    first, until it touches the hulls ``planes`` (``hand.grasping.close_fingers``, the closing of
+    the judge's scripted good control). A geometric wrap, not a sample of the priors."""
+    from photohoi_bench.hand.grasping import close_fingers
+
+    return np.stack([close_fingers(rig, r, t, planes) for r, t in zip(wrist_r, wrist_t)]).reshape(-1, 15, 3)
+
+
+def select_candidate(c: dict, feasible: np.ndarray, *, prefer_wraps: bool = False) -> int:
+    """The index of the candidate :meth:`PhotoHOIV4.grasp_in_object_frame` keeps, from the
+    candidates ``c`` (:meth:`PhotoHOIV4.candidates_in_object_frame`) and their path test
+    ``feasible`` (K,) bool. Ranked by, in order: feasible; penetration beyond
+    ``V4_MAX_PENETRATION_M`` in ``PENETRATION_BUCKET_M`` buckets (a hand sunk into the object
+    "holds" by interlocking, which physics undoes); a palm wrap, with ``prefer_wraps`` (v6); thumb
+    or palm opposing a finger; force closure, then its epsilon; the lowest energy (an unoptimised
+    wrap has none and ties last)."""
+    closures = c["closures"]
+    excess = np.floor(np.maximum(c["depth"] - V4_MAX_PENETRATION_M, 0.0) / PENETRATION_BUCKET_M)
+    wrap = (c["kind"] == "wrap") if prefer_wraps else np.zeros(len(excess), bool)
+    energy = np.where(np.isfinite(c["energies"]), c["energies"], np.inf)
+    keys = [(bool(feasible[i]), -float(excess[i]), bool(wrap[i]), closures[i].opposed, closures[i].epsilon > 0,
+             closures[i].epsilon, -float(energy[i])) for i in range(len(excess))]
+    return max(range(len(keys)), key=lambda i: keys[i])
+
+
 class PhotoHOIV4(PhotoHOIMethod):
     """PhotoHOI with a grasp the physics can keep (photohoi-v3's priors; additions to the paper,
     each named here and in ``docs/photohoi-v4.md``):
@@ -375,6 +402,8 @@ class PhotoHOIV4(PhotoHOIMethod):
     default_weights = V3_WEIGHTS
     #: the open hand at the grasp is checked against the scene (photohoi-v5, :func:`path_feasibility`)
     open_hand_at_grasp = False
+    #: geometric palm wraps join the candidates and rank first where feasible (photohoi-v6, :func:`palm_wraps`)
+    palm_wraps = False
 
     def __init__(self, weights=None, candidates: int = CANDIDATES, optim: OptimConfig | None = None,
                  motion: MotionConfig | None = None, side: str = "right") -> None:
@@ -436,11 +465,19 @@ class PhotoHOIV4(PhotoHOIMethod):
         hull_set = planes + [support_halfspace]
         # all K at once: the same values as one call per candidate (tests/test_photohoi_v4_speed.py)
         euler = complete_contact_batch(rig, res.all_euler, res.all_r, res.all_t, hull_set, max_press=V4_MAX_PRESS)
-        return {"euler": euler, "wrist_r": res.all_r, "wrist_t": res.all_t, "energies": res.energies,
-                "terms": res.all_terms, "kind": np.array(["power" if r[4] else "head" for r in rows]),
-                "closures": closures(rig, euler, res.all_r, res.all_t, planes),
-                "depth": -hand_clearance(rig, euler, res.all_r, res.all_t, planes),
-                "power_placements": int(len(r_pow))}
+        out = {"euler": euler, "wrist_r": res.all_r, "wrist_t": res.all_t, "energies": res.energies,
+               "terms": res.all_terms, "kind": np.array(["power" if r[4] else "head" for r in rows]),
+               "power_placements": int(len(r_pow))}
+        if self.palm_wraps and len(r_pow):
+            w = palm_wraps(rig, r_pow, t_pow, planes)
+            nan = np.full(len(w), np.nan)  # no energy: the wraps are not optimised
+            out = {"euler": np.concatenate([euler, w]), "wrist_r": np.concatenate([res.all_r, r_pow]),
+                   "wrist_t": np.concatenate([res.all_t, t_pow]), "energies": np.concatenate([res.energies, nan]),
+                   "terms": {n: np.concatenate([t, nan]) for n, t in res.all_terms.items()},
+                   "kind": np.concatenate([out["kind"], np.full(len(w), "wrap")]), "power_placements": int(len(r_pow))}
+        out["closures"] = closures(rig, out["euler"], out["wrist_r"], out["wrist_t"], planes)
+        out["depth"] = -hand_clearance(rig, out["euler"], out["wrist_r"], out["wrist_t"], planes)
+        return out
 
     def grasp_in_object_frame(self, object_id: str, params: dict, scale: float, action: str, support: tuple, seed: int,
                               feasible=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
@@ -450,18 +487,14 @@ class PhotoHOIV4(PhotoHOIMethod):
         k = len(c["euler"])
         closures = c["closures"]
         ok = np.ones(k, bool) if feasible is None else np.asarray(feasible(c["euler"], c["wrist_r"], c["wrist_t"]), bool)
-        # penetration beyond V4_MAX_PENETRATION_M ranks by its depth (buckets of PENETRATION_BUCKET_M)
-        # before closure: a hand sunk into the object "holds" by interlocking, which physics undoes
-        excess = np.floor(np.maximum(c["depth"] - V4_MAX_PENETRATION_M, 0.0) / PENETRATION_BUCKET_M)
-        keys = [(bool(ok[i]), -float(excess[i]), closures[i].opposed, closures[i].epsilon > 0, closures[i].epsilon,
-                 -float(c["energies"][i])) for i in range(k)]
-        best = max(range(k), key=lambda i: keys[i])
+        best = select_candidate(c, ok, prefer_wraps=self.palm_wraps)
         cl = closures[best]
-        figures = {"energy": float(c["energies"][best]), "candidate": int(best), "candidates": k,
+        e_best = float(c["energies"][best])
+        figures = {"energy": e_best if np.isfinite(e_best) else None, "candidate": int(best), "candidates": k,
                    "candidate_kind": str(c["kind"][best]), "power_placements": c["power_placements"],
                    "closure_epsilon": float(cl.epsilon), "closure_digits": list(cl.digits),
                    "feasible_candidates": int(ok.sum()), "closure_candidates": int(sum(x.epsilon > 0 for x in closures)),
-                   "terms": {n: float(t[best]) for n, t in c["terms"].items()},
+                   "terms": {n: float(t[best]) for n, t in c["terms"].items() if np.isfinite(t[best])},
                    "mode": self.variant.mode}
         return c["euler"][best], c["wrist_r"][best], c["wrist_t"][best], figures
 
@@ -513,6 +546,45 @@ class PhotoHOIV5(PhotoHOIV4):
     def __init__(self, weights=None, candidates: int = CANDIDATES, optim: OptimConfig | None = None,
                  motion: MotionConfig | None = None, side: str = "right") -> None:
         super().__init__(weights, candidates, optim, motion or V5_MOTION, side)
+
+
+class PhotoHOIV6(PhotoHOIV5):
+    """photohoi-v5 with palm wraps (an addition to the paper): at every power placement a
+    geometric wrap (:func:`palm_wraps`: palm on the object, each digit closed until it touches)
+    joins the priors' candidates, and a wrap that passes v5's tests (feasible along the path and
+    at the grasp, no deeper than ``V4_MAX_PENETRATION_M``) ranks before them. What a hand can wrap,
+    a person wraps (issue 19's grasp taxonomy); the priors' candidates serve everything else:
+    objects too thick to wrap, placements blocked by the scene. The ranking among wraps, and among
+    the priors' candidates, is v5's closure criterion.
+
+    Where no power placement exists (P = 0) the candidates and the sequence are v5's.
+    """
+
+    name = "photohoi-v6"
+    version = "6.0"
+    palm_wraps = True
+
+
+class PhotoHOIV6NoContactPrior(PhotoHOIV6):
+    """photohoi-v6's ablation: uniform contact maps in place of the contact prior (the rest of v6 as is)."""
+
+    name = "photohoi-v6-no-contact-prior"
+    variant = Variant(contact_prior=False)
+
+
+class PhotoHOIV6NoHandPrior(PhotoHOIV6):
+    """photohoi-v6's ablation: no grasp prior (the mean articulation, v1's geometric wrist for the
+    head's candidates; the power placements and palm wraps as in v6; direct optimisation)."""
+
+    name = "photohoi-v6-no-hand-prior"
+    variant = Variant(hand_prior=False, latent_optimisation=False)
+
+
+class PhotoHOIV6NoLatentOpt(PhotoHOIV6):
+    """photohoi-v6's ablation: the decoded grasps optimised directly in articulation space (no E_prior)."""
+
+    name = "photohoi-v6-no-latent-opt"
+    variant = Variant(latent_optimisation=False)
 
 
 class PhotoHOIV4NoContactPrior(PhotoHOIV4):
