@@ -34,6 +34,28 @@ def test_ls_methods_lists_the_reference_method(capsys):
     assert ref["kind"] == "reference" and ref["published"] is False
 
 
+def test_superseded_methods_name_a_registered_successor_and_leave_the_demo_default(capsys):
+    """Every ``superseded_by`` names a registered method of the same kind that is not itself
+    superseded along a cycle; the demo's default (current_methods) is the rest, one PhotoHOI."""
+    from photohoi_bench.methods.registry import METHODS, current_methods
+
+    code, doc = run_json(capsys, "ls", "methods")
+    by_id = {i["id"]: i for i in doc["items"]}
+    for item in doc["items"]:
+        if "superseded_by" in item:
+            nxt = by_id[item["superseded_by"]]
+            assert nxt["kind"] == item["kind"], item
+            seen = {item["id"]}
+            while "superseded_by" in nxt:  # the chain ends at a current method
+                assert nxt["id"] not in seen
+                seen.add(nxt["id"])
+                nxt = by_id[nxt["superseded_by"]]
+    current = current_methods()
+    assert set(current) == {m for m in METHODS.names() if "superseded_by" not in by_id[m]}
+    assert {"heuristic-grasp-v1", "graspd-ref", "track-ref-v2"} <= set(current)
+    assert [m for m in current if by_id[m]["kind"] == "photohoi"] == ["photohoi-v6"]
+
+
 def test_validate_scenes_folder(capsys):
     folder = next(iter(scene_paths().values())).parent
     code, doc = run_json(capsys, "validate", str(folder))

@@ -105,7 +105,7 @@ def cmd_ls(args) -> int:
         from photohoi_bench.methods.registry import METHODS
 
         items = _ls_registry(METHODS)
-        rows, header = [[i["id"]] for i in items], ["id"]
+        rows, header = [[i["id"], str(i.get("kind", "")), str(i.get("superseded_by", ""))] for i in items], ["id", "kind", "superseded by"]
     else:
         from photohoi_bench.metrics.registry import METRICS
 
@@ -308,8 +308,8 @@ def _validate_and_preview_scenes(out: Path) -> dict:
 
 def cmd_demo(args) -> int:
     """The main job: validate the scenes (with previews), then a short run of the protocol for every
-    registered method (recorded to rerun), then its report."""
-    from photohoi_bench.methods.registry import METHODS
+    current method (recorded to rerun), then its report."""
+    from photohoi_bench.methods.registry import METHODS, current_methods
     from photohoi_bench.protocol.commands import load_run
     from photohoi_bench.protocol.runner import run
     from photohoi_bench.report.commands import report_command
@@ -324,7 +324,10 @@ def cmd_demo(args) -> int:
         sys.stderr.write(f"error: {len(bad)} scene file(s) invalid; see {out / 'scenes.json'}\n")
         return 1
     db = out / "results.sqlite"
-    methods = [m for m in args.methods.split(",") if m] if args.methods else METHODS.names()
+    if args.methods == "all":
+        methods = METHODS.names()
+    else:
+        methods = [m for m in args.methods.split(",") if m] if args.methods else current_methods()
     objects = None if args.objects in (None, "", "all") else [o for o in args.objects.split(",") if o]
     # the hulls and SDF grids of every trial, built once in parallel before the first trial
     # (protocol.warmup; cached on disk, so a second demo reads them)
@@ -880,7 +883,7 @@ def cmd_inspect(args) -> int:
 # --- parser --------------------------------------------------------------------------------------
 #: the demo's objects: three whose trial 0 several methods pass (heuristic-grasp-v1 the block and
 #: the can, graspd-ref the block and the tray; 13 of 39 trials in all when chosen), so that the
-#: short run shows real successes next to failures; 3 objects x every registered method (13 today)
+#: short run shows real successes next to failures; 3 objects x every current method (10 today)
 DEMO_OBJECTS = "tray,block,can"
 
 
@@ -892,13 +895,15 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-v", "--verbose", action="count", default=0, help="more logging on stderr (-v info, -vv debug)")
     sub = parser.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("demo", help="the main job: validate the scenes, a short protocol run of every method, its report and recordings")
+    p = sub.add_parser("demo", help="the main job: validate the scenes, a short protocol run of every current method, its report and recordings")
     p.add_argument("--out", default="out/demo", help="output folder (default: out/demo)")
     p.add_argument("--protocol", default="real-photo-v1", help="protocol id (default real-photo-v1)")
     p.add_argument("--trials-per-object", type=int, default=1, help="trials per object (default 1)")
     p.add_argument("--objects", default=DEMO_OBJECTS,
                    help=f"comma-separated subset of the protocol's objects (default {DEMO_OBJECTS}; 'all' for the 20)")
-    p.add_argument("--methods", default=None, help="comma-separated method ids (default: every registered method)")
+    p.add_argument("--methods", default=None,
+                   help="comma-separated method ids, or 'all' (default: every current method, i.e. none that a later "
+                        "version supersedes; photohoi-bench ls methods)")
     p.add_argument("--workers", type=int, default=2, help="local worker processes (default 2; 0: in-process)")
     p.set_defaults(func=cmd_demo)
 

@@ -36,6 +36,17 @@ METHODS.register("text2hoi-ref", "baselines.reference.text2hoi:Text2HOIRef", kin
 METHODS.register("openhoi-ref", "baselines.reference.openhoi:OpenHOIRef", kind="baseline-reference", published=False,
                  description="reference re-implementation of OpenHOI's core idea (not the published model): "
                              "affordance-grounded grasp diffusion + physical refinement; planner trajectory")
+#: a version whose successor is registered: kept so that its reports reproduce, left out of the
+#: demo's default run (current_methods)
+SUPERSEDED_BY = {
+    "photohoi-v1": "photohoi-v2", "photohoi-v2": "photohoi-v3", "photohoi-v3": "photohoi-v4",
+    "photohoi-v4": "photohoi-v5", "photohoi-v5": "photohoi-v6",
+    "photohoi-no-contact-prior": "photohoi-v4-no-contact-prior", "photohoi-no-hand-prior": "photohoi-v4-no-hand-prior",
+    "photohoi-no-latent-opt": "photohoi-v4-no-latent-opt",
+    "photohoi-v4-no-contact-prior": "photohoi-v6-no-contact-prior",
+    "photohoi-v4-no-hand-prior": "photohoi-v6-no-hand-prior", "photohoi-v4-no-latent-opt": "photohoi-v6-no-latent-opt",
+    "track-ref": "track-ref-v2",
+}
 for _name, _cls, _kind, _desc in (
     ("photohoi-v1", "PhotoHOIMethod", "photohoi",
      "PhotoHOI: contact prior -> grasp prior -> latent optimisation -> approach and manipulation"),
@@ -72,12 +83,20 @@ for _name, _cls, _kind, _desc in (
      "ablation: direct articulation optimisation in place of latent optimisation"),
 ):
     METHODS.register(_name, f"photohoi_bench.methods.photohoi.method:{_cls}", kind=_kind,
-                     published=False, description=_desc)
+                     published=False, description=_desc,
+                     **({"superseded_by": SUPERSEDED_BY[_name]} if _name in SUPERSEDED_BY else {}))
 
 # Physics policies (issue #21; methods/policy.py): judged in the trial's environment, not replayed.
 METHODS.register("track-ref", "photohoi_bench.methods.track_ref:TrackRef", kind="policy", published=False,
+                 superseded_by=SUPERSEDED_BY["track-ref"],
                  description="harness reference policy, not a published method: photohoi-v2's sequence executed "
                              "closed-loop (wrist corrected from the observed object, fingers closing on contact)")
 METHODS.register("track-ref-v2", "photohoi_bench.methods.track_ref:TrackRefV2", kind="policy", published=False,
                  description="harness reference policy: track-ref's executor on photohoi-v4's sequence (the best "
                              "PhotoHOI under judge-v2)")
+
+
+def current_methods() -> list[str]:
+    """The registered methods no later version supersedes (``superseded_by`` in their metadata):
+    the reference, the baselines, the newest PhotoHOI with its ablations, the newest policy."""
+    return [m for m in METHODS.names() if "superseded_by" not in METHODS.metadata(m)]

@@ -30,7 +30,9 @@ Ablations (registered ids; everything else as in ``photohoi-v1``):
 
 The same three switches at ``photohoi-v4`` (:class:`PhotoHOIV4`'s additions kept):
 ``photohoi-v4-no-contact-prior``, ``photohoi-v4-no-hand-prior`` (v4's power placements stay:
-they are geometric, not learned) and ``photohoi-v4-no-latent-opt``.
+they are geometric, not learned) and ``photohoi-v4-no-latent-opt``; and at ``photohoi-v6``
+(:class:`PhotoHOIV6`, the palm wraps kept): ``photohoi-v6-no-contact-prior``,
+``photohoi-v6-no-hand-prior`` and ``photohoi-v6-no-latent-opt``.
 
 ``photohoi-v2`` is the same method with priors trained on the first 500 shapes of the data
 engine's larger ``out/grasps-v2`` (antipodal-pair candidates; ``weights/photohoi-v2.npz``);
