@@ -355,12 +355,12 @@ def power_placements(rig, hull_vertices: np.ndarray, support: tuple) -> tuple[np
 
 def palm_wraps(rig, wrist_r: np.ndarray, wrist_t: np.ndarray, planes) -> np.ndarray:
     """Euler angles (P, 15, 3) of the hand at each power placement (wrist_r (P, 3, 3), wrist_t
-    (P, 3), object frame) closed round the object: every digit bends joint by joint, proximal
-    first, until it touches the hulls ``planes`` (``hand.grasping.close_fingers``, the closing of
-    the judge's scripted good control). A geometric wrap, not a sample of the priors."""
+    (P, 3), object frame, P >= 1) closed round the object: every digit bends joint by joint,
+    proximal first, until it touches the hulls ``planes`` (``hand.grasping.close_fingers``, the
+    closing of the judge's scripted good control). A geometric wrap, not a sample of the priors."""
     from photohoi_bench.hand.grasping import close_fingers
 
-    return np.stack([close_fingers(rig, r, t, planes) for r, t in zip(wrist_r, wrist_t)]).reshape(-1, 15, 3)
+    return np.stack([close_fingers(rig, r, t, planes) for r, t in zip(wrist_r, wrist_t)])
 
 
 def select_candidate(c: dict, feasible: np.ndarray, *, prefer_wraps: bool = False) -> int:
@@ -467,19 +467,18 @@ class PhotoHOIV4(PhotoHOIMethod):
         hull_set = planes + [support_halfspace]
         # all K at once: the same values as one call per candidate (tests/test_photohoi_v4_speed.py)
         euler = complete_contact_batch(rig, res.all_euler, res.all_r, res.all_t, hull_set, max_press=V4_MAX_PRESS)
-        out = {"euler": euler, "wrist_r": res.all_r, "wrist_t": res.all_t, "energies": res.energies,
-               "terms": res.all_terms, "kind": np.array(["power" if r[4] else "head" for r in rows]),
-               "power_placements": int(len(r_pow))}
-        if self.palm_wraps and len(r_pow):
-            w = palm_wraps(rig, r_pow, t_pow, planes)
-            nan = np.full(len(w), np.nan)  # no energy: the wraps are not optimised
-            out = {"euler": np.concatenate([euler, w]), "wrist_r": np.concatenate([res.all_r, r_pow]),
-                   "wrist_t": np.concatenate([res.all_t, t_pow]), "energies": np.concatenate([res.energies, nan]),
-                   "terms": {n: np.concatenate([t, nan]) for n, t in res.all_terms.items()},
-                   "kind": np.concatenate([out["kind"], np.full(len(w), "wrap")]), "power_placements": int(len(r_pow))}
-        out["closures"] = closures(rig, out["euler"], out["wrist_r"], out["wrist_t"], planes)
-        out["depth"] = -hand_clearance(rig, out["euler"], out["wrist_r"], out["wrist_t"], planes)
-        return out
+        wrist_r, wrist_t, energies, terms = res.all_r, res.all_t, res.energies, res.all_terms
+        kind = np.array(["power" if r[4] else "head" for r in rows])
+        if self.palm_wraps and len(r_pow):  # v6: one unoptimised wrap (no energy) per power placement
+            nan = np.full(len(r_pow), np.nan)
+            euler = np.concatenate([euler, palm_wraps(rig, r_pow, t_pow, planes)])
+            wrist_r, wrist_t = np.concatenate([wrist_r, r_pow]), np.concatenate([wrist_t, t_pow])
+            energies = np.concatenate([energies, nan])
+            terms = {n: np.concatenate([t, nan]) for n, t in terms.items()}
+            kind = np.concatenate([kind, np.full(len(r_pow), "wrap")])
+        return {"euler": euler, "wrist_r": wrist_r, "wrist_t": wrist_t, "energies": energies, "terms": terms,
+                "kind": kind, "closures": closures(rig, euler, wrist_r, wrist_t, planes),
+                "depth": -hand_clearance(rig, euler, wrist_r, wrist_t, planes), "power_placements": int(len(r_pow))}
 
     def grasp_in_object_frame(self, object_id: str, params: dict, scale: float, action: str, support: tuple, seed: int,
                               feasible=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
