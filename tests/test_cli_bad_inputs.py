@@ -92,6 +92,11 @@ def test_unknown_run_in_an_existing_store(capsys, store, workdir):
     assert not (store.parent / "results.sqlite-wal").exists()  # opened read-only, immutable: no journal left
 
 
+def test_resume_with_a_method_the_run_lacks(capsys, store, workdir):
+    bad(capsys, workdir, ["run", "--resume", "r1", "--methods", "photohoi-v6", "--db", str(store)],
+        "photohoi-v6", "not among the run's methods", "heuristic-grasp-v1")
+
+
 def test_inspect_unknown_trial_method_or_object(capsys, store, workdir):
     for flag, value in (("--trial", "real-photo-v1/mug/099"), ("--method", "photohoi-v9"), ("--object", "teapot")):
         bad(capsys, workdir, ["inspect", "r1", "--db", str(store), flag, value], f"inspect {flag}", value)

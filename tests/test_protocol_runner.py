@@ -202,6 +202,32 @@ def test_trials_run_index_major_so_any_prefix_is_balanced(tmp_path):
     assert order == [f"real-photo-v1/{o}/{i:03d}" for i in range(2) for o in ("can", "plate", "mug")]
 
 
+def test_a_resume_can_finish_a_subset_of_the_methods_first(tmp_path):
+    """``--resume RUN --methods A``: only A's missing trials run; the run stays unfinished until
+    the others' trials are in, and a method the run does not have is refused."""
+    import sqlite3
+
+    from photohoi_bench.core.errors import SchemaError
+
+    db = tmp_path / "subset.sqlite"
+    rid = run("real-photo-v1", [METHOD, RAISES], trials_per_object=2, objects=("plate",), db=db, out_dir=tmp_path,
+              workers=0, progress=False, record="none", run_id="subset")
+    with sqlite3.connect(db) as conn:  # as if the run had stopped after its first trial
+        conn.execute("DELETE FROM results WHERE run_id = ? AND trial_id != 'real-photo-v1/plate/000'", (rid,))
+    run(resume=rid, methods=[RAISES], db=db, workers=0, progress=False)
+    df = _table(db, rid)
+    assert sorted(df[df["method"] == RAISES]["trial_id"]) == ["real-photo-v1/plate/000", "real-photo-v1/plate/001"]
+    assert df[df["method"] == METHOD]["trial_id"].tolist() == ["real-photo-v1/plate/000"]
+    with ResultsStore(db) as store:
+        assert store.run(rid)["status"] != "finished"
+    with pytest.raises(SchemaError, match="not among the run's methods"):
+        run(resume=rid, methods=[SLEEPS], db=db, workers=0, progress=False)
+    run(resume=rid, db=db, workers=0, progress=False)
+    assert len(_table(db, rid)) == 4
+    with ResultsStore(db) as store:
+        assert store.run(rid)["status"] == "finished"
+
+
 def test_a_store_that_cannot_write_stops_the_run_with_its_own_error(tmp_path, monkeypatch, caplog):
     """A full disk fails the trial's write and then the session's end: the run stops with the
     first error (naming the resume command), the second is only logged."""

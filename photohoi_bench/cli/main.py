@@ -732,12 +732,16 @@ def _check_run_args(args) -> int:
     if Path(args.out).exists() and not Path(args.out).is_dir():
         raise PhotoHOIError(f"--out {args.out}: not a folder")
     if args.resume is not None:  # the run must exist: nothing is created for an unknown one
+        from photohoi_bench.protocol.runner import resume_methods
+
         with ResultsStore(args.db, readonly=True) as store:
             meta = store.run(args.resume)
-            done = store.count(args.resume)
+            done = store.completed(args.resume)
         if args.methods is not None:
             check_methods(_csv_arg(args.methods))
-        return max(0, len(meta["methods"]) * len(meta["objects"]) * int(meta["trials_per_object"]) - done)
+        todo = resume_methods(args.resume, meta["methods"], None if args.methods is None else _csv_arg(args.methods))
+        per_method = len(meta["objects"]) * int(meta["trials_per_object"])
+        return max(0, len(todo) * per_method - sum(1 for m, _ in done if m in todo))
     if Path(args.db).exists():
         check_store_file(args.db)
     methods = _csv_arg(args.methods)

@@ -50,7 +50,8 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     from photohoi_bench.protocol.worker import RECORD_MODES
 
     p.add_argument("--protocol", default=None, help="protocol id (default real-photo-v1; on --resume: the run's)")
-    p.add_argument("--methods", default=None, help="comma-separated method ids (photohoi-bench ls methods)")
+    p.add_argument("--methods", default=None, help="comma-separated method ids (photohoi-bench ls methods); with "
+                   "--resume: a subset of the run's methods, whose missing trials alone run now")
     p.add_argument("--trials-per-object", type=int, default=None, help="trials per object (default: the protocol's 100)")
     p.add_argument("--objects", default=None, help="comma-separated subset of the protocol's objects")
     p.add_argument("--workers", type=int, default=DEFAULT_WORKERS, help="local worker processes (0: in-process)")

@@ -100,7 +100,8 @@ def run(
 
     Args:
         protocol: protocol id (default ``real-photo-v1``; on resume: the run's).
-        methods: registered method ids (on resume: the run's).
+        methods: registered method ids (on resume: default the run's; a subset of them runs only
+            those methods' missing trials, and the run stays incomplete until the others finish).
         trials_per_object: trials per object (default: the protocol's 100; on resume: the run's).
         objects: a subset of the protocol's objects (default all; on resume: the run's).
         workers: local worker processes (0: in this process, serially).
@@ -131,7 +132,6 @@ def run(
         if resume is not None:
             meta = store.run(resume)
             for name, given, stored in (("protocol", protocol, meta["protocol"]),
-                                        ("methods", None if methods is None else list(methods), meta["methods"]),
                                         ("trials_per_object", trials_per_object, meta["trials_per_object"]),
                                         ("objects", None if objects is None else list(objects), meta["objects"])):
                 if given is not None and given != stored:
@@ -139,6 +139,7 @@ def run(
             rid = resume
             proto = get_protocol(meta["protocol"])
             methods_t = _check_methods(meta["methods"])
+            todo_methods = resume_methods(resume, methods_t, methods)
             n_per = int(meta["trials_per_object"])
             objs = tuple(meta["objects"])
             cfg = meta["config"]
@@ -148,6 +149,7 @@ def run(
         else:
             proto = get_protocol(protocol or DEFAULT_PROTOCOL)
             methods_t = _check_methods(list(methods or ()))
+            todo_methods = methods_t
             n_per = proto.trials_per_object if trials_per_object is None else int(trials_per_object)
             objs = tuple(objects) if objects else proto.objects
             for o in objs:
@@ -167,7 +169,7 @@ def run(
         # run, an interrupted one included, is then a balanced sample of every object and method
         specs = sorted(proto.trial_specs(n_per, objects=objs), key=lambda sp: (sp.trial_index, objs.index(sp.object_id)))
         jobs = [TrialJob(rid, spec, m, record, str(run_dir), timeout_s, recorder)
-                for spec in specs for m in methods_t if (m, spec.trial_id) not in done]
+                for spec in specs for m in todo_methods if (m, spec.trial_id) not in done]
         total = len(methods_t) * len(objs) * n_per
         commit = git_commit()
         if resume is not None and meta.get("git_commit") != commit:
@@ -191,6 +193,17 @@ def run(
             raise
         store.finish_session(rid, session, complete=store.count(rid) >= total)
     return rid
+
+
+def resume_methods(run_id: str, run_methods: Sequence[str], given: Sequence[str] | None) -> tuple[str, ...]:
+    """The methods a resume of ``run_id`` runs: all of ``run_methods``, or the subset ``given``
+    (in the run's order), so that one method's missing trials can finish before the others'."""
+    if given is None:
+        return tuple(run_methods)
+    unknown = [m for m in given if m not in run_methods]
+    if unknown:
+        raise SchemaError(f"--resume {run_id}: {', '.join(unknown)} not among the run's methods ({', '.join(run_methods)})")
+    return tuple(m for m in run_methods if m in set(given))
 
 
 def _execute(store: ResultsStore, rid: str, jobs: list[TrialJob], executor: str, workers: int, address: str | None,
