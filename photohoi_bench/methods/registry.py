@@ -45,7 +45,7 @@ SUPERSEDED_BY = {
     "photohoi-no-latent-opt": "photohoi-v4-no-latent-opt",
     "photohoi-v4-no-contact-prior": "photohoi-v6-no-contact-prior",
     "photohoi-v4-no-hand-prior": "photohoi-v6-no-hand-prior", "photohoi-v4-no-latent-opt": "photohoi-v6-no-latent-opt",
-    "track-ref": "track-ref-v2",
+    "track-ref": "track-ref-v2", "track-ref-v2": "track-ref-v3",
 }
 for _name, _cls, _kind, _desc in (
     ("photohoi-v1", "PhotoHOIMethod", "photohoi",
@@ -92,8 +92,12 @@ METHODS.register("track-ref", "photohoi_bench.methods.track_ref:TrackRef", kind=
                  description="harness reference policy, not a published method: photohoi-v2's sequence executed "
                              "closed-loop (wrist corrected from the observed object, fingers closing on contact)")
 METHODS.register("track-ref-v2", "photohoi_bench.methods.track_ref:TrackRefV2", kind="policy", published=False,
+                 superseded_by=SUPERSEDED_BY["track-ref-v2"],
                  description="harness reference policy: track-ref's executor on photohoi-v4's sequence (the best "
                              "PhotoHOI under judge-v2)")
+METHODS.register("track-ref-v3", "photohoi_bench.methods.track_ref:TrackRefV3", kind="policy", published=False,
+                 description="harness reference policy: track-ref's executor on photohoi-v6's sequence (the best "
+                             "PhotoHOI under judge-v2.1)")
 
 
 def current_methods() -> list[str]:

@@ -172,3 +172,15 @@ class TrackRefV2(TrackRef):
 
     def __init__(self, executed: str = "photohoi-v4") -> None:
         super().__init__(executed)
+
+
+class TrackRefV3(TrackRef):
+    """``track-ref-v3``: the same executor on ``photohoi-v6``'s sequence, the PhotoHOI with the
+    best TSR under judge-v2.1 (``reports/real-photo-v1/photohoi-v6-2000``: 30.00 % on the 2,000
+    trials). ``track-ref-v2`` stays as it was, on ``photohoi-v4``."""
+
+    name = "track-ref-v3"
+    version = "3"
+
+    def __init__(self, executed: str = "photohoi-v6") -> None:
+        super().__init__(executed)
