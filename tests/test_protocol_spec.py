@@ -143,6 +143,39 @@ def test_runs_of_the_same_trials_join_into_one_comparison(tmp_path, capsys):
     assert "method-b" in capsys.readouterr().out
 
 
+def test_a_run_selector_takes_some_of_a_runs_methods(tmp_path, capsys):
+    """``RUN:A,B``: a table takes each method from the run that has it complete."""
+    from photohoi_bench.cli.main import main
+    from photohoi_bench.core.errors import SchemaError
+    from photohoi_bench.protocol.commands import load_runs, split_run_selector
+
+    assert split_run_selector("ra") == ("ra", None) and split_run_selector("ra:m1, m2") == ("ra", ["m1", "m2"])
+    db = tmp_path / "r.sqlite"
+    with ResultsStore(db) as store:
+        store.create_run("rab", protocol="real-photo-v1", methods=["method-a", "method-x"], seed=REAL_PHOTO_V1.seed,
+                         trials_per_object=1, objects=["can", "mug"], config={}, versions={}, git_commit="c1")
+        for method, tsr in (("method-a", False), ("method-x", True)):
+            for o in ("can", "mug"):
+                spec = REAL_PHOTO_V1.trial_spec(o, 0, method)
+                store.put_result("rab", spec, TrialResult(spec.trial_id, method, tsr, True, {}, None if tsr else "dropped", ""))
+        _stored_run(store, "rc", "method-a", tsr=True)
+    with pytest.raises(SchemaError, match="method-a"):  # without a selector the method is in both runs
+        load_runs(["rab", "rc"], db)
+    df, meta = load_runs(["rab:method-x", "rc"], db)
+    assert meta["methods"] == ["method-x", "method-a"] and meta["runs"][0]["all_methods"] == ["method-a", "method-x"]
+    assert df.groupby("method")["tsr"].mean().to_dict() == {"method-a": 1.0, "method-x": 1.0} and len(df) == 4
+    df, meta = load_runs(["rab:method-a"], db)
+    assert set(df["method"]) == {"method-a"} and not df["tsr"].any()
+    for bad_selector in ("rab:method-z", "rab:"):
+        with pytest.raises(SchemaError, match="some of the run's methods"):
+            load_runs([bad_selector], db)
+    out = tmp_path / "report"
+    assert main(["report", "rab:method-x", "rc", "--db", str(db), "--out", str(out)]) == 0
+    text = (out / "report.md").read_text()
+    assert "method-x" in text and "method-a" in text
+    capsys.readouterr()
+
+
 def test_common_trials_compare_unfinished_runs_fairly(tmp_path):
     from photohoi_bench.protocol.commands import common_trials, load_runs
 

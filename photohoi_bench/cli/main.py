@@ -821,11 +821,12 @@ def cmd_export_scene(args) -> int:
 def _check_runs(db, run_ids) -> None:
     """The store exists, is SQLite and holds every run, checked read-only before pandas and the
     report code are imported (RunNotFoundError / StoreNotFoundError name the run or the file)."""
+    from photohoi_bench.protocol.commands import split_run_selector
     from photohoi_bench.protocol.store import ResultsStore
 
     with ResultsStore(db, readonly=True) as store:
         for rid in [run_ids] if isinstance(run_ids, str) else run_ids:
-            store.run(rid)
+            store.run(split_run_selector(rid)[0])
 
 
 def cmd_results(args) -> int:
@@ -993,7 +994,8 @@ def build_parser() -> argparse.ArgumentParser:
     protocol_commands.add_results_arguments(p)
     p.set_defaults(func=cmd_results)
     p = sub.add_parser("report", help="write a run's report (Markdown, HTML, LaTeX, plots, Parquet)")
-    p.add_argument("run", metavar="RUN", nargs="+", help="a run, or several runs of the same trials (e.g. one per method) to compare")
+    p.add_argument("run", metavar="RUN", nargs="+", help="a run, or several runs of the same trials (e.g. one per method) "
+                   "to compare; RUN:A,B takes only the methods A and B of RUN")
     p.add_argument("--db", default=DEFAULT_DB_PATH, help=DB_HELP)
     p.add_argument("--out", default=None, help="report folder (default: <run dir>/report)")
     p.add_argument("--common-trials", action="store_true", help="only the trials every method has (unfinished runs)")

@@ -7,7 +7,8 @@
 - ``photohoi-bench trial RUN TRIAL_ID [--method M] [--db PATH] [--out DIR] [--json]``
   -> :func:`trial_command` (re-run one trial alone and compare with the stored result)
 - ``photohoi-bench results RUN [RUN ...] [--db PATH] [--json]`` -> :func:`results_command`
-  (several runs of the same trials, e.g. one per method, are joined into one comparison)
+  (several runs of the same trials, e.g. one per method, are joined into one comparison; a run
+  written ``RUN:A,B`` contributes only its methods A and B, :func:`split_run_selector`)
 - ``photohoi-bench ls runs [--db PATH] [--json]`` -> :func:`ls_runs_command`
 
 :func:`add_run_arguments` / :func:`add_trial_arguments` / :func:`add_results_arguments` add the
@@ -30,7 +31,7 @@ logger = logging.getLogger(__name__)
 
 __all__ = [
     "add_results_arguments", "add_run_arguments", "add_trial_arguments", "common_trials", "load_run", "load_runs", "ls_runs_command",
-    "results_command", "results_summary", "run_command", "trial_command",
+    "results_command", "results_summary", "run_command", "split_run_selector", "trial_command",
 ]
 
 #: result fields compared when a trial is re-run alone (everything but the wall time)
@@ -80,7 +81,8 @@ def add_trial_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def add_results_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("run", metavar="RUN", nargs="+", help="a run, or several runs of the same trials to compare")
+    p.add_argument("run", metavar="RUN", nargs="+", help="a run, or several runs of the same trials to compare; "
+                   "RUN:A,B takes only the methods A and B of RUN")
     p.add_argument("--db", default=DEFAULT_DB_PATH, help=f"results store (default {DEFAULT_DB_PATH}; read only)")
     p.add_argument("--common-trials", action="store_true", help="only the trials every method has (unfinished runs)")
     p.add_argument("--json", action="store_true", help="one JSON document on stdout")
@@ -103,15 +105,38 @@ def run_command(args: argparse.Namespace, recorder: Callable | None = None) -> d
             "expected": expected, "status": meta["status"], "summary": results_summary(df)}
 
 
+def split_run_selector(text: str) -> tuple[str, list[str] | None]:
+    """``"RUN"`` -> (RUN, None); ``"RUN:A,B"`` -> (RUN, [A, B]): some of a run's methods, so that
+    one table can take each method from the run that has all its trials (e.g. the ``-ref``
+    methods of one run, the heuristic of another)."""
+    run_id, sep, methods = text.rpartition(":")
+    if not sep:
+        return text, None
+    return run_id, _csv(methods) or []
+
+
 def load_run(run_id: str, db: str | os.PathLike = DEFAULT_DB_PATH):
     """(DataFrame, run metadata dict) of a stored run (for ``report``/``inspect``); opens the store
-    read-only (a missing or non-SQLite ``db`` is an error, never created)."""
+    read-only (a missing or non-SQLite ``db`` is an error, never created). ``run_id`` may select
+    some of the run's methods (``RUN:A,B``, :func:`split_run_selector`); the metadata then lists
+    only those, and ``all_methods`` the run's."""
+    from photohoi_bench.core.errors import SchemaError
+
+    rid, selected = split_run_selector(run_id)
     with ResultsStore(db, readonly=True) as store:
-        meta = store.run(run_id)
+        meta = store.run(rid)
         # a resumed run may have run on later commits: name them (older stores have NULL here)
-        later = [s["git_commit"] for s in store.sessions(run_id) if s.get("git_commit")]
+        later = [s["git_commit"] for s in store.sessions(rid) if s.get("git_commit")]
         meta["resumed_at_commits"] = [c for c in dict.fromkeys(later) if c != meta.get("git_commit")]
-        return store.to_dataframe(run_id), meta
+        df = store.to_dataframe(rid)
+    if selected is None:
+        return df, meta
+    missing = [m for m in selected if m not in meta["methods"]]
+    if not selected or missing:
+        raise SchemaError(f"{run_id}: {', '.join(missing) or 'no method named'}: expected some of the run's methods "
+                          f"({', '.join(meta['methods'])})")
+    meta = {**meta, "methods": [m for m in meta["methods"] if m in selected], "all_methods": list(meta["methods"])}
+    return df[df["method"].isin(meta["methods"])].reset_index(drop=True), meta
 
 
 #: run fields that must agree for runs to be compared in one table (the same trial specs)
