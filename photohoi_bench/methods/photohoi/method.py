@@ -292,6 +292,10 @@ V4_MAX_PENETRATION_M = 0.004  # capsules sunk deeper into the hulls rank by dept
 PENETRATION_BUCKET_M = 0.002
 V4_PATH_FRAMES = 8  # trajectory frames at which a candidate's hand is checked against the scene
 V4_POWER_DEPTH_M = 0.09  # the thickest object a power placement wraps (heuristic-grasp-v1's 9 cm)
+V7_MULTISTARTS = 6  # wrists around the object (photohoi-v7, :func:`multistart_wrists`)
+V7_ELEVATION_DEG = (0.0, 60.0)  # above the support's horizon, never from below the table
+V7_GAP_M = 0.015  # the palm this far off the object's extent along the approach
+V7_MIN_HEIGHT_M = 0.03  # the palm at least this far above the support
 #: v5: how deep a closing digit may sweep into the object before it stops on the surface: the
 #: protocol's published bound on hand-object penetration (5 mm, docs/judge.md), read as a number
 V5_SURFACE_TOLERANCE_M = 0.005
@@ -353,6 +357,35 @@ def power_placements(rig, hull_vertices: np.ndarray, support: tuple) -> tuple[np
     return np.asarray(rs).reshape(-1, 3, 3), np.asarray(ts).reshape(-1, 3)
 
 
+def multistart_wrists(hull_vertices: np.ndarray, support: tuple, n: int, rng: np.random.Generator
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """Wrist rotations (n, 3, 3) and positions (n, 3) (object frame) spread round the object
+    given by ``hull_vertices`` (N, 3): a direction from its centre with a uniform azimuth about
+    the support normal and an elevation in ``V7_ELEVATION_DEG``, the palm (``PALM_POINT``) facing
+    the centre ``V7_GAP_M`` off the object's extent along it (at least ``V7_MIN_HEIGHT_M`` over
+    the support), a uniform roll about it. Starts for the latent optimisation that the wrist
+    head's do not give: from above and from every side (photohoi-v7)."""
+    q = _gravity_frame(support[0])
+    v = hull_vertices @ q.T  # support normal = +z
+    centre = 0.5 * (v.min(0) + v.max(0))
+    az = rng.uniform(0.0, 2 * np.pi, n)
+    el = np.deg2rad(rng.uniform(*V7_ELEVATION_DEG, n))
+    roll = rng.uniform(0.0, 2 * np.pi, n)
+    rs, ts = np.zeros((n, 3, 3)), np.zeros((n, 3))
+    for k in range(n):
+        d = np.array([np.cos(el[k]) * np.cos(az[k]), np.cos(el[k]) * np.sin(az[k]), np.sin(el[k])])  # object -> hand
+        x = np.cross(d, [0.0, 0.0, 1.0]) if abs(d[2]) < 0.9 else np.cross(d, [1.0, 0.0, 0.0])
+        x /= np.linalg.norm(x)
+        c, s_ = np.cos(roll[k]), np.sin(roll[k])
+        x = c * x + s_ * np.cross(d, x)  # roll about d (x is perpendicular to d)
+        r = np.stack([x, d, np.cross(x, d)], 1)  # hand +y = d: the palm (-y) faces the object
+        target = centre + d * (float(((v - centre) @ d).max()) + V7_GAP_M)
+        target[2] = max(target[2], float(support[1]) + V7_MIN_HEIGHT_M)
+        rs[k] = q.T @ r
+        ts[k] = q.T @ (target - r @ PALM_POINT)
+    return rs, ts
+
+
 def palm_wraps(rig, wrist_r: np.ndarray, wrist_t: np.ndarray, planes) -> np.ndarray:
     """Euler angles (P, 15, 3) of the hand at each power placement (wrist_r (P, 3, 3), wrist_t
     (P, 3), object frame, P >= 1) closed round the object: every digit bends joint by joint,
@@ -406,6 +439,8 @@ class PhotoHOIV4(PhotoHOIMethod):
     open_hand_at_grasp = False
     #: geometric palm wraps join the candidates and rank first where feasible (photohoi-v6, :func:`palm_wraps`)
     palm_wraps = False
+    #: wrists round the object join the wrist head's as starts of the optimisation (photohoi-v7, :func:`multistart_wrists`)
+    multistarts = 0
 
     def __init__(self, weights=None, candidates: int = CANDIDATES, optim: OptimConfig | None = None,
                  motion: MotionConfig | None = None, side: str = "right") -> None:
@@ -446,29 +481,42 @@ class PhotoHOIV4(PhotoHOIMethod):
         # candidate rows: (map, wrist rotation, wrist position, latent sample index, palm flag)
         rows = [(i, r_head[i], t_head[i], j, 0.0) for i in range(m) for j in range(V4_LATENTS)]
         rows += [(0, r, t, j, 1.0) for r, t in zip(r_pow, t_pow) for j in range(V4_POWER_LATENTS)]
-        idx = torch.as_tensor([r[0] for r in rows])
-        y = y_maps[idx]
-        contact = maps[idx].numpy()
-        with torch.no_grad():
-            mu, logvar = grasp_net.prior_stats(y)
-            eps = torch.randn(mu.shape, generator=gen)
-            eps[torch.as_tensor([r[3] == 0 for r in rows])] = 0.0
-            z0 = mu + (0.5 * logvar).exp() * eps * self.optim.sample_scale
-            theta0 = grasp_net.decode(z0, y).numpy()
-        if not v.hand_prior:  # ablation: every candidate starts at the training set's mean articulation
-            theta0 = np.repeat(np.asarray(meta["mean_theta"], dtype=theta0.dtype)[None], len(rows), 0)
         latent = v.mode == "latent"
         sdf = (_canonical_sdf(object_id, key), float(scale))
-        res = optimise_grasp(rig, pts, contact, sdf, support, theta0, np.stack([r[1] for r in rows]),
-                             np.stack([r[2] for r in rows]), mode=v.mode,
-                             prior=grasp_net if latent else None, y=y if latent else None, config=self.optim,
-                             init_z=z0 if latent else None, palm=np.array([r[4] for r in rows]))
+
+        def optimise(batch: list, draw):
+            """optimise_grasp of the candidate rows ``batch``; ``draw(shape)``: their latents' noise."""
+            idx = torch.as_tensor([r[0] for r in batch])
+            y = y_maps[idx]
+            with torch.no_grad():
+                mu, logvar = grasp_net.prior_stats(y)
+                eps = draw(mu.shape)
+                eps[torch.as_tensor([r[3] == 0 for r in batch])] = 0.0
+                z0 = mu + (0.5 * logvar).exp() * eps * self.optim.sample_scale
+                theta0 = grasp_net.decode(z0, y).numpy()
+            if not v.hand_prior:  # ablation: every candidate starts at the training set's mean articulation
+                theta0 = np.repeat(np.asarray(meta["mean_theta"], dtype=theta0.dtype)[None], len(batch), 0)
+            return optimise_grasp(rig, pts, maps[idx].numpy(), sdf, support, theta0, np.stack([r[1] for r in batch]),
+                                  np.stack([r[2] for r in batch]), mode=v.mode,
+                                  prior=grasp_net if latent else None, y=y if latent else None, config=self.optim,
+                                  init_z=z0 if latent else None, palm=np.array([r[4] for r in batch]))
+
+        res = optimise(rows, lambda shape: torch.randn(shape, generator=gen))
+        all_euler, wrist_r, wrist_t, energies, terms = res.all_euler, res.all_r, res.all_t, res.energies, res.all_terms
+        kind = np.array(["power" if r[4] else "head" for r in rows])
+        if self.multistarts and not len(r_pow):  # v7, where nothing can be wrapped: starts round the object with
+            # the first map's mode, optimised apart (v6's candidates stay bit for bit)
+            r_ms, t_ms = multistart_wrists(np.vstack(verts) * float(scale), support, self.multistarts, rng)
+            res_ms = optimise([(0, r, t, 0, 0.0) for r, t in zip(r_ms, t_ms)], torch.zeros)
+            all_euler, wrist_r, wrist_t = (np.concatenate([a, b]) for a, b in
+                                           ((all_euler, res_ms.all_euler), (wrist_r, res_ms.all_r), (wrist_t, res_ms.all_t)))
+            energies = np.concatenate([energies, res_ms.energies])
+            terms = {n: np.concatenate([t, res_ms.all_terms[n]]) for n, t in terms.items()}
+            kind = np.concatenate([kind, np.full(len(r_ms), "start")])
         support_halfspace = (np.asarray(support[0], dtype=np.float64)[None], np.array([float(support[1])]))
         hull_set = planes + [support_halfspace]
         # all K at once: the same values as one call per candidate (tests/test_photohoi_v4_speed.py)
-        euler = complete_contact_batch(rig, res.all_euler, res.all_r, res.all_t, hull_set, max_press=V4_MAX_PRESS)
-        wrist_r, wrist_t, energies, terms = res.all_r, res.all_t, res.energies, res.all_terms
-        kind = np.array(["power" if r[4] else "head" for r in rows])
+        euler = complete_contact_batch(rig, all_euler, wrist_r, wrist_t, hull_set, max_press=V4_MAX_PRESS)
         if self.palm_wraps and len(r_pow):  # v6: one unoptimised wrap (no energy) per power placement
             nan = np.full(len(r_pow), np.nan)
             euler = np.concatenate([euler, palm_wraps(rig, r_pow, t_pow, planes)])
@@ -564,6 +612,21 @@ class PhotoHOIV6(PhotoHOIV5):
     name = "photohoi-v6"
     version = "6.0"
     palm_wraps = True
+
+
+class PhotoHOIV7(PhotoHOIV6):
+    """photohoi-v6 with more starts where nothing can be wrapped (an addition to the paper): where
+    an object has no power placement (wide containers: bin, bowl, plate, tray) ``V7_MULTISTARTS``
+    wrists spread round it, from every side and from above (:func:`multistart_wrists`), start the
+    same latent optimisation as the wrist head's, with the first contact map's mode. The wrist
+    head puts the palm near its predicted contact; on a wide container that is often a side the
+    hand cannot hold from, and no wrap stands in. v6's candidates are unchanged (drawn and
+    optimised first, the starts apart); the selection is v6's. Where a power placement exists,
+    v7 is v6 bit for bit."""
+
+    name = "photohoi-v7"
+    version = "7.0"
+    multistarts = V7_MULTISTARTS
 
 
 class PhotoHOIV6NoContactPrior(PhotoHOIV6):
