@@ -133,6 +133,11 @@ def test_runs_of_the_same_trials_join_into_one_comparison(tmp_path, capsys):
         load_runs(["ra", "rc"], db)
     with pytest.raises(SchemaError, match="objects"):
         load_runs(["ra", "rd"], db)
+    # --common-trials: runs of different objects join on the objects they share
+    df, meta = load_runs(["ra", "rd"], db, shared_objects=True)
+    assert meta["objects"] == ["can"] and set(df["object_id"]) == {"can"} and len(df) == 2
+    assert main(["results", "ra", "rd", "--common-trials", "--db", str(db), "--json"]) == 0
+    assert '"method-d"' in capsys.readouterr().out
     assert load_runs(["ra"], db)[1]["run_id"] == "ra"  # one run: as stored
     out = tmp_path / "report"
     assert main(["report", "ra", "rb", "--db", str(db), "--out", str(out)]) == 0

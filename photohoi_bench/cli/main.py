@@ -834,7 +834,7 @@ def cmd_results(args) -> int:
     from photohoi_bench.protocol.commands import common_trials, load_runs
     from photohoi_bench.report.commands import results_json, results_markdown
 
-    df, meta = load_runs(args.run, args.db)
+    df, meta = load_runs(args.run, args.db, shared_objects=args.common_trials)
     if args.common_trials:
         df, meta = common_trials(df, meta)
     if args.json:
@@ -851,7 +851,7 @@ def cmd_report(args) -> int:
     from photohoi_bench.protocol.commands import common_trials, load_runs
     from photohoi_bench.report.commands import report_command
 
-    df, meta = load_runs(args.run, args.db)
+    df, meta = load_runs(args.run, args.db, shared_objects=args.common_trials)
     if args.common_trials:
         df, meta = common_trials(df, meta)
     if args.out:
@@ -998,7 +998,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "to compare; RUN:A,B takes only the methods A and B of RUN")
     p.add_argument("--db", default=DEFAULT_DB_PATH, help=DB_HELP)
     p.add_argument("--out", default=None, help="report folder (default: <run dir>/report)")
-    p.add_argument("--common-trials", action="store_true", help="only the trials every method has (unfinished runs)")
+    p.add_argument("--common-trials", action="store_true", help="only the trials every method has (unfinished runs, "
+                   "or runs of different objects: their shared objects)")
     p.add_argument("--json", action="store_true", help=JSON_HELP)
     p.set_defaults(func=cmd_report)
     p = sub.add_parser("inspect", help="open the rerun viewer on recorded trials (web viewer on 127.0.0.1 without a display)")

@@ -84,7 +84,8 @@ def add_results_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("run", metavar="RUN", nargs="+", help="a run, or several runs of the same trials to compare; "
                    "RUN:A,B takes only the methods A and B of RUN")
     p.add_argument("--db", default=DEFAULT_DB_PATH, help=f"results store (default {DEFAULT_DB_PATH}; read only)")
-    p.add_argument("--common-trials", action="store_true", help="only the trials every method has (unfinished runs)")
+    p.add_argument("--common-trials", action="store_true", help="only the trials every method has (unfinished runs, "
+                   "or runs of different objects: their shared objects)")
     p.add_argument("--json", action="store_true", help="one JSON document on stdout")
 
 
@@ -154,16 +155,20 @@ def common_trials(df, meta: dict):
     return out, {**meta, "run_id": f"{meta['run_id']} (common trials)", "common_trials": note}
 
 
-def load_runs(run_ids, db: str | os.PathLike = DEFAULT_DB_PATH):
+def load_runs(run_ids, db: str | os.PathLike = DEFAULT_DB_PATH, *, shared_objects: bool = False):
     """(DataFrame, metadata) of one run, or of several runs of the same trials joined into one
     comparison (each method from one run only): a week of compute is usually one run per
     method, and the paper's table compares them all.
 
     The joined metadata has ``run_id`` ``"A+B+..."``, the shared protocol fields, every git
-    commit, the earliest start and latest finish, and ``runs``: each run's own metadata.
+    commit, the earliest start and latest finish, and ``runs``: each run's own metadata. With
+    ``shared_objects`` (``--common-trials``) runs of different object subsets join on the objects
+    they all have (the trial specs of an object do not depend on the others); ``objects`` is then
+    that intersection.
 
     Raises:
-        SchemaError: the runs differ in a field of :data:`COMPARABLE_FIELDS`, or share a method.
+        SchemaError: the runs differ in a field of :data:`COMPARABLE_FIELDS` (``objects``
+            excepted with ``shared_objects``, unless they share none), or share a method.
     """
     from photohoi_bench.core.errors import SchemaError
 
@@ -175,8 +180,12 @@ def load_runs(run_ids, db: str | os.PathLike = DEFAULT_DB_PATH):
     loaded = [load_run(r, db) for r in ids]
     first = loaded[0][1]
     owner: dict[str, str] = {}
+    compared = [f for f in COMPARABLE_FIELDS if not (shared_objects and f == "objects")]
+    objects = [o for o in first["objects"] if all(o in meta["objects"] for _, meta in loaded)]
+    if not objects:
+        raise SchemaError(f"runs {', '.join(ids)} have no object in common")
     for df, meta in loaded:
-        for f in COMPARABLE_FIELDS:
+        for f in compared:
             if meta[f] != first[f]:
                 raise SchemaError(f"runs {first['run_id']} and {meta['run_id']} differ in {f} ({first[f]!r} against "
                                   f"{meta[f]!r}): their trials are not the same, so one table would mislead")
@@ -188,7 +197,7 @@ def load_runs(run_ids, db: str | os.PathLike = DEFAULT_DB_PATH):
     finished = [m.get("finished_at") for m in metas]
     commits = list(dict.fromkeys(str(m.get("git_commit")) for m in metas))
     joined = {
-        "run_id": "+".join(ids), **{f: first[f] for f in COMPARABLE_FIELDS},
+        "run_id": "+".join(ids), **{f: first[f] for f in COMPARABLE_FIELDS}, "objects": objects,
         "methods": [m for meta in metas for m in meta["methods"]],
         "git_commit": ", ".join(commits),
         "created_at": min(m["created_at"] for m in metas), "started_at": min(m["started_at"] for m in metas),
@@ -196,7 +205,8 @@ def load_runs(run_ids, db: str | os.PathLike = DEFAULT_DB_PATH):
         "status": "finished" if all(m["status"] == "finished" for m in metas) else "incomplete",
         "config": {**first["config"], "run_dir": None}, "versions": first["versions"], "runs": metas,
     }
-    return pd.concat([df for df, _ in loaded], ignore_index=True), joined
+    df = pd.concat([df for df, _ in loaded], ignore_index=True)
+    return df[df["object_id"].isin(objects)].reset_index(drop=True), joined
 
 
 def _mean(values) -> float | None:
@@ -228,7 +238,7 @@ def results_command(run_id, db: str | os.PathLike = DEFAULT_DB_PATH, *, common: 
     """``results RUN [RUN ...] --json``: ``{"run": {run metadata}, "methods": results_summary(...)}``
     (several runs: joined as :func:`load_runs`). (The report package's ``results_json(df, meta)``
     gives the report's figures from :func:`load_runs`.)"""
-    df, meta = load_runs([run_id] if isinstance(run_id, str) else run_id, db)
+    df, meta = load_runs([run_id] if isinstance(run_id, str) else run_id, db, shared_objects=common)
     if common:
         df, meta = common_trials(df, meta)
     expected = len(meta["methods"]) * len(meta["objects"]) * int(meta["trials_per_object"])
