@@ -76,3 +76,10 @@ def test_v7_is_v6_where_a_wrap_exists():
     a, b = PhotoHOIV6().grasp_in_object_frame(*args), PhotoHOIV7().grasp_in_object_frame(*args)
     assert a[3]["power_placements"] > 0
     assert all(np.array_equal(x, y) for x, y in zip(a[:3], b[:3])) and a[3] == b[3]
+
+
+def test_the_placement_census_finds_where_v7_can_differ():
+    """The census script's P per trial: the can has 4 placements, the tray none (v7 adds starts)."""
+    from photohoi_bench.methods.photohoi.placements import placement_census
+
+    assert placement_census(("can", "tray"), 1) == {"real-photo-v1/can/000": 4, "real-photo-v1/tray/000": 0}
