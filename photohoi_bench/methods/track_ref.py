@@ -148,9 +148,11 @@ class TrackRef(PolicyMethod):
 
     name = "track-ref"
     version = "1"
+    #: the kinematic method each version executes (a later version names a later PhotoHOI)
+    executes = EXECUTED_METHOD
 
-    def __init__(self, executed: str = EXECUTED_METHOD) -> None:
-        self.executed = executed
+    def __init__(self, executed: str | None = None) -> None:
+        self.executed = executed or self.executes
         self._method = None
 
     def make_policy(self, scene: Scene, task: TaskSpec, trajectory, *, seed: int) -> TrackPolicy:
@@ -169,9 +171,7 @@ class TrackRefV2(TrackRef):
 
     name = "track-ref-v2"
     version = "2"
-
-    def __init__(self, executed: str = "photohoi-v4") -> None:
-        super().__init__(executed)
+    executes = "photohoi-v4"
 
 
 class TrackRefV3(TrackRef):
@@ -181,6 +181,4 @@ class TrackRefV3(TrackRef):
 
     name = "track-ref-v3"
     version = "3"
-
-    def __init__(self, executed: str = "photohoi-v6") -> None:
-        super().__init__(executed)
+    executes = "photohoi-v6"

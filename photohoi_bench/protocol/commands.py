@@ -182,7 +182,7 @@ def load_runs(run_ids, db: str | os.PathLike = DEFAULT_DB_PATH, *, shared_object
     owner: dict[str, str] = {}
     compared = [f for f in COMPARABLE_FIELDS if not (shared_objects and f == "objects")]
     objects = [o for o in first["objects"] if all(o in meta["objects"] for _, meta in loaded)]
-    if not objects:
+    if shared_objects and not objects:
         raise SchemaError(f"runs {', '.join(ids)} have no object in common")
     for df, meta in loaded:
         for f in compared:

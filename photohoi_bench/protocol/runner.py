@@ -203,7 +203,8 @@ def resume_methods(run_id: str, run_methods: Sequence[str], given: Sequence[str]
     unknown = [m for m in given if m not in run_methods]
     if unknown:
         raise SchemaError(f"--resume {run_id}: {', '.join(unknown)} not among the run's methods ({', '.join(run_methods)})")
-    return tuple(m for m in run_methods if m in set(given))
+    chosen = set(given)
+    return tuple(m for m in run_methods if m in chosen)
 
 
 def _execute(store: ResultsStore, rid: str, jobs: list[TrialJob], executor: str, workers: int, address: str | None,

@@ -95,40 +95,51 @@ def _scale_keyed_caches() -> list:
     return [method.object_inputs]
 
 
+def trial_inputs(spec) -> tuple:
+    """(refined scene, task, trajectory, {stage: seconds}) of one protocol trial as a method
+    receives them (the recover, parse, support and plan stages of ``protocol.trial``).
+
+    Raises:
+        PlanningError: the trial's plan fails (no method synthesises there).
+    """
+    from photohoi_bench.parse import parse_instruction
+    from photohoi_bench.plan.planner import PlanConfig, plan_task
+    from photohoi_bench.protocol.trial import method_scene, true_scene
+    from photohoi_bench.recover.scene_files import load_scene
+    from photohoi_bench.recover.support import optimize_support_contact
+
+    t = [time.perf_counter()]
+    recovered = load_scene(spec.scene_id)
+    truth = recovered.instruction(spec.instruction_id)
+    true = true_scene(recovered, truth.task.interaction_object, spec.conditions)
+    seen = method_scene(true, truth.task.interaction_object, spec.conditions)
+    t.append(time.perf_counter())
+    task = parse_instruction(truth.text, seen)
+    t.append(time.perf_counter())
+    refined, _ = optimize_support_contact(seen)
+    t.append(time.perf_counter())
+    plan = plan_task(refined, task, PlanConfig(seed=int(spec.conditions.sampler_seed)))
+    t.append(time.perf_counter())
+    return refined, task, plan.trajectory, {s: t[i + 1] - t[i] for i, s in enumerate(PROTOCOL_STAGES)}
+
+
 def protocol_inputs(trials: int, start_index: int = 0, protocol_id: str = "real-photo-v1", max_tries: int = 5):
     """[(trial_id, refined scene, task, trajectory, seed, {stage: seconds})]: the first trial
     from ``start_index`` on (at most ``max_tries``) whose plan succeeds, per object in order."""
     from photohoi_bench.core.errors import PlanningError
-    from photohoi_bench.parse import parse_instruction
-    from photohoi_bench.plan.planner import PlanConfig, plan_task
     from photohoi_bench.protocol.spec import get_protocol
-    from photohoi_bench.protocol.trial import method_scene, true_scene
-    from photohoi_bench.recover.scene_files import load_scene
-    from photohoi_bench.recover.support import optimize_support_contact
 
     protocol = get_protocol(protocol_id)
     out = []
     for obj in protocol.objects[:trials]:
         for index in range(start_index, start_index + max_tries):
             spec = protocol.trial_spec(obj, index)
-            t = [time.perf_counter()]
-            recovered = load_scene(spec.scene_id)
-            truth = recovered.instruction(spec.instruction_id)
-            true = true_scene(recovered, truth.task.interaction_object, spec.conditions)
-            seen = method_scene(true, truth.task.interaction_object, spec.conditions)
-            t.append(time.perf_counter())
-            task = parse_instruction(truth.text, seen)
-            t.append(time.perf_counter())
-            refined, _ = optimize_support_contact(seen)
-            t.append(time.perf_counter())
             try:
-                plan = plan_task(refined, task, PlanConfig(seed=int(spec.conditions.sampler_seed)))
+                refined, task, trajectory, stages = trial_inputs(spec)
             except PlanningError as exc:
                 logger.info("%s: plan failed (%s), next trial", spec.trial_id, exc.reason)
                 continue
-            t.append(time.perf_counter())
-            stages = {s: t[i + 1] - t[i] for i, s in enumerate(PROTOCOL_STAGES)}
-            out.append((spec.trial_id, refined, task, plan.trajectory, int(spec.conditions.sampler_seed), stages))
+            out.append((spec.trial_id, refined, task, trajectory, int(spec.conditions.sampler_seed), stages))
             break
     return out
 

@@ -229,8 +229,7 @@ class PhotoHOIMethod(Method):
         t0 = time.perf_counter()
         obj = scene.object(task.interaction_object)
         r0, p0 = trajectory.rotation_matrices[0], trajectory.positions[0]
-        # the support z >= top in the object's canonical frame: (R0^T e_z) . x >= top - p0_z
-        support = (r0.T @ np.array([0.0, 0.0, 1.0]), float(scene.support.top_height - p0[2]))
+        support = support_in_object_frame(scene, trajectory)
         euler, wr, wt, figures = self.grasp_in_object_frame(obj.object_id, dict(obj.params or {}), float(obj.pose.scale),
                                                             task.action, support, seed)
         grasp = Grasp(r0 @ wr, r0 @ wt + p0, euler)
@@ -322,6 +321,14 @@ def torch_threads(n: int):
     finally:
         if prev != n:
             torch.set_num_threads(prev)
+
+
+def support_in_object_frame(scene: Scene, trajectory: ObjectTrajectory) -> tuple[np.ndarray, float]:
+    """The support plane (normal (3,), offset) in the object's canonical frame at the trajectory's
+    first pose, the ``support`` every PhotoHOI grasp is synthesised against: world z >= top there
+    is (R0^T e_z) . x >= top - p0_z."""
+    r0, p0 = trajectory.rotation_matrices[0], trajectory.positions[0]
+    return r0.T @ np.array([0.0, 0.0, 1.0]), float(scene.support.top_height - p0[2])
 
 
 def _gravity_frame(normal: np.ndarray) -> np.ndarray:
@@ -477,7 +484,8 @@ class PhotoHOIV4(PhotoHOIMethod):
             else:  # ablation: v1's geometric wrist facing each map's contact region
                 r_head, t_head = _geometric_wrists(pts, nrm, maps.numpy(), rng)
         verts, _ = canonical_hulls(object_id, key)
-        r_pow, t_pow = power_placements(rig, np.vstack(verts) * float(scale), support)
+        hull_vertices = np.vstack(verts) * float(scale)
+        r_pow, t_pow = power_placements(rig, hull_vertices, support)
         # candidate rows: (map, wrist rotation, wrist position, latent sample index, palm flag)
         rows = [(i, r_head[i], t_head[i], j, 0.0) for i in range(m) for j in range(V4_LATENTS)]
         rows += [(0, r, t, j, 1.0) for r, t in zip(r_pow, t_pow) for j in range(V4_POWER_LATENTS)]
@@ -506,7 +514,7 @@ class PhotoHOIV4(PhotoHOIMethod):
         kind = np.array(["power" if r[4] else "head" for r in rows])
         if self.multistarts and not len(r_pow):  # v7, where nothing can be wrapped: starts round the object with
             # the first map's mode, optimised apart (v6's candidates stay bit for bit)
-            r_ms, t_ms = multistart_wrists(np.vstack(verts) * float(scale), support, self.multistarts, rng)
+            r_ms, t_ms = multistart_wrists(hull_vertices, support, self.multistarts, rng)
             res_ms = optimise([(0, r, t, 0, 0.0) for r, t in zip(r_ms, t_ms)], torch.zeros)
             all_euler, wrist_r, wrist_t = (np.concatenate([a, b]) for a, b in
                                            ((all_euler, res_ms.all_euler), (wrist_r, res_ms.all_r), (wrist_t, res_ms.all_t)))
@@ -559,7 +567,7 @@ class PhotoHOIV4(PhotoHOIMethod):
         t0 = time.perf_counter()
         obj = scene.object(task.interaction_object)
         r0, p0 = trajectory.rotation_matrices[0], trajectory.positions[0]
-        support = (r0.T @ np.array([0.0, 0.0, 1.0]), float(scene.support.top_height - p0[2]))
+        support = support_in_object_frame(scene, trajectory)
         feasible = path_feasibility(scene, task, trajectory, default_rig(self.side), self.motion,
                                     open_hand_at_grasp=self.open_hand_at_grasp)
         euler, wr, wt, figures = self.grasp_in_object_frame(obj.object_id, dict(obj.params or {}), float(obj.pose.scale),

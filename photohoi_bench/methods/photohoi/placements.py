@@ -3,8 +3,8 @@
 v7 adds its starts only where an object has no power placement
 (:func:`~photohoi_bench.methods.photohoi.method.power_placements`, P = 0); everywhere else its
 sequence is v6's bit for bit. This script computes P on every trial as the method sees it (the
-recovered scene after support refinement and the planner's first object pose, as in
-``protocol.trial``), so that a reader can check on which trials a run of v7 can differ from v6's.
+recovered scene after support refinement and the planner's first object pose:
+:func:`.benchmark.trial_inputs`), so that a reader can check on which trials a run of v7 can differ from v6's.
 Trials whose plan fails are reported as ``"plan"`` (no method synthesises there).
 
     python -m photohoi_bench.methods.photohoi.placements --objects mug,tray --out counts.json
@@ -32,34 +32,23 @@ def placement_census(objects=None, trials_per_object: int | None = None, protoco
     from photohoi_bench.core.errors import PlanningError
     from photohoi_bench.hand import default_rig
     from photohoi_bench.methods.motion import canonical_hulls
-    from photohoi_bench.methods.photohoi.method import power_placements
-    from photohoi_bench.parse import parse_instruction
-    from photohoi_bench.plan.planner import PlanConfig, plan_task
+    from photohoi_bench.methods.photohoi.benchmark import trial_inputs
+    from photohoi_bench.methods.photohoi.method import power_placements, support_in_object_frame
     from photohoi_bench.protocol.spec import get_protocol
-    from photohoi_bench.protocol.trial import method_scene, true_scene
-    from photohoi_bench.recover.scene_files import load_scene
-    from photohoi_bench.recover.support import optimize_support_contact
 
     protocol = get_protocol(protocol_id)
     rig = default_rig("right")
     out: dict[str, int | str] = {}
     for spec in protocol.trial_specs(trials_per_object or protocol.trials_per_object, objects=objects):
-        recovered = load_scene(spec.scene_id)
-        truth = recovered.instruction(spec.instruction_id)
-        seen = method_scene(true_scene(recovered, truth.task.interaction_object, spec.conditions),
-                            truth.task.interaction_object, spec.conditions)
-        task = parse_instruction(truth.text, seen)
-        refined, _ = optimize_support_contact(seen)
         try:
-            trajectory = plan_task(refined, task, PlanConfig(seed=int(spec.conditions.sampler_seed))).trajectory
+            refined, task, trajectory, _ = trial_inputs(spec)
         except PlanningError:
             out[spec.trial_id] = "plan"
             continue
         obj = refined.object(task.interaction_object)
-        r0, p0 = trajectory.rotation_matrices[0], trajectory.positions[0]
-        support = (r0.T @ np.array([0.0, 0.0, 1.0]), float(refined.support.top_height - p0[2]))  # as _synthesize
         verts, _ = canonical_hulls(obj.object_id, tuple(sorted(dict(obj.params or {}).items())))
-        out[spec.trial_id] = len(power_placements(rig, np.vstack(verts) * float(obj.pose.scale), support)[0])
+        hull_vertices = np.vstack(verts) * float(obj.pose.scale)
+        out[spec.trial_id] = len(power_placements(rig, hull_vertices, support_in_object_frame(refined, trajectory))[0])
     return out
 
 
