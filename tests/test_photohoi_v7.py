@@ -83,3 +83,37 @@ def test_the_placement_census_finds_where_v7_can_differ():
     from photohoi_bench.methods.photohoi.placements import placement_census
 
     assert placement_census(("can", "tray"), 1) == {"real-photo-v1/can/000": 4, "real-photo-v1/tray/000": 0}
+
+
+ABLATIONS = {"photohoi-v7-no-contact-prior": "photohoi-v6-no-contact-prior",
+             "photohoi-v7-no-hand-prior": "photohoi-v6-no-hand-prior",
+             "photohoi-v7-no-latent-opt": "photohoi-v6-no-latent-opt"}
+
+
+def test_v7_ablations_are_v6s_with_the_starts_and_supersede_them():
+    from photohoi_bench.methods.registry import METHODS
+
+    v7 = METHODS.get("photohoi-v7")()
+    for name, old in ABLATIONS.items():
+        a, b = METHODS.get(old)(), METHODS.get(name)()
+        assert METHODS.metadata(old)["superseded_by"] == name and "superseded_by" not in METHODS.metadata(name)
+        assert b.variant == a.variant != v7.variant
+        assert (b.weights, b.optim, b.motion, b.palm_wraps) == (v7.weights, v7.optim, v7.motion, v7.palm_wraps)
+        assert a.multistarts == 0 and b.multistarts == V7_MULTISTARTS
+
+
+@pytest.mark.parametrize("name", ["photohoi-v7-no-contact-prior", "photohoi-v7-no-hand-prior"])
+def test_v7_ablation_on_a_tray_adds_the_starts_to_v6s_ablation(name):
+    """The switch acts on the starts too: without the grasp prior they begin at the mean articulation."""
+    from photohoi_bench.methods.registry import METHODS
+
+    args = ("tray", {}, 1.0, "place", UP, 4)
+    a = METHODS.get(ABLATIONS[name])().candidates_in_object_frame(*args)
+    b = METHODS.get(name)().candidates_in_object_frame(*args)
+    k = len(a["euler"])
+    assert len(b["euler"]) == k + V7_MULTISTARTS and list(b["kind"][k:]) == ["start"] * V7_MULTISTARTS
+    for key in ("euler", "wrist_r", "wrist_t", "energies"):
+        assert np.array_equal(b[key][:k], a[key][:k]), key
+    full = PhotoHOIV7().candidates_in_object_frame(*args)
+    # the starts are optimised under the ablation, not copied from v7
+    assert not np.array_equal(b["euler"][k:], full["euler"][k:])

@@ -45,6 +45,8 @@ SUPERSEDED_BY = {
     "photohoi-no-latent-opt": "photohoi-v4-no-latent-opt",
     "photohoi-v4-no-contact-prior": "photohoi-v6-no-contact-prior",
     "photohoi-v4-no-hand-prior": "photohoi-v6-no-hand-prior", "photohoi-v4-no-latent-opt": "photohoi-v6-no-latent-opt",
+    "photohoi-v6-no-contact-prior": "photohoi-v7-no-contact-prior",
+    "photohoi-v6-no-hand-prior": "photohoi-v7-no-hand-prior", "photohoi-v6-no-latent-opt": "photohoi-v7-no-latent-opt",
     "track-ref": "track-ref-v2", "track-ref-v2": "track-ref-v3",
 }
 for _name, _cls, _kind, _desc in (
@@ -66,6 +68,12 @@ for _name, _cls, _kind, _desc in (
     ("photohoi-v7", "PhotoHOIV7", "photohoi",
      "photohoi-v6 with wrists spread round the object as extra starts of the latent optimisation where nothing "
      "can be wrapped (no power placement)"),
+    ("photohoi-v7-no-contact-prior", "PhotoHOIV7NoContactPrior", "ablation",
+     "photohoi-v7's ablation: uniform contact maps in place of the contact prior"),
+    ("photohoi-v7-no-hand-prior", "PhotoHOIV7NoHandPrior", "ablation",
+     "photohoi-v7's ablation: no grasp prior (mean articulation, geometric wrist, direct optimisation)"),
+    ("photohoi-v7-no-latent-opt", "PhotoHOIV7NoLatentOpt", "ablation",
+     "photohoi-v7's ablation: direct articulation optimisation in place of latent optimisation"),
     ("photohoi-v6-no-contact-prior", "PhotoHOIV6NoContactPrior", "ablation",
      "photohoi-v6's ablation: uniform contact maps in place of the contact prior"),
     ("photohoi-v6-no-hand-prior", "PhotoHOIV6NoHandPrior", "ablation",

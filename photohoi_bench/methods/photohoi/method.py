@@ -32,7 +32,9 @@ The same three switches at ``photohoi-v4`` (:class:`PhotoHOIV4`'s additions kept
 ``photohoi-v4-no-contact-prior``, ``photohoi-v4-no-hand-prior`` (v4's power placements stay:
 they are geometric, not learned) and ``photohoi-v4-no-latent-opt``; and at ``photohoi-v6``
 (:class:`PhotoHOIV6`, the palm wraps kept): ``photohoi-v6-no-contact-prior``,
-``photohoi-v6-no-hand-prior`` and ``photohoi-v6-no-latent-opt``.
+``photohoi-v6-no-hand-prior`` and ``photohoi-v6-no-latent-opt``; and at ``photohoi-v7``
+(:class:`PhotoHOIV7`, the wraps and the starts round the object kept): ``photohoi-v7-no-contact-prior``,
+``photohoi-v7-no-hand-prior`` and ``photohoi-v7-no-latent-opt``.
 
 ``photohoi-v2`` is the same method with priors trained on the first 500 shapes of the data
 engine's larger ``out/grasps-v2`` (antipodal-pair candidates; ``weights/photohoi-v2.npz``);
@@ -635,6 +637,31 @@ class PhotoHOIV7(PhotoHOIV6):
     name = "photohoi-v7"
     version = "7.0"
     multistarts = V7_MULTISTARTS
+
+
+class PhotoHOIV7NoContactPrior(PhotoHOIV7):
+    """photohoi-v7's ablation: uniform contact maps in place of the contact prior (the rest of v7 as
+    is: the wraps, and the starts round the object where nothing can be wrapped)."""
+
+    name = "photohoi-v7-no-contact-prior"
+    variant = Variant(contact_prior=False)
+
+
+class PhotoHOIV7NoHandPrior(PhotoHOIV7):
+    """photohoi-v7's ablation: no grasp prior (the mean articulation for every candidate, v1's
+    geometric wrist for the head's; the power placements, palm wraps and starts round the object
+    as in v7; direct optimisation)."""
+
+    name = "photohoi-v7-no-hand-prior"
+    variant = Variant(hand_prior=False, latent_optimisation=False)
+
+
+class PhotoHOIV7NoLatentOpt(PhotoHOIV7):
+    """photohoi-v7's ablation: the decoded grasps (the head's and the starts') optimised directly in
+    articulation space (no E_prior)."""
+
+    name = "photohoi-v7-no-latent-opt"
+    variant = Variant(latent_optimisation=False)
 
 
 class PhotoHOIV6NoContactPrior(PhotoHOIV6):
