@@ -228,6 +228,27 @@ def test_a_resume_can_finish_a_subset_of_the_methods_first(tmp_path):
         assert store.run(rid)["status"] == "finished"
 
 
+def test_the_cli_says_when_a_subset_resume_is_done_and_what_remains(tmp_path, capsys):
+    """``run --resume RUN --methods A`` exits 0 once A's trials are in, and names the resume that
+    finishes the others; the plain resume then reports the run finished."""
+    import sqlite3
+
+    from photohoi_bench.cli.main import main
+
+    db = tmp_path / "subset.sqlite"
+    rid = run("real-photo-v1", [METHOD, RAISES], trials_per_object=2, objects=("plate",), db=db, out_dir=tmp_path,
+              workers=0, progress=False, record="none", run_id="subset")
+    with sqlite3.connect(db) as conn:
+        conn.execute("DELETE FROM results WHERE run_id = ? AND trial_id != 'real-photo-v1/plate/000'", (rid,))
+    argv = ["run", "--resume", rid, "--db", str(db), "--workers", "0", "--no-progress"]
+    assert main([*argv, "--methods", RAISES]) == 0
+    out = capsys.readouterr().out
+    assert f"run {rid}: 3/4 trials stored ({RAISES} complete; the run's other methods lack 1 trials: " \
+           f"photohoi-bench run --resume {rid} --db {db})" in out
+    assert main(argv) == 0
+    assert f"run {rid}: 4/4 trials stored (finished)" in capsys.readouterr().out
+
+
 def test_a_store_that_cannot_write_stops_the_run_with_its_own_error(tmp_path, monkeypatch, caplog):
     """A full disk fails the trial's write and then the session's end: the run stops with the
     first error (naming the resume command), the second is only logged."""

@@ -783,11 +783,20 @@ def cmd_run(args) -> int:
     if args.json:
         _emit_json(doc)
     else:
-        sys.stdout.write(f"run {doc['run_id']}: {doc['stored']}/{doc['expected']} trials stored ({doc['status']})\n")
+        sys.stdout.write(f"run {doc['run_id']}: {doc['stored']}/{doc['expected']} trials stored ({_run_state(doc)})\n")
         for method, m in doc["summary"].items():
             sys.stdout.write(f"  {method}: TSR {m['tsr_percent']:.1f}%  SCR {m['scr_percent']:.1f}%  ({m['trials']} trials)\n")
         sys.stdout.write(f"report: photohoi-bench report {doc['run_id']} --db {doc['db']}\n")
-    return 0 if doc["stored"] == doc["expected"] else 1
+    return 0 if doc["methods_run_stored"] == doc["methods_run_expected"] else 1
+
+
+def _run_state(doc: dict) -> str:
+    """The run's status, and after a resume of some of its methods whether theirs are complete."""
+    rest = doc["expected"] - doc["stored"]
+    if doc["status"] == "finished" or not rest or doc["methods_run_stored"] < doc["methods_run_expected"]:
+        return doc["status"]
+    return (f"{', '.join(doc['methods_run'])} complete; the run's other methods lack {rest} trials: "
+            f"photohoi-bench run --resume {doc['run_id']} --db {doc['db']}")
 
 
 def cmd_trial(args) -> int:

@@ -90,7 +90,9 @@ def add_results_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run_command(args: argparse.Namespace, recorder: Callable | None = None) -> dict:
-    """``run``: returns ``{"run_id", "db", "run_dir", "stored", "expected", "summary"}``."""
+    """``run``: returns ``{"run_id", "db", "run_dir", "stored", "expected", "status", "summary",
+    "methods_run", "methods_run_stored", "methods_run_expected"}`` (``methods_run``: the methods this
+    call ran, a subset of the run's after ``--resume RUN --methods A,B``)."""
     from photohoi_bench.protocol.runner import run
 
     rid = run(args.protocol, _csv(args.methods), trials_per_object=args.trials_per_object, objects=_csv(args.objects),
@@ -101,9 +103,13 @@ def run_command(args: argparse.Namespace, recorder: Callable | None = None) -> d
     with ResultsStore(args.db) as store:
         meta = store.run(rid)
         df = store.to_dataframe(rid)
-    expected = len(meta["methods"]) * len(meta["objects"]) * int(meta["trials_per_object"])
+    per_method = len(meta["objects"]) * int(meta["trials_per_object"])
+    # a resume of some of the run's methods (--resume RUN --methods A,B) is done when theirs are in
+    ran = [m for m in meta["methods"] if m in set(_csv(args.methods) or meta["methods"])]
     return {"run_id": rid, "db": str(args.db), "run_dir": meta["config"].get("run_dir"), "stored": int(len(df)),
-            "expected": expected, "status": meta["status"], "summary": results_summary(df)}
+            "expected": len(meta["methods"]) * per_method, "status": meta["status"], "summary": results_summary(df),
+            "methods_run": ran, "methods_run_stored": int(df["method"].isin(ran).sum()) if len(df) else 0,
+            "methods_run_expected": len(ran) * per_method}
 
 
 def split_run_selector(text: str) -> tuple[str, list[str] | None]:
