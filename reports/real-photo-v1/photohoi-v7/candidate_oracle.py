@@ -7,16 +7,23 @@ JSON line per candidate: its kind, the method's own tests (path feasibility, dep
 opposition, closure epsilon) and the judge's verdict.
 
     python reports/real-photo-v1/photohoi-v7/candidate_oracle.py real-photo-v1/banana/007 ... --out FILE.jsonl
+
+``--starts-only``: an exploration, not a method: the power placements (hence the wraps) are
+removed, so that v7's starts round the object join the head's candidates everywhere, and only the
+starts are judged (would the starts help the thin objects, where v7 has wraps and no starts?).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import logging
+from unittest import mock
 
 import numpy as np
 
+from photohoi_bench.methods.photohoi import method as photohoi_method
 from photohoi_bench.methods.photohoi.method import PhotoHOIV7, select_candidate
 from photohoi_bench.protocol.spec import get_protocol
 from photohoi_bench.protocol.trial import execute_trial
@@ -50,8 +57,20 @@ class PhotoHOIV7Forced(PhotoHOIV7):
                                                                           "candidate_kind": str(c["kind"][best])}
 
 
-def candidate_rows(trial_id: str, protocol_id: str = "real-photo-v1"):
-    """Yield one dict per candidate of ``trial_id``: the method's tests and the judge's verdict."""
+def _no_power_placements(rig, hull_vertices, support):
+    return np.zeros((0, 3, 3)), np.zeros((0, 3))
+
+
+def candidate_rows(trial_id: str, protocol_id: str = "real-photo-v1", starts_only: bool = False):
+    """Yield one dict per candidate of ``trial_id``: the method's tests and the judge's verdict
+    (``starts_only``: see the module docstring)."""
+    patch = mock.patch.object(photohoi_method, "power_placements", _no_power_placements) if starts_only \
+        else contextlib.nullcontext()
+    with patch:
+        yield from _candidate_rows(trial_id, protocol_id, starts_only)
+
+
+def _candidate_rows(trial_id: str, protocol_id: str, starts_only: bool):
     spec = get_protocol(protocol_id).spec_for(trial_id)
     method = PhotoHOIV7Forced()
     kept = execute_trial(spec, method.name, method=method)
@@ -60,6 +79,8 @@ def candidate_rows(trial_id: str, protocol_id: str = "real-photo-v1"):
     c, ok = method.last
     chosen = kept.sequence.metadata["candidate"]
     for i in range(len(c["euler"])):
+        if starts_only and c["kind"][i] != "start":
+            continue
         if i == chosen:
             r = kept.result
         else:
@@ -78,12 +99,13 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("trials", nargs="+", help="trial ids, e.g. real-photo-v1/banana/007")
     ap.add_argument("--out", required=True, help="JSON lines, appended")
+    ap.add_argument("--starts-only", action="store_true", help="no power placements; judge only the starts")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(message)s")
     logger.setLevel(logging.INFO)
     with open(args.out, "a") as f:
         for tid in args.trials:
-            rows = list(candidate_rows(tid))
+            rows = list(candidate_rows(tid, starts_only=args.starts_only))
             for row in rows:
                 f.write(json.dumps(row) + "\n")
             f.flush()
