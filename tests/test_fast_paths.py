@@ -190,3 +190,26 @@ def test_closing_hull_distance_with_bounds_equals_the_packed_one():
     culled = _hull_sdf(pts, hulls)
     packed = _hull_sdf(pts, dataclasses.replace(hulls, bounds=None))
     assert np.allclose(culled, packed, rtol=0, atol=1e-12) and (packed < 0).any()
+
+
+def test_the_chunked_closing_scan_equals_the_whole_scan(monkeypatch):
+    """close_fingers stops its scan at the first chunk with a contact: the same closure, bit for
+    bit, as one batch of every candidate (SCAN_CHUNK the whole scan)."""
+    from photohoi_bench.hand import grasping
+    from photohoi_bench.methods.motion import canonical_hulls
+    from photohoi_bench.methods.photohoi.method import object_inputs, power_placements
+
+    rig = default_rig("right")
+    support = (np.array([0.0, 0.0, 1.0]), 0.0)
+    for obj in ("can", "mug"):
+        _, _, planes = object_inputs(obj, (), 1.0)
+        verts, _ = canonical_hulls(obj, ())
+        r, t = power_placements(rig, np.vstack(verts), support)
+        assert len(r)
+        for margin in (0.0, 0.005):
+            chunked = grasping.close_fingers(rig, r[0], t[0], planes, margin)
+            monkeypatch.setattr(grasping, "SCAN_CHUNK", grasping.SCAN_STEPS)
+            whole = grasping.close_fingers(rig, r[0], t[0], planes, margin)
+            monkeypatch.undo()
+            assert np.array_equal(chunked, whole)
+            assert (chunked[:, 2] > 0).sum() >= 5  # the digits did close onto the object

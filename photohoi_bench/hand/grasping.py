@@ -230,12 +230,29 @@ def close_fingers(rig, wrist_r: np.ndarray, wrist_t: np.ndarray, planes, margin:
             lo = max(0.0, float(rig.limits[jid, 2, 0]))
             hi = min(limits[k], float(rig.limits[jid, 2, 1]))
             cand = np.linspace(lo, hi, SCAN_STEPS)
-            batch = np.repeat(euler[None], SCAN_STEPS, 0)
-            batch[:, jid - 1, 2] = cand
-            d = _hand_distance(rig, batch, wrist_r, wrist_t, planes, mask)
-            hit = np.flatnonzero(d <= margin)
-            euler[jid - 1, 2] = cand[max(hit[0] - 1, 0)] if len(hit) else hi
+            first = _first_contact(rig, euler, jid, cand, wrist_r, wrist_t, planes, mask, margin)
+            euler[jid - 1, 2] = cand[max(first - 1, 0)] if first is not None else hi
     return euler
+
+
+#: closure candidates evaluated at once by :func:`close_fingers`' scan, which stops at the first
+#: chunk with a contact (each candidate's distance does not depend on its batch: the same result
+#: as the whole scan at once, at about half the cost where a digit touches halfway)
+SCAN_CHUNK = 16
+
+
+def _first_contact(rig, euler: np.ndarray, jid: int, cand: np.ndarray, wrist_r, wrist_t, planes, mask, margin
+                   ) -> int | None:
+    """The index of the first bend in ``cand`` of joint ``jid`` (the rest of the hand at
+    ``euler``) whose selected capsules come within ``margin`` of the hulls; None if none does."""
+    for start in range(0, len(cand), SCAN_CHUNK):
+        chunk = cand[start:start + SCAN_CHUNK]
+        batch = np.repeat(euler[None], len(chunk), 0)
+        batch[:, jid - 1, 2] = chunk
+        hit = np.flatnonzero(_hand_distance(rig, batch, wrist_r, wrist_t, planes, mask) <= margin)
+        if len(hit):
+            return start + int(hit[0])
+    return None
 
 
 def grasp_frame(approach: np.ndarray) -> np.ndarray:
