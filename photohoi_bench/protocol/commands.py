@@ -93,7 +93,7 @@ def run_command(args: argparse.Namespace, recorder: Callable | None = None) -> d
     """``run``: returns ``{"run_id", "db", "run_dir", "stored", "expected", "status", "summary",
     "methods_run", "methods_run_stored", "methods_run_expected"}`` (``methods_run``: the methods this
     call ran, a subset of the run's after ``--resume RUN --methods A,B``)."""
-    from photohoi_bench.protocol.runner import run
+    from photohoi_bench.protocol.runner import resume_methods, run
 
     rid = run(args.protocol, _csv(args.methods), trials_per_object=args.trials_per_object, objects=_csv(args.objects),
               workers=args.workers, executor=args.executor, address=args.address, record=args.record,
@@ -105,7 +105,7 @@ def run_command(args: argparse.Namespace, recorder: Callable | None = None) -> d
         df = store.to_dataframe(rid)
     per_method = len(meta["objects"]) * int(meta["trials_per_object"])
     # a resume of some of the run's methods (--resume RUN --methods A,B) is done when theirs are in
-    ran = [m for m in meta["methods"] if m in set(_csv(args.methods) or meta["methods"])]
+    ran = list(resume_methods(rid, meta["methods"], _csv(args.methods) or None))
     return {"run_id": rid, "db": str(args.db), "run_dir": meta["config"].get("run_dir"), "stored": int(len(df)),
             "expected": len(meta["methods"]) * per_method, "status": meta["status"], "summary": results_summary(df),
             "methods_run": ran, "methods_run_stored": int(df["method"].isin(ran).sum()) if len(df) else 0,

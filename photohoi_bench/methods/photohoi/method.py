@@ -333,6 +333,15 @@ def support_in_object_frame(scene: Scene, trajectory: ObjectTrajectory) -> tuple
     return r0.T @ np.array([0.0, 0.0, 1.0]), float(scene.support.top_height - p0[2])
 
 
+def scaled_hull_vertices(object_id: str, params_key: tuple, scale: float) -> np.ndarray:
+    """All the object's convex-hull vertices (N, 3), canonical frame at ``scale``: what the power
+    placements and v7's starts are placed round."""
+    from photohoi_bench.methods.motion import canonical_hulls
+
+    verts, _ = canonical_hulls(object_id, params_key)
+    return np.vstack(verts) * float(scale)
+
+
 def _gravity_frame(normal: np.ndarray) -> np.ndarray:
     """A rotation Q with Q @ normal = e_z (the support's up direction in the object frame)."""
     n = np.asarray(normal, dtype=np.float64) / max(np.linalg.norm(normal), 1e-12)
@@ -460,7 +469,7 @@ class PhotoHOIV4(PhotoHOIMethod):
         """All candidates of steps 1-3 (class docstring), object frame: euler (K, 15, 3),
         wrist_r (K, 3, 3), wrist_t (K, 3), energies (K,), terms {name: (K,)}, kind (K,) ``head`` or
         ``power``, closures [Closure], depth (K,) m (deepest capsule in the hulls)."""
-        from photohoi_bench.methods.motion import canonical_hulls, hand_clearance
+        from photohoi_bench.methods.motion import hand_clearance
         from photohoi_bench.methods.photohoi.closure import closures
 
         contact_net, grasp_net, meta = _load(self.weights)
@@ -485,8 +494,7 @@ class PhotoHOIV4(PhotoHOIMethod):
                 r_head, t_head = (x.numpy().astype(np.float64) for x in grasp_net.wrist_pose(y_maps, P, maps))
             else:  # ablation: v1's geometric wrist facing each map's contact region
                 r_head, t_head = _geometric_wrists(pts, nrm, maps.numpy(), rng)
-        verts, _ = canonical_hulls(object_id, key)
-        hull_vertices = np.vstack(verts) * float(scale)
+        hull_vertices = scaled_hull_vertices(object_id, key, scale)
         r_pow, t_pow = power_placements(rig, hull_vertices, support)
         # candidate rows: (map, wrist rotation, wrist position, latent sample index, palm flag)
         rows = [(i, r_head[i], t_head[i], j, 0.0) for i in range(m) for j in range(V4_LATENTS)]

@@ -19,7 +19,6 @@ import json
 import logging
 from collections import Counter
 
-import numpy as np
 
 logger = logging.getLogger(__name__)
 
@@ -31,9 +30,9 @@ def placement_census(objects=None, trials_per_object: int | None = None, protoco
     protocol's)."""
     from photohoi_bench.core.errors import PlanningError
     from photohoi_bench.hand import default_rig
-    from photohoi_bench.methods.motion import canonical_hulls
     from photohoi_bench.methods.photohoi.benchmark import trial_inputs
-    from photohoi_bench.methods.photohoi.method import power_placements, support_in_object_frame
+    from photohoi_bench.methods.photohoi.method import (power_placements, scaled_hull_vertices,
+                                                           support_in_object_frame)
     from photohoi_bench.protocol.spec import get_protocol
 
     protocol = get_protocol(protocol_id)
@@ -46,8 +45,7 @@ def placement_census(objects=None, trials_per_object: int | None = None, protoco
             out[spec.trial_id] = "plan"
             continue
         obj = refined.object(task.interaction_object)
-        verts, _ = canonical_hulls(obj.object_id, tuple(sorted(dict(obj.params or {}).items())))
-        hull_vertices = np.vstack(verts) * float(obj.pose.scale)
+        hull_vertices = scaled_hull_vertices(obj.object_id, tuple(sorted(dict(obj.params or {}).items())), obj.pose.scale)
         out[spec.trial_id] = len(power_placements(rig, hull_vertices, support_in_object_frame(refined, trajectory))[0])
     return out
 
