@@ -47,7 +47,7 @@ SUPERSEDED_BY = {
     "photohoi-v4-no-hand-prior": "photohoi-v6-no-hand-prior", "photohoi-v4-no-latent-opt": "photohoi-v6-no-latent-opt",
     "photohoi-v6-no-contact-prior": "photohoi-v7-no-contact-prior",
     "photohoi-v6-no-hand-prior": "photohoi-v7-no-hand-prior", "photohoi-v6-no-latent-opt": "photohoi-v7-no-latent-opt",
-    "track-ref": "track-ref-v2", "track-ref-v2": "track-ref-v3",
+    "track-ref": "track-ref-v2", "track-ref-v2": "track-ref-v3", "track-ref-v3": "track-ref-v4",
 }
 for _name, _cls, _kind, _desc in (
     ("photohoi-v1", "PhotoHOIMethod", "photohoi",
@@ -107,8 +107,14 @@ METHODS.register("track-ref-v2", "photohoi_bench.methods.track_ref:TrackRefV2", 
                  description="harness reference policy: track-ref's executor on photohoi-v4's sequence (the best "
                              "PhotoHOI under judge-v2)")
 METHODS.register("track-ref-v3", "photohoi_bench.methods.track_ref:TrackRefV3", kind="policy", published=False,
+                 superseded_by=SUPERSEDED_BY["track-ref-v3"],
                  description="harness reference policy: track-ref's executor on photohoi-v6's sequence (the best "
                              "PhotoHOI under judge-v2.1)")
+
+
+METHODS.register("track-ref-v4", "photohoi_bench.methods.track_ref:TrackRefV4", kind="policy", published=False,
+                 description="harness reference policy: track-ref's executor on photohoi-v7's sequence (the best "
+                             "PhotoHOI under judge-v2.1, composed over the 2,000 trials)")
 
 
 def current_methods() -> list[str]:

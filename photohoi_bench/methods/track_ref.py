@@ -182,3 +182,13 @@ class TrackRefV3(TrackRef):
     name = "track-ref-v3"
     version = "3"
     executes = "photohoi-v6"
+
+
+class TrackRefV4(TrackRef):
+    """``track-ref-v4``: the same executor on ``photohoi-v7``'s sequence, the PhotoHOI with the
+    best TSR under judge-v2.1 (31.65 % on the 2,000 trials, composed, ``docs/photohoi-v7.md``).
+    ``track-ref-v3`` stays as it was, on ``photohoi-v6``."""
+
+    name = "track-ref-v4"
+    version = "4"
+    executes = "photohoi-v7"
