@@ -217,22 +217,53 @@ def _hand_distance(rig, euler, wrist_r, wrist_t, planes, capsule_mask=None) -> n
 # ---- the grasp -------------------------------------------------------------------------------
 
 
-def close_fingers(rig, wrist_r: np.ndarray, wrist_t: np.ndarray, planes, margin: float = 0.0) -> np.ndarray:
+def close_fingers(rig, wrist_r: np.ndarray, wrist_t: np.ndarray, planes, margin: float = 0.0,
+                  self_contact: bool = False) -> np.ndarray:
     """Euler angles (15, 3) of a hand closed onto the object: every finger (and the thumb) bends
     joint by joint, proximal first, until the capsules from that joint outwards come within
-    ``margin`` of the object (or the joint's bend limit)."""
+    ``margin`` of the object (or the joint's bend limit).
+
+    ``self_contact``: a digit also stops where those capsules touch the hand itself: a finger the
+    palm, the thumb (closed last) the palm or a finger. Without it a digit that misses the object
+    curls to its limit through the palm, and the thumb through the fingers (10-17 mm of capsule
+    overlap on the protocol's wraps, the SP measure's "full fist")."""
     euler = np.zeros((NUM_JOINTS - 1, 3))
     cap_joint = np.array([c.joint for c in rig.capsules])
     for finger, joints in FINGER_JOINTS.items():
         limits = _THUMB_BEND_MAX if finger == "thumb" else tuple(_BEND_MAX[k] for k in range(3))
+        # what this digit may not pass through: the palm, and for the thumb every finger too
+        obstacles = np.flatnonzero(~np.isin(cap_joint, joints) if finger == "thumb" else cap_joint == 0)
         for k, jid in enumerate(joints):
             mask = np.isin(cap_joint, joints[k:])
             lo = max(0.0, float(rig.limits[jid, 2, 0]))
             hi = min(limits[k], float(rig.limits[jid, 2, 1]))
             cand = np.linspace(lo, hi, SCAN_STEPS)
-            first = _first_contact(rig, euler, jid, cand, wrist_r, wrist_t, planes, mask, margin)
+            pairs = _self_pairs(rig, np.flatnonzero(mask), obstacles) if self_contact else None
+            first = _first_contact(rig, euler, jid, cand, wrist_r, wrist_t, planes, mask, margin, pairs)
             euler[jid - 1, 2] = cand[max(first - 1, 0)] if first is not None else hi
     return euler
+
+
+def _self_pairs(rig, moving: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
+    """(P, 2) capsule index pairs (a moving capsule, an obstacle capsule) that the rig tests for
+    self-penetration (``rig.ignore_pairs``, the jointed neighbours, left out)."""
+    ignore = set(rig.ignore_pairs)
+    pairs = [(a, b) for a in moving.tolist() for b in obstacles.tolist() if (min(a, b), max(a, b)) not in ignore]
+    return np.array(pairs, dtype=np.int64).reshape(-1, 2)
+
+
+def _capsule_gaps(rig, euler: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+    """(B,) smallest surface gap (m; < 0: overlap) of the capsule ``pairs`` (P, 2) of the hand at
+    ``euler`` (B, 15, 3); +inf without pairs."""
+    from photohoi_bench.hand.collision import segment_distance
+
+    if len(pairs) == 0:
+        return np.full(len(euler), np.inf)
+    pts = posed_capsules(rig, euler)  # (B, C, S, 3): the first and last samples are the capsule's ends
+    i, k = pairs[:, 0], pairs[:, 1]
+    r = _radii(rig)
+    d = segment_distance(pts[:, i, 0], pts[:, i, -1], pts[:, k, 0], pts[:, k, -1]) - r[i] - r[k]
+    return d.min(1)
 
 
 #: closure candidates evaluated at once by :func:`close_fingers`' scan, which stops at the first
@@ -241,15 +272,19 @@ def close_fingers(rig, wrist_r: np.ndarray, wrist_t: np.ndarray, planes, margin:
 SCAN_CHUNK = 16
 
 
-def _first_contact(rig, euler: np.ndarray, jid: int, cand: np.ndarray, wrist_r, wrist_t, planes, mask, margin
-                   ) -> int | None:
+def _first_contact(rig, euler: np.ndarray, jid: int, cand: np.ndarray, wrist_r, wrist_t, planes, mask, margin,
+                   self_pairs: np.ndarray | None = None) -> int | None:
     """The index of the first bend in ``cand`` of joint ``jid`` (the rest of the hand at
-    ``euler``) whose selected capsules come within ``margin`` of the hulls; None if none does."""
+    ``euler``) whose selected capsules come within ``margin`` of the hulls (or, given
+    ``self_pairs``, where one of those capsule pairs touches); None if none does."""
     for start in range(0, len(cand), SCAN_CHUNK):
         chunk = cand[start:start + SCAN_CHUNK]
         batch = np.repeat(euler[None], len(chunk), 0)
         batch[:, jid - 1, 2] = chunk
-        hit = np.flatnonzero(_hand_distance(rig, batch, wrist_r, wrist_t, planes, mask) <= margin)
+        touch = _hand_distance(rig, batch, wrist_r, wrist_t, planes, mask) <= margin
+        if self_pairs is not None:
+            touch |= _capsule_gaps(rig, batch, self_pairs) <= 0.0
+        hit = np.flatnonzero(touch)
         if len(hit):
             return start + int(hit[0])
     return None

@@ -40,7 +40,7 @@ METHODS.register("openhoi-ref", "baselines.reference.openhoi:OpenHOIRef", kind="
 #: demo's default run (current_methods)
 SUPERSEDED_BY = {
     "photohoi-v1": "photohoi-v2", "photohoi-v2": "photohoi-v3", "photohoi-v3": "photohoi-v4",
-    "photohoi-v4": "photohoi-v5", "photohoi-v5": "photohoi-v6", "photohoi-v6": "photohoi-v7",
+    "photohoi-v4": "photohoi-v5", "photohoi-v5": "photohoi-v6", "photohoi-v6": "photohoi-v7", "photohoi-v7": "photohoi-v8",
     "photohoi-no-contact-prior": "photohoi-v4-no-contact-prior", "photohoi-no-hand-prior": "photohoi-v4-no-hand-prior",
     "photohoi-no-latent-opt": "photohoi-v4-no-latent-opt",
     "photohoi-v4-no-contact-prior": "photohoi-v6-no-contact-prior",
@@ -68,6 +68,9 @@ for _name, _cls, _kind, _desc in (
     ("photohoi-v7", "PhotoHOIV7", "photohoi",
      "photohoi-v6 with wrists spread round the object as extra starts of the latent optimisation where nothing "
      "can be wrapped (no power placement)"),
+    ("photohoi-v8", "PhotoHOIV8", "photohoi",
+     "photohoi-v7 whose palm wraps stop on the hand itself too (no digit through the palm or the thumb through "
+     "the fingers)"),
     ("photohoi-v7-no-contact-prior", "PhotoHOIV7NoContactPrior", "ablation",
      "photohoi-v7's ablation: uniform contact maps in place of the contact prior"),
     ("photohoi-v7-no-hand-prior", "PhotoHOIV7NoHandPrior", "ablation",

@@ -404,14 +404,15 @@ def multistart_wrists(hull_vertices: np.ndarray, support: tuple, n: int, rng: np
     return rs, ts
 
 
-def palm_wraps(rig, wrist_r: np.ndarray, wrist_t: np.ndarray, planes) -> np.ndarray:
+def palm_wraps(rig, wrist_r: np.ndarray, wrist_t: np.ndarray, planes, self_contact: bool = False) -> np.ndarray:
     """Euler angles (P, 15, 3) of the hand at each power placement (wrist_r (P, 3, 3), wrist_t
     (P, 3), object frame, P >= 1) closed round the object: every digit bends joint by joint,
     proximal first, until it touches the hulls ``planes`` (``hand.grasping.close_fingers``, the
-    closing of the judge's scripted good control). A geometric wrap, not a sample of the priors."""
+    closing of the judge's scripted good control), with ``self_contact`` (photohoi-v8) or the
+    hand itself. A geometric wrap, not a sample of the priors."""
     from photohoi_bench.hand.grasping import close_fingers
 
-    return np.stack([close_fingers(rig, r, t, planes) for r, t in zip(wrist_r, wrist_t)])
+    return np.stack([close_fingers(rig, r, t, planes, self_contact=self_contact) for r, t in zip(wrist_r, wrist_t)])
 
 
 def select_candidate(c: dict, feasible: np.ndarray, *, prefer_wraps: bool = False) -> int:
@@ -459,6 +460,8 @@ class PhotoHOIV4(PhotoHOIMethod):
     palm_wraps = False
     #: wrists round the object join the wrist head's as starts of the optimisation (photohoi-v7, :func:`multistart_wrists`)
     multistarts = 0
+    #: a wrap's digits stop on the hand itself too (photohoi-v8, ``close_fingers(self_contact=True)``)
+    wrap_self_contact = False
 
     def __init__(self, weights=None, candidates: int = CANDIDATES, optim: OptimConfig | None = None,
                  motion: MotionConfig | None = None, side: str = "right") -> None:
@@ -537,7 +540,7 @@ class PhotoHOIV4(PhotoHOIMethod):
         euler = complete_contact_batch(rig, all_euler, wrist_r, wrist_t, hull_set, max_press=V4_MAX_PRESS)
         if self.palm_wraps and len(r_pow):  # v6: one unoptimised wrap (no energy) per power placement
             nan = np.full(len(r_pow), np.nan)
-            euler = np.concatenate([euler, palm_wraps(rig, r_pow, t_pow, planes)])
+            euler = np.concatenate([euler, palm_wraps(rig, r_pow, t_pow, planes, self_contact=self.wrap_self_contact)])
             wrist_r, wrist_t = np.concatenate([wrist_r, r_pow]), np.concatenate([wrist_t, t_pow])
             energies = np.concatenate([energies, nan])
             terms = {n: np.concatenate([t, nan]) for n, t in terms.items()}
@@ -645,6 +648,20 @@ class PhotoHOIV7(PhotoHOIV6):
     name = "photohoi-v7"
     version = "7.0"
     multistarts = V7_MULTISTARTS
+
+
+class PhotoHOIV8(PhotoHOIV7):
+    """photohoi-v7 whose palm wraps do not pass through the hand (an addition to the paper): each
+    digit of a wrap stops where it touches the object or the hand itself (a finger the palm; the
+    thumb, closed last, the palm or a finger; ``close_fingers(self_contact=True)``). v7's wraps
+    curl a digit that misses the object to its limit, the fingertips into the palm and the thumb
+    through the index and middle fingers, 10-17 mm of capsule overlap that the SP measure counts
+    (v7 6.64 mm on the 400 trials of its ablations, against 0.84 mm for v5, which has no wraps).
+    Nothing else changes: where no power placement exists (no wrap), v8 is v7 bit for bit."""
+
+    name = "photohoi-v8"
+    version = "8.0"
+    wrap_self_contact = True
 
 
 class PhotoHOIV7NoContactPrior(PhotoHOIV7):
