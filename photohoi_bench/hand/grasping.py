@@ -202,7 +202,11 @@ def _radii(rig) -> np.ndarray:
 
 def _hand_distance(rig, euler, wrist_r, wrist_t, planes, capsule_mask=None) -> np.ndarray:
     """(B,) smallest signed distance from the selected capsules' surfaces to the object."""
-    pts = posed_capsules(rig, euler)  # (B, C, S, 3)
+    return _capsule_distance(rig, posed_capsules(rig, euler), wrist_r, wrist_t, planes, capsule_mask)
+
+
+def _capsule_distance(rig, pts: np.ndarray, wrist_r, wrist_t, planes, capsule_mask=None) -> np.ndarray:
+    """:func:`_hand_distance` of the posed capsule samples ``pts`` (B, C, S, 3)."""
     if capsule_mask is not None:
         pts = pts[:, capsule_mask]
         radii = _radii(rig)[capsule_mask]
@@ -252,14 +256,14 @@ def _self_pairs(rig, moving: np.ndarray, obstacles: np.ndarray) -> np.ndarray:
     return np.array(pairs, dtype=np.int64).reshape(-1, 2)
 
 
-def _capsule_gaps(rig, euler: np.ndarray, pairs: np.ndarray) -> np.ndarray:
-    """(B,) smallest surface gap (m; < 0: overlap) of the capsule ``pairs`` (P, 2) of the hand at
-    ``euler`` (B, 15, 3); +inf without pairs."""
+def _capsule_gaps(rig, pts: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+    """(B,) smallest surface gap (m; < 0: overlap) of the capsule ``pairs`` (P, 2) of the hand
+    whose posed capsule samples are ``pts`` (B, C, S, 3) (the first and last samples are a
+    capsule's ends); +inf without pairs."""
     from photohoi_bench.hand.collision import segment_distance
 
     if len(pairs) == 0:
-        return np.full(len(euler), np.inf)
-    pts = posed_capsules(rig, euler)  # (B, C, S, 3): the first and last samples are the capsule's ends
+        return np.full(len(pts), np.inf)
     i, k = pairs[:, 0], pairs[:, 1]
     r = _radii(rig)
     d = segment_distance(pts[:, i, 0], pts[:, i, -1], pts[:, k, 0], pts[:, k, -1]) - r[i] - r[k]
@@ -281,9 +285,10 @@ def _first_contact(rig, euler: np.ndarray, jid: int, cand: np.ndarray, wrist_r, 
         chunk = cand[start:start + SCAN_CHUNK]
         batch = np.repeat(euler[None], len(chunk), 0)
         batch[:, jid - 1, 2] = chunk
-        touch = _hand_distance(rig, batch, wrist_r, wrist_t, planes, mask) <= margin
+        pts = posed_capsules(rig, batch)
+        touch = _capsule_distance(rig, pts, wrist_r, wrist_t, planes, mask) <= margin
         if self_pairs is not None:
-            touch |= _capsule_gaps(rig, batch, self_pairs) <= 0.0
+            touch |= _capsule_gaps(rig, pts, self_pairs) <= 0.0
         hit = np.flatnonzero(touch)
         if len(hit):
             return start + int(hit[0])

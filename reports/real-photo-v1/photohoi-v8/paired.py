@@ -1,0 +1,62 @@
+"""photohoi-v8's run against photohoi-v7 (composed, as ``../photohoi-v7/compose_v7.py`` composes it)
+and against other runs, paired on the trials both have: TSR, SCR and SP.
+
+    python reports/real-photo-v1/photohoi-v8/paired.py STORE CENSUS.json v8-2000 [RUN=METHOD ...]
+
+STORE holds v6-main, v7-containers, v7-mug, the v8 run and each RUN compared against.
+"""
+
+import json
+import sqlite3
+import sys
+
+import numpy as np
+
+from photohoi_bench.report.aggregate import bootstrap_ci
+from photohoi_bench.report.judge_change import paired_difference_ci
+
+
+def outcomes(conn, run: str, method: str) -> dict:
+    """{trial_id: (tsr, scr, sp_mm)} of one method in one run."""
+    return {r[0]: r[1:] for r in conn.execute("SELECT trial_id, tsr, scr, sp_mm FROM results WHERE run_id = ? AND method = ?",
+                                              (run, method))}
+
+
+def composed_v7(conn, census: dict) -> dict:
+    """v7's outcome per trial: its own runs where it can differ from v6, v6-main where a power
+    placement exists (v7's sequence is v6's there)."""
+    v6 = outcomes(conn, "v6-main", "photohoi-v6")
+    v7 = {**outcomes(conn, "v7-containers", "photohoi-v7"), **outcomes(conn, "v7-mug", "photohoi-v7")}
+    rest = [t for t in v6 if t not in v7]
+    if not all(census[t] != "plan" and census[t] > 0 for t in rest):
+        raise SystemExit("not composable: a trial outside v7's runs has no power placement")
+    return {**{t: v6[t] for t in rest}, **v7}
+
+
+def compare(name: str, base: dict, new: dict) -> None:
+    common = sorted(set(base) & set(new))
+    for k, metric in ((0, "TSR"), (1, "SCR")):
+        old, cur = np.array([base[t][k] for t in common]), np.array([new[t][k] for t in common])
+        d, lo, hi = paired_difference_ci(old, cur, seed=0)
+        print(f"photohoi-v8 - {name}, {len(common)} paired trials: {metric} {100 * cur.mean():.2f} vs {100 * old.mean():.2f}, "
+              f"{d:+.2f} [{lo:+.2f}, {hi:+.2f}] ({int(((cur == 1) & (old == 0)).sum())} gained, {int(((cur == 0) & (old == 1)).sum())} lost)")
+    sp = [(base[t][2], new[t][2]) for t in common if base[t][2] is not None and new[t][2] is not None]
+    if sp:
+        a, b = np.array(sp, float).T
+        print(f"  SP mm on {len(sp)} trials with a sequence: {b.mean():.2f} vs {a.mean():.2f}")
+
+
+def main(store: str, census_path: str, v8_run: str, *others: str) -> None:
+    conn = sqlite3.connect(f"file:{store}?mode=ro", uri=True)
+    v8 = outcomes(conn, v8_run, "photohoi-v8")
+    for k, metric in ((0, "TSR"), (1, "SCR")):
+        mean, lo, hi = bootstrap_ci(100.0 * np.array([v8[t][k] for t in sorted(v8)], float))
+        print(f"photohoi-v8 ({v8_run}) {metric} {mean:.2f} [{lo:.2f}, {hi:.2f}] on {len(v8)} trials")
+    compare("photohoi-v7 (composed)", composed_v7(conn, json.load(open(census_path))), v8)
+    for spec in others:
+        run, method = spec.split("=")
+        compare(f"{method} ({run})", outcomes(conn, run, method), v8)
+
+
+if __name__ == "__main__":
+    main(*sys.argv[1:])
