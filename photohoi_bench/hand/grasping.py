@@ -235,8 +235,9 @@ def close_fingers(rig, wrist_r: np.ndarray, wrist_t: np.ndarray, planes, margin:
     cap_joint = np.array([c.joint for c in rig.capsules])
     for finger, joints in FINGER_JOINTS.items():
         limits = _THUMB_BEND_MAX if finger == "thumb" else tuple(_BEND_MAX[k] for k in range(3))
-        # what this digit may not pass through: the palm, and for the thumb every finger too
-        obstacles = np.flatnonzero(~np.isin(cap_joint, joints) if finger == "thumb" else cap_joint == 0)
+        obstacles = None
+        if self_contact:  # what this digit may not pass through: the palm, and for the thumb every finger too
+            obstacles = np.flatnonzero(~np.isin(cap_joint, joints) if finger == "thumb" else cap_joint == 0)
         for k, jid in enumerate(joints):
             mask = np.isin(cap_joint, joints[k:])
             lo = max(0.0, float(rig.limits[jid, 2, 0]))

@@ -113,8 +113,6 @@ METHODS.register("track-ref-v3", "photohoi_bench.methods.track_ref:TrackRefV3", 
                  superseded_by=SUPERSEDED_BY["track-ref-v3"],
                  description="harness reference policy: track-ref's executor on photohoi-v6's sequence (the best "
                              "PhotoHOI under judge-v2.1)")
-
-
 METHODS.register("track-ref-v4", "photohoi_bench.methods.track_ref:TrackRefV4", kind="policy", published=False,
                  description="harness reference policy: track-ref's executor on photohoi-v7's sequence (the best "
                              "PhotoHOI under judge-v2.1, composed over the 2,000 trials)")

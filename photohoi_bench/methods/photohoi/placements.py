@@ -19,7 +19,6 @@ import json
 import logging
 from collections import Counter
 
-
 logger = logging.getLogger(__name__)
 
 

@@ -6,9 +6,11 @@ and against other runs, paired on the trials both have: TSR, SCR and SP.
 STORE holds v6-main, v7-containers, v7-mug, the v8 run and each RUN compared against.
 """
 
+import importlib.util
 import json
 import sqlite3
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -16,21 +18,22 @@ from photohoi_bench.report.aggregate import bootstrap_ci
 from photohoi_bench.report.judge_change import paired_difference_ci
 
 
+def _compose_v7_module():
+    """``../photohoi-v7/compose_v7.py`` (a report script, not a package module), loaded by path."""
+    path = Path(__file__).resolve().parents[1] / "photohoi-v7" / "compose_v7.py"
+    spec = importlib.util.spec_from_file_location("compose_v7", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+COMPOSE = _compose_v7_module()
+COLUMNS = "tsr, scr, sp_mm"
+
+
 def outcomes(conn, run: str, method: str) -> dict:
     """{trial_id: (tsr, scr, sp_mm)} of one method in one run."""
-    return {r[0]: r[1:] for r in conn.execute("SELECT trial_id, tsr, scr, sp_mm FROM results WHERE run_id = ? AND method = ?",
-                                              (run, method))}
-
-
-def composed_v7(conn, census: dict) -> dict:
-    """v7's outcome per trial: its own runs where it can differ from v6, v6-main where a power
-    placement exists (v7's sequence is v6's there)."""
-    v6 = outcomes(conn, "v6-main", "photohoi-v6")
-    v7 = {**outcomes(conn, "v7-containers", "photohoi-v7"), **outcomes(conn, "v7-mug", "photohoi-v7")}
-    rest = [t for t in v6 if t not in v7]
-    if not all(census[t] != "plan" and census[t] > 0 for t in rest):
-        raise SystemExit("not composable: a trial outside v7's runs has no power placement")
-    return {**{t: v6[t] for t in rest}, **v7}
+    return COMPOSE.outcomes(conn, run, method, COLUMNS)
 
 
 def compare(name: str, base: dict, new: dict) -> None:
@@ -52,7 +55,7 @@ def main(store: str, census_path: str, v8_run: str, *others: str) -> None:
     for k, metric in ((0, "TSR"), (1, "SCR")):
         mean, lo, hi = bootstrap_ci(100.0 * np.array([v8[t][k] for t in sorted(v8)], float))
         print(f"photohoi-v8 ({v8_run}) {metric} {mean:.2f} [{lo:.2f}, {hi:.2f}] on {len(v8)} trials")
-    compare("photohoi-v7 (composed)", composed_v7(conn, json.load(open(census_path))), v8)
+    compare("photohoi-v7 (composed)", COMPOSE.composed_v7(conn, json.load(open(census_path)), COLUMNS), v8)
     for spec in others:
         run, method = spec.split("=")
         compare(f"{method} ({run})", outcomes(conn, run, method), v8)
