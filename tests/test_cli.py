@@ -52,7 +52,7 @@ def test_superseded_methods_name_a_registered_successor_and_leave_the_demo_defau
                 nxt = by_id[nxt["superseded_by"]]
     current = current_methods()
     assert set(current) == {m for m in METHODS.names() if "superseded_by" not in by_id[m]}
-    assert {"heuristic-grasp-v1", "graspd-ref", "track-ref-v4"} <= set(current)
+    assert {"heuristic-grasp-v1", "graspd-ref", "track-ref-v5"} <= set(current)
     # (.get: other tests register kind-less stand-in methods in the same process)
     assert [m for m in current if by_id[m].get("kind") == "photohoi"] == ["photohoi-v8"]
 

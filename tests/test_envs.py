@@ -196,7 +196,8 @@ def test_track_ref_is_a_registered_policy_method():
     assert is_policy_method(method) and method.name == "track-ref"
     assert not is_policy_method(get_method("heuristic-grasp-v1"))
     # each version executes the PhotoHOI that was best when it was added
-    executed = {name: get_method(name).executed for name in ("track-ref", "track-ref-v2", "track-ref-v3", "track-ref-v4")}
+    executed = {name: get_method(name).executed for name in ("track-ref", "track-ref-v2", "track-ref-v3", "track-ref-v4",
+                                                             "track-ref-v5")}
     assert executed == {"track-ref": "photohoi-v2", "track-ref-v2": "photohoi-v4", "track-ref-v3": "photohoi-v6",
-                        "track-ref-v4": "photohoi-v7"}
+                        "track-ref-v4": "photohoi-v7", "track-ref-v5": "photohoi-v8"}
     assert all(is_policy_method(get_method(name)) for name in executed)

@@ -96,7 +96,8 @@ def test_v7_ablations_are_v6s_with_the_starts_and_supersede_them():
     v7 = METHODS.get("photohoi-v7")()
     for name, old in ABLATIONS.items():
         a, b = METHODS.get(old)(), METHODS.get(name)()
-        assert METHODS.metadata(old)["superseded_by"] == name and "superseded_by" not in METHODS.metadata(name)
+        assert METHODS.metadata(old)["superseded_by"] == name
+        assert METHODS.metadata(name)["superseded_by"] == name.replace("-v7-", "-v8-")  # test_photohoi_v8.py
         assert b.variant == a.variant != v7.variant
         assert (b.weights, b.optim, b.motion, b.palm_wraps) == (v7.weights, v7.optim, v7.motion, v7.palm_wraps)
         assert a.multistarts == 0 and b.multistarts == V7_MULTISTARTS

@@ -74,3 +74,36 @@ def test_v8_changes_only_the_wraps():
     assert np.array_equal(a["wrist_r"], b["wrist_r"]) and np.array_equal(a["wrist_t"], b["wrist_t"])
     assert not np.array_equal(a["euler"][~prior], b["euler"][~prior])
     assert METHODS.metadata("photohoi-v7")["superseded_by"] == "photohoi-v8"
+
+
+V8_ABLATIONS = {"photohoi-v8-no-contact-prior": "photohoi-v7-no-contact-prior",
+                "photohoi-v8-no-hand-prior": "photohoi-v7-no-hand-prior",
+                "photohoi-v8-no-latent-opt": "photohoi-v7-no-latent-opt"}
+
+
+def test_v8_ablations_are_v7s_with_the_self_contact_wraps_and_supersede_them():
+    from photohoi_bench.methods.registry import METHODS, current_methods
+
+    v8 = METHODS.get("photohoi-v8")()
+    for name, old in V8_ABLATIONS.items():
+        a, b = METHODS.get(old)(), METHODS.get(name)()
+        assert METHODS.metadata(old)["superseded_by"] == name and name in current_methods()
+        assert b.variant == a.variant != v8.variant
+        assert (b.weights, b.optim, b.motion, b.multistarts) == (v8.weights, v8.optim, v8.motion, v8.multistarts)
+        assert not a.wrap_self_contact and b.wrap_self_contact
+
+
+def test_v8_ablation_changes_only_the_wraps_of_v7s():
+    """On a block the no-contact-prior ablation's prior candidates are v7's ablation's bit for bit;
+    its wraps stop on the hand."""
+    from photohoi_bench.methods.registry import METHODS
+
+    args = ("block", {}, 1.0, "place", UP, 4)
+    a = METHODS.get("photohoi-v7-no-contact-prior")().candidates_in_object_frame(*args)
+    b = METHODS.get("photohoi-v8-no-contact-prior")().candidates_in_object_frame(*args)
+    assert list(a["kind"]) == list(b["kind"]) and "wrap" in set(a["kind"])
+    prior = a["kind"] != "wrap"
+    assert np.array_equal(a["euler"][prior], b["euler"][prior])
+    rig = default_rig("right")
+    assert _deepest_self_overlap_mm(rig, b["euler"][~prior]).max() < 2.0
+

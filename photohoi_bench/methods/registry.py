@@ -47,7 +47,10 @@ SUPERSEDED_BY = {
     "photohoi-v4-no-hand-prior": "photohoi-v6-no-hand-prior", "photohoi-v4-no-latent-opt": "photohoi-v6-no-latent-opt",
     "photohoi-v6-no-contact-prior": "photohoi-v7-no-contact-prior",
     "photohoi-v6-no-hand-prior": "photohoi-v7-no-hand-prior", "photohoi-v6-no-latent-opt": "photohoi-v7-no-latent-opt",
+    "photohoi-v7-no-contact-prior": "photohoi-v8-no-contact-prior",
+    "photohoi-v7-no-hand-prior": "photohoi-v8-no-hand-prior", "photohoi-v7-no-latent-opt": "photohoi-v8-no-latent-opt",
     "track-ref": "track-ref-v2", "track-ref-v2": "track-ref-v3", "track-ref-v3": "track-ref-v4",
+    "track-ref-v4": "track-ref-v5",
 }
 for _name, _cls, _kind, _desc in (
     ("photohoi-v1", "PhotoHOIMethod", "photohoi",
@@ -71,6 +74,12 @@ for _name, _cls, _kind, _desc in (
     ("photohoi-v8", "PhotoHOIV8", "photohoi",
      "photohoi-v7 whose palm wraps stop on the hand itself too (no digit through the palm or the thumb through "
      "the fingers)"),
+    ("photohoi-v8-no-contact-prior", "PhotoHOIV8NoContactPrior", "ablation",
+     "photohoi-v8's ablation: uniform contact maps in place of the contact prior"),
+    ("photohoi-v8-no-hand-prior", "PhotoHOIV8NoHandPrior", "ablation",
+     "photohoi-v8's ablation: no grasp prior (mean articulation, geometric wrist, direct optimisation)"),
+    ("photohoi-v8-no-latent-opt", "PhotoHOIV8NoLatentOpt", "ablation",
+     "photohoi-v8's ablation: direct articulation optimisation in place of latent optimisation"),
     ("photohoi-v7-no-contact-prior", "PhotoHOIV7NoContactPrior", "ablation",
      "photohoi-v7's ablation: uniform contact maps in place of the contact prior"),
     ("photohoi-v7-no-hand-prior", "PhotoHOIV7NoHandPrior", "ablation",
@@ -114,8 +123,12 @@ METHODS.register("track-ref-v3", "photohoi_bench.methods.track_ref:TrackRefV3", 
                  description="harness reference policy: track-ref's executor on photohoi-v6's sequence (the best "
                              "PhotoHOI under judge-v2.1)")
 METHODS.register("track-ref-v4", "photohoi_bench.methods.track_ref:TrackRefV4", kind="policy", published=False,
+                 superseded_by=SUPERSEDED_BY["track-ref-v4"],
                  description="harness reference policy: track-ref's executor on photohoi-v7's sequence (the best "
                              "PhotoHOI under judge-v2.1, composed over the 2,000 trials)")
+METHODS.register("track-ref-v5", "photohoi_bench.methods.track_ref:TrackRefV5", kind="policy", published=False,
+                 description="harness reference policy: track-ref's executor on photohoi-v8's sequence (the best "
+                             "PhotoHOI under judge-v2.1, one run of the 2,000 trials)")
 
 
 def current_methods() -> list[str]:

@@ -192,3 +192,13 @@ class TrackRefV4(TrackRef):
     name = "track-ref-v4"
     version = "4"
     executes = "photohoi-v7"
+
+
+class TrackRefV5(TrackRef):
+    """``track-ref-v5``: the same executor on ``photohoi-v8``'s sequence, the PhotoHOI with the
+    best TSR under judge-v2.1 (31.90 % on the 2,000 trials in one run,
+    ``reports/real-photo-v1/photohoi-v8-2000``). ``track-ref-v4`` stays as it was, on ``photohoi-v7``."""
+
+    name = "track-ref-v5"
+    version = "5"
+    executes = "photohoi-v8"

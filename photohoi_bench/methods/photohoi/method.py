@@ -34,7 +34,9 @@ they are geometric, not learned) and ``photohoi-v4-no-latent-opt``; and at ``pho
 (:class:`PhotoHOIV6`, the palm wraps kept): ``photohoi-v6-no-contact-prior``,
 ``photohoi-v6-no-hand-prior`` and ``photohoi-v6-no-latent-opt``; and at ``photohoi-v7``
 (:class:`PhotoHOIV7`, the wraps and the starts round the object kept): ``photohoi-v7-no-contact-prior``,
-``photohoi-v7-no-hand-prior`` and ``photohoi-v7-no-latent-opt``.
+``photohoi-v7-no-hand-prior`` and ``photohoi-v7-no-latent-opt``; and at ``photohoi-v8``
+(:class:`PhotoHOIV8`, the wraps that stop on the hand): ``photohoi-v8-no-contact-prior``,
+``photohoi-v8-no-hand-prior`` and ``photohoi-v8-no-latent-opt``.
 
 ``photohoi-v2`` is the same method with priors trained on the first 500 shapes of the data
 engine's larger ``out/grasps-v2`` (antipodal-pair candidates; ``weights/photohoi-v2.npz``);
@@ -662,6 +664,31 @@ class PhotoHOIV8(PhotoHOIV7):
     name = "photohoi-v8"
     version = "8.0"
     wrap_self_contact = True
+
+
+class PhotoHOIV8NoContactPrior(PhotoHOIV8):
+    """photohoi-v8's ablation: uniform contact maps in place of the contact prior (the rest of v8 as
+    is: the wraps that stop on the hand, the starts round the object where nothing can be wrapped)."""
+
+    name = "photohoi-v8-no-contact-prior"
+    variant = Variant(contact_prior=False)
+
+
+class PhotoHOIV8NoHandPrior(PhotoHOIV8):
+    """photohoi-v8's ablation: no grasp prior (the mean articulation for every candidate, v1's
+    geometric wrist for the head's; the power placements, palm wraps and starts round the object
+    as in v8; direct optimisation)."""
+
+    name = "photohoi-v8-no-hand-prior"
+    variant = Variant(hand_prior=False, latent_optimisation=False)
+
+
+class PhotoHOIV8NoLatentOpt(PhotoHOIV8):
+    """photohoi-v8's ablation: the decoded grasps (the head's and the starts') optimised directly in
+    articulation space (no E_prior)."""
+
+    name = "photohoi-v8-no-latent-opt"
+    variant = Variant(latent_optimisation=False)
 
 
 class PhotoHOIV7NoContactPrior(PhotoHOIV7):
