@@ -57,6 +57,7 @@ from photohoi_bench.methods.policy import (  # the action layout and the start a
     DEFAULT_CONTROL_HZ, GRIP, WRIST_POS, WRIST_QUAT, HandStart, make_action, split_action,
 )
 from photohoi_bench.sim.contract import SimConfig, StepTargets
+from photohoi_bench.sim.grip import hand_object_pair_chains
 
 logger = logging.getLogger(__name__)
 
@@ -166,8 +167,7 @@ class TrialEnv(dm_env.Environment):
         self._grip = make_grip(self.sim, self.config, self.sim.object_mass_kg)
         self._lo, self._hi = m.actuator_ctrlrange[:, 0].copy(), m.actuator_ctrlrange[:, 1].copy()
         self._hinge_dof = np.array([m.jnt_dofadr[m.actuator_trnid[k, 0]] for k in range(m.nu)], dtype=np.int64)
-        self._geom_chain = _hand_geom_chains(self.sim)
-        self._object_geoms = self.sim.object_geoms()  # (ngeom,) bool
+        self._finger_pairs = hand_object_pair_chains(_hand_geom_chains(self.sim), self.sim.object_geoms())
 
     def _reset_state(self) -> None:
         self._tick = 0
@@ -216,7 +216,7 @@ class TrialEnv(dm_env.Environment):
         if a.shape != (len(self._prev),):
             raise ValueError(f"TrialEnv.step: expected an action of shape ({len(self._prev)},), got {a.shape}")
         wp, wq, fg, grip = split_action(a)
-        fg = np.clip(fg, self._lo, self._hi)
+        fg = np.minimum(np.maximum(fg, self._lo), self._hi)  # np.clip, without its dispatch cost
         q0 = self._prev[WRIST_QUAT]
         if np.dot(q0, wq) < 0:  # same hemisphere as the previous target (SLERP the short way)
             wq = -wq
@@ -313,12 +313,9 @@ class TrialEnv(dm_env.Environment):
         n = d.ncon
         if n == 0:
             return out
-        geoms = np.asarray(d.contact.geom[:n])  # (n, 2)
-        chain = self._geom_chain[geoms]
-        obj = self._object_geoms[geoms]
-        for hand_side, obj_side in ((0, 1), (1, 0)):
-            hit = (chain[:, hand_side] >= 0) & obj[:, obj_side]
-            out[chain[hit, hand_side]] = 1.0
+        geoms = d.contact.geom[:n]  # (n, 2)
+        chain = self._finger_pairs[geoms[:, 0], geoms[:, 1]]
+        out[chain[chain >= 0]] = 1.0
         return out
 
     def observation_spec(self) -> dict[str, specs.Array]:

@@ -30,6 +30,7 @@ mark the grasp and manipulation windows.
 from __future__ import annotations
 
 import abc
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,9 +69,9 @@ def split_action(action: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray
     """(wrist_pos (3,), wrist_quat (4,) unit wxyz, fingers (J,), grip clipped to [0, 1])."""
     a = np.asarray(action, np.float64)
     q = a[WRIST_QUAT]
-    n = float(np.linalg.norm(q))
+    n = math.sqrt(float(q.dot(q)))  # np.linalg.norm's value, without its dispatch (a control period's cost)
     q = q / n if n > 0 else np.array([1.0, 0.0, 0.0, 0.0])
-    return a[WRIST_POS].copy(), q, a[7:GRIP].copy(), float(np.clip(a[GRIP], 0.0, 1.0))
+    return a[WRIST_POS].copy(), q, a[7:GRIP].copy(), min(max(float(a[GRIP]), 0.0), 1.0)
 
 
 class Policy(abc.ABC):

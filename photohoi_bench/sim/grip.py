@@ -123,12 +123,24 @@ class _MjHand:
     object_geoms: np.ndarray  # (ngeom,) bool
     free_qadr: int  # the hand's free joint qpos address (-1 if none)
     tip_bodies: np.ndarray  # (5,) distal body of each chain
-    contact_code: np.ndarray  # (ngeom,) chain of a hand geom, _OBJECT_CODE for the object's, -1 otherwise
+    pair_chain: np.ndarray  # (ngeom, ngeom) hand_object_pair_chains
+    elliptic: bool  # the model's friction cones (normal_forces)
 
 
 PALM = len(CHAINS)
-#: ``_MjHand.contact_code`` of the object's geoms: a hand-object pair's codes sum to chain + this
-_OBJECT_CODE = -2
+
+
+def hand_object_pair_chains(geom_chain: np.ndarray, object_geoms: np.ndarray) -> np.ndarray:
+    """(ngeom, ngeom) int8: for a contact between geoms (g1, g2), the chain of its hand side when
+    one is a hand geom (``geom_chain`` (ngeom,) >= 0) and the other the object's (``object_geoms``
+    (ngeom,) bool), else -1. One gather per contact read classifies every contact at once."""
+    hand = geom_chain >= 0
+    out = np.full((len(geom_chain), len(geom_chain)), -1, dtype=np.int8)
+    hand_first = hand[:, None] & object_geoms[None, :]
+    out[hand_first] = np.broadcast_to(geom_chain[:, None], out.shape)[hand_first]
+    object_first = object_geoms[:, None] & hand[None, :]
+    out[object_first] = np.broadcast_to(geom_chain[None, :], out.shape)[object_first]
+    return out
 
 
 def _mj_hand(sim) -> _MjHand:
@@ -155,9 +167,12 @@ def _mj_hand(sim) -> _MjHand:
         ids = [b for b in range(m.nbody) if chain_of_name(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) or "")
                == CHAINS.index(c)]
         tips.append(max(ids) if ids else wrist)  # deepest body of the chain (bodies are in tree order)
-    code = np.where(obj, _OBJECT_CODE, gchain)
+    from photohoi_bench.sim.mujoco_backend import is_elliptic
+
+    gchain[obj] = -1  # an object geom is never the hand's
     return _MjHand(np.array([m.jnt_qposadr[j] for j in jid]), np.array([m.jnt_dofadr[j] for j in jid]),
-                   np.array([chain_of_name(h) for h in hinges]), gchain, obj, free, np.array(tips), code)
+                   np.array([chain_of_name(h) for h in hinges]), gchain, obj, free, np.array(tips),
+                   hand_object_pair_chains(gchain, obj), is_elliptic(m))
 
 
 def _chain_contacts(m, d, hand: _MjHand, force: bool, buf: np.ndarray, depths: bool = True):
@@ -173,19 +188,18 @@ def _chain_contacts(m, d, hand: _MjHand, force: bool, buf: np.ndarray, depths: b
     n = d.ncon
     if n == 0:
         return f, depth, normal
-    code = hand.contact_code[d.contact.geom[:n]]  # (n, 2)
-    c1, c2 = code[:, 0], code[:, 1]
-    first = (c1 == _OBJECT_CODE) & (c2 >= 0)  # normal from geom1 (object) to geom2 (hand)
-    hits = np.flatnonzero(first | ((c2 == _OBJECT_CODE) & (c1 >= 0)))
+    geom = d.contact.geom[:n]  # (n, 2)
+    pair = hand.pair_chain[geom[:, 0], geom[:, 1]]
+    hits = np.flatnonzero(pair >= 0)
     if len(hits) == 0:
         return f, depth, normal
-    first = first[hits]
-    chain = c1[hits] + c2[hits] - _OBJECT_CODE  # the hand side's chain
+    chain = pair[hits].astype(np.int64)  # the hand side's chain
     if force:
         # bincount adds in contact order, as an unbuffered np.add.at onto zeros does
-        f = np.bincount(chain, weights=normal_forces(m, d, hits, buf), minlength=PALM + 1)
+        f = np.bincount(chain, weights=normal_forces(m, d, hits, buf, hand.elliptic), minlength=PALM + 1)
     if not depths:
         return f, depth, normal
+    first = hand.object_geoms[geom[hits, 0]]  # normal from geom1 (object) to geom2 (hand)
     pen = -d.contact.dist[hits]
     for c in np.unique(chain).tolist():
         mine = np.flatnonzero(chain == c)

@@ -19,6 +19,7 @@ per replay; the hulls come from the CoACD cache):
 from __future__ import annotations
 
 import logging
+import math
 
 import numpy as np
 
@@ -57,25 +58,38 @@ def compile_scene(ps: PhysicsScene, config: SimConfig, visual_meshes: bool = Fal
     return model, names, root
 
 
-def normal_forces(model, data, contacts: np.ndarray, buf: np.ndarray) -> np.ndarray:
+def normal_forces(model, data, contacts: np.ndarray, buf: np.ndarray, elliptic: bool | None = None) -> np.ndarray:
     """Normal force (N) of each of ``contacts`` (K,) indices into ``data.contact``: (K,).
 
     With elliptic cones a contact's normal force is its first constraint force, which is what
     ``mj_contactForce`` copies out (0 for an excluded contact, efc_address -1); reading
     ``efc_force`` at once saves a Python call per contact. Pyramidal cones must be decoded, so
-    they go through ``mj_contactForce`` (``buf`` (6,) its output)."""
+    they go through ``mj_contactForce`` (``buf`` (6,) its output). ``elliptic``: the model's
+    cone, when the caller has it (reading ``model.opt.cone`` costs more than the gather)."""
     import mujoco
 
     if len(contacts) == 0:
         return np.zeros(0)
-    if model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC:
+    if elliptic is None:
+        elliptic = is_elliptic(model)
+    if elliptic:
         adr = data.contact.efc_address[contacts]
-        return np.where(adr >= 0, data.efc_force[np.maximum(adr, 0)], 0.0)
+        excluded = adr < 0
+        if not excluded.any():
+            return data.efc_force[adr]
+        return np.where(excluded, 0.0, data.efc_force[np.maximum(adr, 0)])
     out = np.empty(len(contacts))
     for k, i in enumerate(contacts.tolist()):
         mujoco.mj_contactForce(model, data, i, buf)
         out[k] = buf[0]
     return out
+
+
+def is_elliptic(model) -> bool:
+    """Whether the model's friction cones are elliptic (``normal_forces``' fast path)."""
+    import mujoco
+
+    return bool(model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC)
 
 
 class MujocoBackend(Backend):
@@ -128,6 +142,12 @@ class MujocoBackend(Backend):
                 cat[name2id(mujoco.mjtObj.mjOBJ_GEOM, geom_name)] = kind
         self._geom_cat = cat
         self._ncat = _OTHER0 + len(self.other_ids)
+        # (ngeom, ngeom) category-pair code of a contact, min * ncat + max, -1 where either geom has no
+        # category: one gather per contact read instead of a minimum, a maximum and a product
+        lo, hi = np.minimum.outer(cat, cat), np.maximum.outer(cat, cat)
+        self._pair_code = np.where(lo >= 0, lo * self._ncat + hi, -1).astype(np.int32)
+        self._other_lin = self._other_dof[:, None] + np.arange(3)  # (K, 3) qvel of the others' linear velocity
+        self.elliptic = is_elliptic(m)
         self._bad_warnings = [mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
                               mujoco.mjtWarning.mjWARN_BADQVEL]
         self._bad_warning_idx = np.array([int(w) for w in self._bad_warnings], dtype=np.int64)
@@ -140,6 +160,10 @@ class MujocoBackend(Backend):
         d.mocap_pos[self._mocap] = ps.wrist_pos0
         d.mocap_quat[self._mocap] = ps.wrist_quat0
         mujoco.mj_forward(m, d)
+        # live views into MjData (its buffers never move): an attribute read of MjData builds a new
+        # array object each time, a cost the readers below pay several times a control period
+        self._xpos, self._xquat, self._xmat = d.xpos, d.xquat, d.xmat
+        self._qpos, self._qvel, self._warning_number = d.qpos, d.qvel, d.warning.number
 
     @classmethod
     def build(cls, scene: Scene, sequence: HOISequence, conditions: TrialConditions, config: SimConfig) -> MujocoBackend:
@@ -198,27 +222,23 @@ class MujocoBackend(Backend):
         return len(wp)
 
     def state(self) -> SimState:
-        d = self.data
-        ob, others = self._obj_body, self._other_bodies
-
-        def ang_world(body, dof):
-            # free-joint angular velocity is in the body frame
-            return d.xmat[body].reshape(3, 3) @ d.qvel[dof + 3:dof + 6]
-
-        other_ang = np.array([ang_world(b, a) for b, a in zip(others, self._other_dof)]).reshape(-1, 3)
-        other_lin = np.array([d.qvel[a:a + 3] for a in self._other_dof]).reshape(-1, 3)
+        xpos, xquat, xmat, qvel = self._xpos, self._xquat, self._xmat, self._qvel
+        ob, od, others = self._obj_body, self._obj_dof, self._other_bodies
+        # free-joint angular velocity is in the body frame
+        other_ang = np.array([xmat[b].reshape(3, 3) @ qvel[a + 3:a + 6]
+                              for b, a in zip(others.tolist(), self._other_dof.tolist())]).reshape(-1, 3)
         return SimState(
             time=self.time,
-            object_pos=d.xpos[ob].copy(),
-            object_quat=d.xquat[ob].copy(),
-            object_linvel=d.qvel[self._obj_dof:self._obj_dof + 3].copy(),
-            object_angvel=ang_world(ob, self._obj_dof),
-            wrist_pos=d.xpos[self._wrist_body].copy(),
-            wrist_quat=d.xquat[self._wrist_body].copy(),
-            finger_qpos=d.qpos[self._hinge_qadr].copy(),
-            other_pos=d.xpos[others].copy().reshape(-1, 3),
-            other_quat=d.xquat[others].copy().reshape(-1, 4),
-            other_linvel=other_lin,
+            object_pos=xpos[ob].copy(),
+            object_quat=xquat[ob].copy(),
+            object_linvel=qvel[od:od + 3].copy(),
+            object_angvel=xmat[ob].reshape(3, 3) @ qvel[od + 3:od + 6],
+            wrist_pos=xpos[self._wrist_body].copy(),
+            wrist_quat=xquat[self._wrist_body].copy(),
+            finger_qpos=self._qpos[self._hinge_qadr],  # a gather is a copy
+            other_pos=xpos[others],
+            other_quat=xquat[others],
+            other_linvel=qvel[self._other_lin],
             other_angvel=other_ang,
         )
 
@@ -229,14 +249,13 @@ class MujocoBackend(Backend):
         if n == 0:
             z = np.zeros(k, dtype=np.int64)
             return ContactSummary(0, 0.0, 0, 0, z, z.copy())
-        pairs = self._geom_cat[d.contact.geom[:n]]
-        a, b = np.minimum(pairs[:, 0], pairs[:, 1]), np.maximum(pairs[:, 0], pairs[:, 1])
-        # only active contacts (distance <= 0 would also count margin-only ones; margin is 0 here)
-        code = a * self._ncat + b
-        counts = np.bincount(code[a >= 0], minlength=self._ncat * self._ncat).reshape(self._ncat, self._ncat)
-        hand_obj = np.flatnonzero(code == _HAND * self._ncat + _OBJECT)
+        geom = d.contact.geom[:n]
+        code = self._pair_code[geom[:, 0], geom[:, 1]]
+        nc = self._ncat
+        counts = np.bincount(code[code >= 0], minlength=nc * nc).reshape(nc, nc)
+        hand_obj = np.flatnonzero(code == _HAND * nc + _OBJECT)
         force = 0.0
-        for f in normal_forces(self.model, d, hand_obj, self._force).tolist():
+        for f in normal_forces(self.model, d, hand_obj, self._force, self.elliptic).tolist():
             force += f  # in contact order, as a loop over mj_contactForce sums
         return ContactSummary(
             hand_object=int(counts[_HAND, _OBJECT]),
@@ -248,18 +267,19 @@ class MujocoBackend(Backend):
         )
 
     def check_divergence(self) -> str | None:
-        d = self.data
-        if d.warning.number[self._bad_warning_idx].any():  # (mjNWARNING,) counts read at once
+        d, qpos, qvel = self.data, self._qpos, self._qvel
+        if self._warning_number[self._bad_warning_idx].any():  # (mjNWARNING,) counts read at once
             for w in self._bad_warnings:
                 if d.warning[w].number > 0:
                     return f"MuJoCo warning {self._mj.mjtWarning(w).name} (dof {d.warning[w].lastinfo}) at t = {self.time:.3f} s"
         # a sum is finite iff every term is (a finite overflow needs |q| ~ 1e308, far past max_speed)
-        if not (np.isfinite(d.qpos.sum()) and np.isfinite(d.qvel.sum())):
-            if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+        if not math.isfinite(qpos.sum() + qvel.sum()):  # an overflow of the sum only takes the slow path
+            if not (np.all(np.isfinite(qpos)) and np.all(np.isfinite(qvel))):
                 return f"non-finite state at t = {self.time:.3f} s"
-        qv = d.qvel[self._free_vel].reshape(-1, 2, 3)  # (free bodies, linear / angular, 3)
+        qv = qvel[self._free_vel].reshape(-1, 2, 3)  # (free bodies, linear / angular, 3)
         speeds = np.sqrt(np.einsum("bkj,bkj->bk", qv, qv))
-        if speeds[:, 0].max(initial=0.0) <= self.config.max_speed and speeds[:, 1].max(initial=0.0) <= self.config.max_angular_speed:
+        fastest = speeds.max(axis=0, initial=0.0).tolist()  # (linear, angular)
+        if fastest[0] <= self.config.max_speed and fastest[1] <= self.config.max_angular_speed:
             return None
         for v, w in speeds:
             if v > self.config.max_speed:
@@ -272,3 +292,4 @@ class MujocoBackend(Backend):
     def close(self) -> None:
         self.model = None  # type: ignore[assignment]
         self.data = None  # type: ignore[assignment]
+        self._xpos = self._xquat = self._xmat = self._qpos = self._qvel = self._warning_number = None
