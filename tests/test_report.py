@@ -193,7 +193,7 @@ def test_results_json_keys(df, meta, report):
     assert json.loads(json.dumps(doc, allow_nan=False)) == doc  # strict JSON (NaN -> null)
     assert list(doc) == ["schema_version", "run", "n_trials", "methods", "objects", "metrics", "bootstrap", "policy",
                          "summary", "tables", "per_object", "failures"]
-    assert doc["schema_version"] == 1 and doc["n_trials"] == len(df)
+    assert doc["schema_version"] == 2 and doc["n_trials"] == len(df)
     assert set(doc["run"]) == {"run_id", "protocol", "seed", "git_commit", "resumed_at_commits", "started", "finished",
                            "versions", "config", "judge_version"}
     assert doc["run"]["judge_version"]  # the judge's version, or "unrecorded (...)" for an older run
@@ -214,6 +214,10 @@ def test_results_json_keys(df, meta, report):
         assert sum(doc["failures"][m].values()) == s["n_trials"] and "success" in doc["failures"][m]
     assert doc["tables"]["real_photo"]["metrics"] == ["iv_cm3", "id_mm", "cr_percent", "sp_mm", "tsr", "scr"]
     assert doc["tables"]["ablation"]["methods"][-1] == "photohoi-v1"
+    paired = doc["tables"]["paired"]
+    assert paired["reference"] == "photohoi-v1" and set(paired["methods"]) == set(METHODS) - {"photohoi-v1"}
+    assert set(paired["methods"]["graspd"]) == {"n_trials", "tsr", "scr"}
+    assert set(paired["methods"]["graspd"]["tsr"]) == {"mean", "ci_low", "ci_high", "gained", "lost"}
     assert json.loads(report["json"].read_text()) == doc
     assert results_json_cmd(df, meta) == doc
 
@@ -248,3 +252,46 @@ def test_versioned_ablations_are_ablations_of_their_version():
     assert [agg.is_ablation(m) for m in ms] == [False, False, True, True]
     assert agg.ablation_methods(ms) == ["photohoi-v4-no-contact-prior", "photohoi-v4-no-hand-prior", "photohoi-v4"]
     assert agg.paper_methods(ms) == ["heuristic-grasp-v1", "photohoi-v4"]
+
+
+def _verdicts(method: str, tsr: list[int], scr: list[int] | None = None) -> pd.DataFrame:
+    """A results frame of one method on trials t000, t001, ... with the given verdicts."""
+    d = synthetic_results(methods=(method,), objects=("mug",), trials_per_object=len(tsr), seed=0)
+    d = d.sort_values("trial_id").reset_index(drop=True)
+    d["tsr"], d["scr"] = [bool(v) for v in tsr], [bool(v) for v in (scr if scr is not None else tsr)]
+    return d
+
+
+def test_paired_differences_count_the_same_trials():
+    """Gained and lost are counted per trial, the mean is their difference over the common trials
+    (a trial only one method has is left out), and the interval is that of the paired bootstrap."""
+    ref = _verdicts("photohoi-v8", [1, 1, 0, 0, 1, 0, 1, 0])
+    other = _verdicts("graspd-ref", [1, 0, 1, 1, 1, 0, 0, 0, 1])  # a 9th trial the reference lacks
+    p = agg.paired_differences(pd.concat([ref, other], ignore_index=True))
+    row = p[(p["method"] == "graspd-ref") & (p["metric"] == "tsr")].iloc[0]
+    assert row["reference"] == "photohoi-v8" and row["n"] == 8
+    assert (row["gained"], row["lost"]) == (2, 2) and row["mean"] == 0.0
+    assert row["ci_low"] < 0.0 < row["ci_high"]
+    # the same difference from the shared function, with the table's own generator
+    old, new = np.array([1, 1, 0, 0, 1, 0, 1, 0], bool), np.array([1, 0, 1, 1, 1, 0, 0, 0], bool)
+    assert agg.paired_difference_ci(old, new, seed=np.random.default_rng(
+        agg._stable_seed(agg.BOOTSTRAP_SEED, "paired", "graspd-ref", "photohoi-v8", "tsr")))[1:] == (row["ci_low"], row["ci_high"])
+    better = _verdicts("heuristic-grasp-v1", [1, 1, 1, 1, 1, 1, 1, 1])
+    p = agg.paired_differences(pd.concat([ref, better], ignore_index=True))
+    row = p[(p["method"] == "heuristic-grasp-v1") & (p["metric"] == "tsr")].iloc[0]
+    assert row["mean"] == 50.0 and (row["gained"], row["lost"]) == (4, 0) and row["ci_low"] > 0.0
+
+
+def test_paired_reference_is_the_newest_photohoi():
+    assert agg.reference_method(["graspd-ref", "photohoi-v9", "photohoi-v10", "photohoi-v10-no-hand-prior"]) == "photohoi-v10"
+    assert agg.reference_method(["photohoi", "photohoi-v2"]) == "photohoi-v2"
+    assert agg.reference_method(["graspd-ref", "photohoi-no-hand-prior"]) is None
+    d = synthetic_results(methods=("graspd", "openhoi"), objects=("mug",), trials_per_object=3, seed=1)
+    assert agg.paired_differences(d).empty and tab.paired_table(agg.paired_differences(d)) is None
+
+
+def test_report_has_the_paired_table(report):
+    md = report["markdown"].read_text(encoding="utf-8")
+    assert "### Paired differences against photohoi-v1 (the same trials)" in md
+    assert "TSR gained / lost" in md and "paired" in report["latex"].read_text(encoding="utf-8")
+

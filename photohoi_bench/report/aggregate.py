@@ -64,7 +64,10 @@ __all__ = [
     "metric_info",
     "metric_values",
     "order_methods",
+    "paired_difference_ci",
+    "paired_differences",
     "per_object_rates",
+    "reference_method",
     "summarize",
     "validate_results",
 ]
@@ -176,6 +179,23 @@ def ablation_methods(methods: Iterable[str]) -> list[str]:
     return abl + [m for m in ms if is_photohoi_main(m)]
 
 
+_MAIN_VERSION = re.compile(r"^photohoi(?:-v(\d+))?$")
+
+
+def reference_method(methods: Iterable[str]) -> str | None:
+    """The method the paired table compares every other one with: the newest PhotoHOI main method
+    (``photohoi-vN`` of the largest N; ``photohoi`` counts as v1), None without one."""
+    mains = [m for m in set(methods) if is_photohoi_main(m)]
+    if not mains:
+        return None
+
+    def version(m: str) -> tuple[int, str]:
+        match = _MAIN_VERSION.match(m)
+        return (int(match.group(1) or 1) if match else 0, m)
+
+    return max(mains, key=version)
+
+
 def paper_methods(methods: Iterable[str]) -> list[str]:
     """The real-photo table's rows: every method but the ablations (all methods if only ablations)."""
     ms = order_methods(methods)
@@ -220,6 +240,56 @@ def bootstrap_ci(values: Sequence[float] | np.ndarray, *, resamples: int = BOOTS
     alpha = (1.0 - confidence) / 2.0
     lo, hi = np.quantile(means, [alpha, 1.0 - alpha])
     return (mean, float(min(lo, mean)), float(max(hi, mean)))
+
+
+def paired_difference_ci(old: np.ndarray, new: np.ndarray, *, seed: int | np.random.Generator,
+                         resamples: int = BOOTSTRAP_RESAMPLES, confidence: float = CONFIDENCE) -> tuple[float, float, float]:
+    """(mean, low, high) of new - old (N,) paired 0/1 verdicts, in percentage points, with a
+    percentile bootstrap over the trials (the same resampled trials for both)."""
+    d = (np.asarray(new, np.float64) - np.asarray(old, np.float64)) * 100.0
+    if len(d) == 0:
+        return (math.nan,) * 3
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    means = d[rng.integers(0, len(d), size=(resamples, len(d)))].mean(1)
+    tail = (1.0 - confidence) / 2.0 * 100.0
+    return float(d.mean()), float(np.percentile(means, tail)), float(np.percentile(means, 100.0 - tail))
+
+
+#: the verdicts the paired table compares
+PAIRED_METRICS = RATE_METRICS
+
+
+def paired_differences(df: pd.DataFrame, reference: str | None = None, *, resamples: int = BOOTSTRAP_RESAMPLES,
+                       seed: int = BOOTSTRAP_SEED) -> pd.DataFrame:
+    """Every method against ``reference`` (default :func:`reference_method`) on the trials both
+    have: one row per (method, metric) of ``method, reference, metric, n, mean, ci_low, ci_high,
+    gained, lost``: method minus reference in percentage points with a paired percentile
+    bootstrap (one generator per (method, reference, metric), trials in ``trial_id`` order);
+    gained: trials the method passes and the reference fails, lost the reverse. Empty without a
+    reference or another method.
+
+    Paired, because methods judged on the same trials share each trial's difficulty: the
+    difference's interval is far narrower than two overlapping per-method intervals suggest."""
+    validate_results(df)
+    columns = ["method", "reference", "metric", "n", "mean", "ci_low", "ci_high", "gained", "lost"]
+    reference = reference or reference_method(df["method"].unique())
+    if reference is None:
+        return pd.DataFrame([], columns=columns)
+    base = df[df["method"] == reference].drop_duplicates("trial_id").set_index("trial_id")
+    rows = []
+    for method in order_methods(df["method"].unique()):
+        if method == reference:
+            continue
+        mine = df[df["method"] == method].drop_duplicates("trial_id").set_index("trial_id")
+        common = sorted(set(mine.index) & set(base.index))
+        for metric in PAIRED_METRICS:
+            old = metric_values(base.loc[common], metric) > 0 if common else np.zeros(0, bool)
+            new = metric_values(mine.loc[common], metric) > 0 if common else np.zeros(0, bool)
+            mean, lo, hi = paired_difference_ci(old, new, resamples=resamples,
+                                                seed=np.random.default_rng(_stable_seed(seed, "paired", method, reference, metric)))
+            rows.append({"method": method, "reference": reference, "metric": metric, "n": len(common), "mean": mean,
+                         "ci_low": lo, "ci_high": hi, "gained": int((new & ~old).sum()), "lost": int((old & ~new).sum())})
+    return pd.DataFrame(rows, columns=columns)
 
 
 def metric_values(df: pd.DataFrame, metric: str) -> np.ndarray:

@@ -34,8 +34,8 @@ logger = logging.getLogger(__name__)
 __all__ = ["RESULTS_SCHEMA_VERSION", "PARQUET_META_KEY", "json_safe", "read_parquet", "results_json", "write_parquet",
            "write_report"]
 
-#: version of the :func:`results_json` layout (bumped on any change of keys)
-RESULTS_SCHEMA_VERSION = 1
+#: version of the :func:`results_json` layout (bumped on any change of keys; 2: ``tables.paired``)
+RESULTS_SCHEMA_VERSION = 2
 #: key of the run metadata (JSON) in the Parquet schema metadata
 PARQUET_META_KEY = b"photohoi_bench.run_meta"
 
@@ -111,15 +111,17 @@ def judge_version_of(meta: dict) -> str:
 # ----------------------------------------------------------------------------------------------
 # the aggregate figures
 # ----------------------------------------------------------------------------------------------
-def _aggregates(df: pd.DataFrame, *, resamples: int, seed: int) -> tuple[pd.DataFrame, pd.DataFrame, pd.DataFrame]:
+def _aggregates(df: pd.DataFrame, *, resamples: int, seed: int) -> tuple[pd.DataFrame, ...]:
+    """(summary, per-object rates, failure counts, paired differences) of a results frame."""
     agg.validate_results(df)
     summary = agg.summarize(df, resamples=resamples, seed=seed)
-    return summary, agg.per_object_rates(df), agg.failure_counts(df)
+    return (summary, agg.per_object_rates(df), agg.failure_counts(df),
+            agg.paired_differences(df, resamples=resamples, seed=seed))
 
 
 def results_json(df: pd.DataFrame, meta: dict, *, resamples: int = agg.BOOTSTRAP_RESAMPLES,
                  seed: int = agg.BOOTSTRAP_SEED, _aggs: tuple | None = None) -> dict:
-    """The aggregate figures of a run as a JSON-ready dict (stable keys, ``schema_version`` 1).
+    """The aggregate figures of a run as a JSON-ready dict (stable keys, ``schema_version`` 2).
 
     Keys: ``schema_version``; ``run`` {run_id, protocol, seed, git_commit, started, finished,
     versions, config, judge_version (``sim.grip.JUDGE_VERSION`` of the run, or "unrecorded ..."
@@ -127,11 +129,13 @@ def results_json(df: pd.DataFrame, meta: dict, *, resamples: int = agg.BOOTSTRAP
     {name: {label, unit, higher_is_better, description}}; ``bootstrap`` {method, resamples,
     confidence, seed}; ``policy`` {rates, geometric}; ``summary`` {method: {n_trials, metrics:
     {metric: {mean, ci_low, ci_high, n}}}}; ``tables`` {real_photo: {methods, metrics},
-    ablation: {methods, metrics} | null}; ``per_object`` {method: {object_id: {n_trials, tsr,
+    ablation: {methods, metrics} | null, paired: {reference, metrics, methods: {method: {n_trials,
+    tsr|scr: {mean, ci_low, ci_high, gained, lost}}}} | null (every method minus the newest
+    PhotoHOI on their common trials, points; schema 2)}; ``per_object`` {method: {object_id: {n_trials, tsr,
     scr}}}; ``failures`` {method: {outcome: count}} (``success`` and every category present).
     Rates (tsr, scr) are percentages; NaN is written as null.
     """
-    summary, rates, counts = _aggs if _aggs is not None else _aggregates(df, resamples=resamples, seed=seed)
+    summary, rates, counts, paired = _aggs if _aggs is not None else _aggregates(df, resamples=resamples, seed=seed)
     methods = agg.order_methods(df["method"].unique())
     out_summary: dict = {}
     for m in methods:
@@ -156,11 +160,23 @@ def results_json(df: pd.DataFrame, meta: dict, *, resamples: int = agg.BOOTSTRAP
                    "geometric": "mean over trials with a finite value (those that produced a sequence); n reported"},
         "summary": out_summary,
         "tables": {"real_photo": {"methods": agg.paper_methods(methods), "metrics": list(agg.PAPER_COLUMNS)},
-                   "ablation": {"methods": abl, "metrics": list(agg.PAPER_COLUMNS)} if abl else None},
+                   "ablation": {"methods": abl, "metrics": list(agg.PAPER_COLUMNS)} if abl else None,
+                   "paired": _paired_json(paired)},
         "per_object": per_object,
         "failures": {m: {c: int(counts.loc[m, c]) for c in counts.columns} for m in counts.index},
     }
     return json_safe(doc)
+
+
+def _paired_json(paired: pd.DataFrame) -> dict | None:
+    """{reference, metrics, methods: {method: {n_trials, metric: {mean, ci_low, ci_high, gained, lost}}}} or None."""
+    if paired.empty:
+        return None
+    methods: dict = {}
+    for r in paired.itertuples(index=False):
+        row = methods.setdefault(r.method, {"n_trials": int(r.n)})
+        row[r.metric] = {"mean": r.mean, "ci_low": r.ci_low, "ci_high": r.ci_high, "gained": int(r.gained), "lost": int(r.lost)}
+    return {"reference": str(paired["reference"].iloc[0]), "metrics": list(agg.PAIRED_METRICS), "methods": methods}
 
 
 # ----------------------------------------------------------------------------------------------
@@ -215,12 +231,10 @@ def read_parquet(path: str | os.PathLike) -> tuple[pd.DataFrame, dict]:
 # ----------------------------------------------------------------------------------------------
 # the report
 # ----------------------------------------------------------------------------------------------
-def _tables(df: pd.DataFrame, summary, rates, counts) -> list[tab.Table]:
+def _tables(df: pd.DataFrame, summary, rates, counts, paired) -> list[tab.Table]:
     methods = agg.order_methods(df["method"].unique())
     out = [tab.paper_table(summary, methods)]
-    abl = tab.ablation_table(summary, methods)
-    if abl is not None:
-        out.append(abl)
+    out += [t for t in (tab.ablation_table(summary, methods), tab.paired_table(paired)) if t is not None]
     out += [tab.metrics_table(summary), tab.per_object_table(rates, methods), tab.failure_table(counts),
             tab.definitions_table(agg.REPORT_METRICS)]
     return out
@@ -341,7 +355,7 @@ def write_report(df: pd.DataFrame, meta: dict, out_dir: str | os.PathLike, *, re
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     aggs = _aggregates(df, resamples=resamples, seed=seed)
-    summary, rates, counts = aggs
+    summary, rates, counts, _ = aggs
     tables = _tables(df, *aggs)
     plot_paths = write_plots(df, out / "plots", summary=summary, rates=rates, counts=counts) if plots else []
     examples = _failure_examples(df)

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from photohoi_bench.report.aggregate import BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, CONFIDENCE, _stable_seed
+from photohoi_bench.report.aggregate import BOOTSTRAP_SEED, _stable_seed, paired_difference_ci
 
 logger = logging.getLogger(__name__)
 
@@ -37,19 +37,6 @@ def load_results(paths) -> pd.DataFrame:
         raise ValueError("load_results: no results files given")
     df = pd.concat(frames, ignore_index=True)
     return df.drop_duplicates(KEY, keep="first").reset_index(drop=True)
-
-
-def paired_difference_ci(old: np.ndarray, new: np.ndarray, *, seed: int, resamples: int = BOOTSTRAP_RESAMPLES,
-                         confidence: float = CONFIDENCE) -> tuple[float, float, float]:
-    """(mean, low, high) of new - old (N,) paired 0/1 verdicts, in percentage points, with a
-    percentile bootstrap over the trials."""
-    d = (np.asarray(new, np.float64) - np.asarray(old, np.float64)) * 100.0
-    if len(d) == 0:
-        return (float("nan"),) * 3
-    rng = np.random.default_rng(seed)
-    means = d[rng.integers(0, len(d), size=(resamples, len(d)))].mean(1)
-    tail = (1.0 - confidence) / 2.0 * 100.0
-    return float(d.mean()), float(np.percentile(means, tail)), float(np.percentile(means, 100.0 - tail))
 
 
 @dataclass(frozen=True)

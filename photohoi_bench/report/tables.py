@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import pandas as pd
 
 from photohoi_bench.report.aggregate import (
+    PAIRED_METRICS,
     PAPER_COLUMNS,
     SUCCESS_LABEL,
     ablation_methods,
@@ -27,7 +28,7 @@ from photohoi_bench.report.aggregate import (
 
 __all__ = [
     "Cell", "Column", "Table", "ablation_table", "definitions_table", "metrics_by_method", "failure_table", "format_value", "metrics_table",
-    "paper_table", "per_object_table", "to_html", "to_latex", "to_markdown",
+    "paired_table", "paper_table", "per_object_table", "to_html", "to_latex", "to_markdown",
 ]
 
 NA = "n/a"
@@ -138,6 +139,29 @@ def ablation_table(summary: pd.DataFrame, methods: Sequence[str]) -> Table | Non
         return None
     return metrics_by_method(summary, rows, PAPER_COLUMNS, name="ablation", title="Ablation study (paper Tab. ablation_study)",
                              note="each photohoi-no-* variant removes one component of PhotoHOI.")
+
+
+def paired_table(paired: pd.DataFrame) -> Table | None:
+    """Every method minus the reference on their common trials (``aggregate.paired_differences``):
+    TSR and SCR differences in points [95% CI] and the trials gained / lost; None when empty."""
+    if paired.empty:
+        return None
+    reference = str(paired["reference"].iloc[0])
+    columns = [Column("Method", align="left"), Column("Trials")]
+    for metric in PAIRED_METRICS:
+        info = metric_info(metric)
+        columns += [Column(f"{info.label} difference", "points", info.higher_is_better), Column(f"{info.label} gained / lost")]
+    rows = []
+    for method, sub in paired.groupby("method", sort=False):
+        by = {r.metric: r for r in sub.itertuples(index=False)}
+        cells = [Cell(str(method)), Cell(str(int(sub["n"].iloc[0])))]
+        for metric in PAIRED_METRICS:
+            r = by[metric]
+            cells += [Cell(value=float(r.mean), ci=(float(r.ci_low), float(r.ci_high))), Cell(f"{r.gained} / {r.lost}")]
+        rows.append(tuple(cells))
+    return Table("paired", f"Paired differences against {reference} (the same trials)", tuple(columns), tuple(rows),
+                 note=f"method minus {reference} in percentage points on the trials both have, 95% paired percentile "
+                      "bootstrap; gained: trials the method passes and the reference fails, lost: the reverse.")
 
 
 def metrics_table(summary: pd.DataFrame) -> Table:

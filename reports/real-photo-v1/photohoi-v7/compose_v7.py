@@ -15,8 +15,7 @@ import sys
 
 import numpy as np
 
-from photohoi_bench.report.aggregate import bootstrap_ci
-from photohoi_bench.report.judge_change import paired_difference_ci
+from photohoi_bench.report.aggregate import bootstrap_ci, paired_difference_ci
 
 
 def outcomes(conn, run: str, method: str, columns: str = "tsr, scr") -> dict:

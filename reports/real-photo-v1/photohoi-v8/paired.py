@@ -14,8 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from photohoi_bench.report.aggregate import bootstrap_ci
-from photohoi_bench.report.judge_change import paired_difference_ci
+from photohoi_bench.report.aggregate import bootstrap_ci, paired_difference_ci
 
 
 def _compose_v7_module():
