@@ -293,5 +293,13 @@ def test_paired_reference_is_the_newest_photohoi():
 def test_report_has_the_paired_table(report):
     md = report["markdown"].read_text(encoding="utf-8")
     assert "### Paired differences against photohoi-v1 (the same trials)" in md
-    assert "TSR gained / lost" in md and "paired" in report["latex"].read_text(encoding="utf-8")
+    assert "TSR gained / lost" in md and "\\label{tab:paired}" in report["latex"].read_text(encoding="utf-8")
+
+
+def test_paired_rows_need_common_trials():
+    ref = _verdicts("photohoi-v8", [1, 0])
+    other = _verdicts("graspd-ref", [1, 1]).assign(trial_id=lambda d: "x/" + d["trial_id"])  # no trial in common
+    assert agg.paired_differences(pd.concat([ref, other], ignore_index=True)).empty
+    with pytest.raises(ValueError, match="reference"):
+        agg.paired_differences(ref, reference="photohoi-v9")
 

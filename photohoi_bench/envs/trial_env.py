@@ -167,7 +167,9 @@ class TrialEnv(dm_env.Environment):
         self._grip = make_grip(self.sim, self.config, self.sim.object_mass_kg)
         self._lo, self._hi = m.actuator_ctrlrange[:, 0].copy(), m.actuator_ctrlrange[:, 1].copy()
         self._hinge_dof = np.array([m.jnt_dofadr[m.actuator_trnid[k, 0]] for k in range(m.nu)], dtype=np.int64)
-        self._finger_pairs = hand_object_pair_chains(_hand_geom_chains(self.sim), self.sim.object_geoms())
+        chains, object_geoms = _hand_geom_chains(self.sim), self.sim.object_geoms()
+        chains[object_geoms] = -1  # an object geom is never the hand's (the object is a body of its own)
+        self._finger_pairs = hand_object_pair_chains(chains, object_geoms)
 
     def _reset_state(self) -> None:
         self._tick = 0

@@ -206,6 +206,10 @@ def paper_methods(methods: Iterable[str]) -> list[str]:
 # ----------------------------------------------------------------------------------------------
 # bootstrap
 # ----------------------------------------------------------------------------------------------
+#: resampled trial indices drawn at once by the bootstraps (bounds their memory)
+_RESAMPLE_BLOCK = 4_000_000
+
+
 def _stable_seed(*parts: object) -> int:
     return zlib.crc32("\x1f".join(str(p) for p in parts).encode("utf-8"))
 
@@ -232,7 +236,7 @@ def bootstrap_ci(values: Sequence[float] | np.ndarray, *, resamples: int = BOOTS
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     # chunked so 2,000 x 2,000 resamples stay small in memory
     means = np.empty(resamples)
-    step = max(1, 4_000_000 // n)
+    step = max(1, _RESAMPLE_BLOCK // n)
     for s in range(0, resamples, step):
         k = min(step, resamples - s)
         idx = rng.integers(0, n, size=(k, n))
@@ -247,12 +251,19 @@ def paired_difference_ci(old: np.ndarray, new: np.ndarray, *, seed: int | np.ran
     """(mean, low, high) of new - old (N,) paired 0/1 verdicts, in percentage points, with a
     percentile bootstrap over the trials (the same resampled trials for both)."""
     d = (np.asarray(new, np.float64) - np.asarray(old, np.float64)) * 100.0
-    if len(d) == 0:
+    n = len(d)
+    if n == 0:
         return (math.nan,) * 3
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-    means = d[rng.integers(0, len(d), size=(resamples, len(d)))].mean(1)
+    means = np.empty(resamples)
+    step = max(1, _RESAMPLE_BLOCK // n)  # bootstrap_ci's blocks: one block up to 2,000 x 2,000
+    for s in range(0, resamples, step):
+        k = min(step, resamples - s)
+        means[s:s + k] = d[rng.integers(0, n, size=(k, n))].mean(1)
     tail = (1.0 - confidence) / 2.0 * 100.0
-    return float(d.mean()), float(np.percentile(means, tail)), float(np.percentile(means, 100.0 - tail))
+    mean = float(d.mean())
+    lo, hi = float(np.percentile(means, tail)), float(np.percentile(means, 100.0 - tail))
+    return mean, min(lo, mean), max(hi, mean)
 
 
 #: the verdicts the paired table compares
@@ -265,26 +276,40 @@ def paired_differences(df: pd.DataFrame, reference: str | None = None, *, resamp
     have: one row per (method, metric) of ``method, reference, metric, n, mean, ci_low, ci_high,
     gained, lost``: method minus reference in percentage points with a paired percentile
     bootstrap (one generator per (method, reference, metric), trials in ``trial_id`` order);
-    gained: trials the method passes and the reference fails, lost the reverse. Empty without a
-    reference or another method.
+    gained: trials the method passes and the reference fails, lost the reverse. A method with no
+    trial in common has no row; empty without a reference or another method.
+
+    Raises:
+        ValueError: ``reference`` is given and is not among the frame's methods.
 
     Paired, because methods judged on the same trials share each trial's difficulty: the
     difference's interval is far narrower than two overlapping per-method intervals suggest."""
     validate_results(df)
     columns = ["method", "reference", "metric", "n", "mean", "ci_low", "ci_high", "gained", "lost"]
-    reference = reference or reference_method(df["method"].unique())
+    present = set(df["method"].unique())
+    if reference is not None and reference not in present:
+        raise ValueError(f"paired_differences: reference {reference!r} is not among the methods {sorted(present)}")
+    reference = reference or reference_method(present)
     if reference is None:
         return pd.DataFrame([], columns=columns)
-    base = df[df["method"] == reference].drop_duplicates("trial_id").set_index("trial_id")
+
+    def verdicts(method: str) -> pd.DataFrame:
+        # one row per trial (a frame joined from several runs may repeat one: the first run's counts)
+        sub = df[df["method"] == method].sort_values(["trial_id", "run_id"], kind="mergesort")
+        return sub.drop_duplicates("trial_id").set_index("trial_id")
+
+    base = verdicts(reference)
     rows = []
-    for method in order_methods(df["method"].unique()):
+    for method in order_methods(present):
         if method == reference:
             continue
-        mine = df[df["method"] == method].drop_duplicates("trial_id").set_index("trial_id")
+        mine = verdicts(method)
         common = sorted(set(mine.index) & set(base.index))
+        if not common:  # nothing to pair: no row
+            continue
         for metric in PAIRED_METRICS:
-            old = metric_values(base.loc[common], metric) > 0 if common else np.zeros(0, bool)
-            new = metric_values(mine.loc[common], metric) > 0 if common else np.zeros(0, bool)
+            old = metric_values(base.loc[common], metric) > 0
+            new = metric_values(mine.loc[common], metric) > 0
             mean, lo, hi = paired_difference_ci(old, new, resamples=resamples,
                                                 seed=np.random.default_rng(_stable_seed(seed, "paired", method, reference, metric)))
             rows.append({"method": method, "reference": reference, "metric": metric, "n": len(common), "mean": mean,

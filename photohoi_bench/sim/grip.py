@@ -428,7 +428,8 @@ class GripController:
             dq = c.grip_rate * c.timestep * len(weight)
             closing = f < self.force_target
             opening = (c.grip_release_ratio > 0) & (f > c.grip_release_ratio * self.force_target)
-            self.extra = np.clip(self.extra + dq * closing - dq * opening, -c.grip_max_open, c.grip_max_extra)
+            # np.clip's values, without its dispatch cost (a call every grip tick)
+            self.extra = np.minimum(np.maximum(self.extra + dq * closing - dq * opening, -c.grip_max_open), c.grip_max_extra)
         out = posed + weight[:, None] * (self.extra @ self.dirs)[None, :]
         return np.minimum(np.maximum(out, self.lo), self.hi)  # np.clip, without its dispatch cost
 

@@ -77,6 +77,8 @@ def normal_forces(model, data, contacts: np.ndarray, buf: np.ndarray, elliptic: 
         excluded = adr < 0
         if not excluded.any():
             return data.efc_force[adr]
+        if excluded.all():  # no constraint row to read (efc_force may be empty)
+            return np.zeros(len(contacts))
         return np.where(excluded, 0.0, data.efc_force[np.maximum(adr, 0)])
     out = np.empty(len(contacts))
     for k, i in enumerate(contacts.tolist()):
