@@ -149,6 +149,9 @@ class TrialEnv(dm_env.Environment):
         self.rig = self._physics_scene.rig
         self.sim = None
         self._task_obs = self._task_observation()
+        ends = np.cumsum([v.size for v in self._task_obs.values()])
+        self._task_flat = np.concatenate(list(self._task_obs.values()))
+        self._task_slices = tuple((k, (int(e - v.size), int(e))) for (k, v), e in zip(self._task_obs.items(), ends))
         self._reset_state()
         self._build()  # specs need the model
 
@@ -228,7 +231,7 @@ class TrialEnv(dm_env.Environment):
         end = int(round((k + 1) / (self.control_hz * dt)))
         t0 = k / self.control_hz
         times = (np.arange(self._steps, end) + 1) * dt
-        w = np.clip((times - t0) * self.control_hz, 0.0, 1.0)
+        w = np.minimum(np.maximum((times - t0) * self.control_hz, 0.0), 1.0)
         p = self._prev
         targets = StepTargets((1 - w)[:, None] * p[WRIST_POS] + w[:, None] * wp, _slerp_segment(q0, wq, w),
                               (1 - w)[:, None] * p[7:GRIP] + w[:, None] * fg)
@@ -290,19 +293,24 @@ class TrialEnv(dm_env.Environment):
         else:  # a fresh read is the observation's own
             s, c = self.sim.state(), self.sim.contacts()
         d = self.sim.data
+        # the (1,) entries as views of one fresh array, the task's as views of one copy (fewer
+        # allocations a control period; every entry still the policy's own)
+        flags = np.array([self._steps * self.config.timestep, float(c.hand_object > 0), c.hand_object_force,
+                          float(c.object_support > 0), float(c.hand_support > 0)])
+        task = self._task_flat.copy()
         obs = {
-            "time": np.array([self._steps * self.config.timestep]),
+            "time": flags[0:1],
             "wrist_pos": s.wrist_pos, "wrist_quat": s.wrist_quat,
             "finger_qpos": s.finger_qpos, "finger_qvel": d.qvel[self._hinge_dof],
             "object_pos": s.object_pos, "object_quat": s.object_quat,
             "object_linvel": s.object_linvel, "object_angvel": s.object_angvel,
             "other_pos": s.other_pos, "other_quat": s.other_quat,
-            "hand_object": np.array([float(c.hand_object > 0)]), "hand_object_force": np.array([c.hand_object_force]),
-            "object_support": np.array([float(c.object_support > 0)]), "hand_support": np.array([float(c.hand_support > 0)]),
+            "hand_object": flags[1:2], "hand_object_force": flags[2:3],
+            "object_support": flags[3:4], "hand_support": flags[4:5],
             "hand_other": (np.asarray(c.hand_other) > 0).astype(np.float64),
             "object_other": (np.asarray(c.object_other) > 0).astype(np.float64),
             "finger_object": self._finger_contacts(),
-            **{k: v.copy() for k, v in self._task_obs.items()},
+            **{k: task[a:b] for k, (a, b) in self._task_slices},
         }
         if recorded:  # copies: a policy may change its observation in place, never the recording
             for k in _STATE_OBSERVED:
@@ -399,7 +407,7 @@ def _grip_chunk(grip, posed: np.ndarray, weights: np.ndarray) -> np.ndarray:
 def _slerp_segment(q0: np.ndarray, q1: np.ndarray, w: np.ndarray) -> np.ndarray:
     """SLERP from q0 to q1 (4,) wxyz, same hemisphere, at fractions w (n,): (n, 4) unit. One
     segment at many fractions (what a control period needs), a few microseconds."""
-    d = float(np.clip(np.dot(q0, q1), -1.0, 1.0))
+    d = min(max(float(np.dot(q0, q1)), -1.0), 1.0)  # np.clip's value, without its dispatch
     theta = np.arccos(d)
     if theta < SLERP_LINEAR_BELOW:
         q = (1 - w)[:, None] * q0 + w[:, None] * q1

@@ -148,7 +148,9 @@ class MujocoBackend(Backend):
         # category: one gather per contact read instead of a minimum, a maximum and a product
         lo, hi = np.minimum.outer(cat, cat), np.maximum.outer(cat, cat)
         self._pair_code = np.where(lo >= 0, lo * self._ncat + hi, -1).astype(np.int32)
-        self._other_lin = self._other_dof[:, None] + np.arange(3)  # (K, 3) qvel of the others' linear velocity
+        # state(): the object, the wrist and the others read with one gather per array
+        self._state_bodies = np.concatenate([[self._obj_body, self._wrist_body], self._other_bodies]).astype(np.int64)
+        self._state_vel = np.concatenate([[self._obj_dof], self._other_dof]).astype(np.int64)[:, None] + np.arange(6)
         self.elliptic = is_elliptic(m)
         self._bad_warnings = [mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
                               mujoco.mjtWarning.mjWARN_BADQVEL]
@@ -224,24 +226,25 @@ class MujocoBackend(Backend):
         return len(wp)
 
     def state(self) -> SimState:
-        xpos, xquat, xmat, qvel = self._xpos, self._xquat, self._xmat, self._qvel
-        ob, od, others = self._obj_body, self._obj_dof, self._other_bodies
+        xmat = self._xmat
+        rows = self._state_bodies  # the object, the wrist, the others
+        pos, quat = self._xpos[rows], self._xquat[rows]  # gathers are copies: the fields are views of them
+        vel = self._qvel[self._state_vel]  # (1 + K, 6) free-joint velocities of the object and the others
         # free-joint angular velocity is in the body frame
-        other_ang = np.array([xmat[b].reshape(3, 3) @ qvel[a + 3:a + 6]
-                              for b, a in zip(others.tolist(), self._other_dof.tolist())]).reshape(-1, 3)
+        ang = [xmat[b].reshape(3, 3) @ v[3:6] for b, v in zip(rows[:1].tolist() + rows[2:].tolist(), vel)]
         return SimState(
             time=self.time,
-            object_pos=xpos[ob].copy(),
-            object_quat=xquat[ob].copy(),
-            object_linvel=qvel[od:od + 3].copy(),
-            object_angvel=xmat[ob].reshape(3, 3) @ qvel[od + 3:od + 6],
-            wrist_pos=xpos[self._wrist_body].copy(),
-            wrist_quat=xquat[self._wrist_body].copy(),
-            finger_qpos=self._qpos[self._hinge_qadr],  # a gather is a copy
-            other_pos=xpos[others],
-            other_quat=xquat[others],
-            other_linvel=qvel[self._other_lin],
-            other_angvel=other_ang,
+            object_pos=pos[0],
+            object_quat=quat[0],
+            object_linvel=vel[0, :3],
+            object_angvel=ang[0],
+            wrist_pos=pos[1],
+            wrist_quat=quat[1],
+            finger_qpos=self._qpos[self._hinge_qadr],
+            other_pos=pos[2:],
+            other_quat=quat[2:],
+            other_linvel=vel[1:, :3],
+            other_angvel=np.array(ang[1:]).reshape(-1, 3),
         )
 
     def contacts(self) -> ContactSummary:
@@ -254,7 +257,7 @@ class MujocoBackend(Backend):
         geom = d.contact.geom[:n]
         code = self._pair_code[geom[:, 0], geom[:, 1]]
         nc = self._ncat
-        counts = np.bincount(code[code >= 0], minlength=nc * nc).reshape(nc, nc)
+        counts = np.bincount(code + 1, minlength=nc * nc + 1)[1:].reshape(nc, nc)  # bin 0: uncategorised pairs
         hand_obj = np.flatnonzero(code == _HAND * nc + _OBJECT)
         force = 0.0
         for f in normal_forces(self.model, d, hand_obj, self._force, self.elliptic).tolist():
