@@ -148,10 +148,10 @@ class TrialEnv(dm_env.Environment):
         self._physics_scene = trial_physics_scene(true_scene, task, conditions, hand_start, self.config)
         self.rig = self._physics_scene.rig
         self.sim = None
-        self._task_obs = self._task_observation()
-        ends = np.cumsum([v.size for v in self._task_obs.values()])
-        self._task_flat = np.concatenate(list(self._task_obs.values()))
-        self._task_slices = tuple((k, (int(e - v.size), int(e))) for (k, v), e in zip(self._task_obs.items(), ends))
+        task = self._task_observation()  # one flat array, each entry a slice of it
+        ends = np.cumsum([v.size for v in task.values()])
+        self._task_flat = np.concatenate(list(task.values()))
+        self._task_slices = tuple((k, (int(e - v.size), int(e))) for (k, v), e in zip(task.items(), ends))
         self._reset_state()
         self._build()  # specs need the model
 
@@ -170,9 +170,7 @@ class TrialEnv(dm_env.Environment):
         self._grip = make_grip(self.sim, self.config, self.sim.object_mass_kg)
         self._lo, self._hi = m.actuator_ctrlrange[:, 0].copy(), m.actuator_ctrlrange[:, 1].copy()
         self._hinge_dof = np.array([m.jnt_dofadr[m.actuator_trnid[k, 0]] for k in range(m.nu)], dtype=np.int64)
-        chains, object_geoms = _hand_geom_chains(self.sim), self.sim.object_geoms()
-        chains[object_geoms] = -1  # an object geom is never the hand's (the object is a body of its own)
-        self._finger_pairs = hand_object_pair_chains(chains, object_geoms)
+        self._finger_pairs = hand_object_pair_chains(_hand_geom_chains(self.sim), self.sim.object_geoms())
 
     def _reset_state(self) -> None:
         self._tick = 0

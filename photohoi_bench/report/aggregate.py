@@ -214,6 +214,19 @@ def _stable_seed(*parts: object) -> int:
     return zlib.crc32("\x1f".join(str(p) for p in parts).encode("utf-8"))
 
 
+def _resampled_means(x: np.ndarray, resamples: int, seed: int | np.random.Generator) -> np.ndarray:
+    """(resamples,) means of ``x`` (n,) resampled with replacement, drawn in blocks so that 2,000 x
+    2,000 resamples stay small in memory (one block up to that size)."""
+    n = len(x)
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    means = np.empty(resamples)
+    step = max(1, _RESAMPLE_BLOCK // n)
+    for s in range(0, resamples, step):
+        k = min(step, resamples - s)
+        means[s:s + k] = x[rng.integers(0, n, size=(k, n))].mean(axis=1)
+    return means
+
+
 def bootstrap_ci(values: Sequence[float] | np.ndarray, *, resamples: int = BOOTSTRAP_RESAMPLES,
                  confidence: float = CONFIDENCE, seed: int | np.random.Generator = BOOTSTRAP_SEED) -> tuple[float, float, float]:
     """(mean, low, high): the mean of the finite ``values`` and its percentile-bootstrap interval.
@@ -233,14 +246,7 @@ def bootstrap_ci(values: Sequence[float] | np.ndarray, *, resamples: int = BOOTS
     mean = float(x.mean())
     if n == 1 or np.all(x == x[0]):
         return (mean, mean, mean)
-    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-    # chunked so 2,000 x 2,000 resamples stay small in memory
-    means = np.empty(resamples)
-    step = max(1, _RESAMPLE_BLOCK // n)
-    for s in range(0, resamples, step):
-        k = min(step, resamples - s)
-        idx = rng.integers(0, n, size=(k, n))
-        means[s:s + k] = x[idx].mean(axis=1)
+    means = _resampled_means(x, resamples, seed)
     alpha = (1.0 - confidence) / 2.0
     lo, hi = np.quantile(means, [alpha, 1.0 - alpha])
     return (mean, float(min(lo, mean)), float(max(hi, mean)))
@@ -254,12 +260,7 @@ def paired_difference_ci(old: np.ndarray, new: np.ndarray, *, seed: int | np.ran
     n = len(d)
     if n == 0:
         return (math.nan,) * 3
-    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-    means = np.empty(resamples)
-    step = max(1, _RESAMPLE_BLOCK // n)  # bootstrap_ci's blocks: one block up to 2,000 x 2,000
-    for s in range(0, resamples, step):
-        k = min(step, resamples - s)
-        means[s:s + k] = d[rng.integers(0, n, size=(k, n))].mean(1)
+    means = _resampled_means(d, resamples, seed)
     tail = (1.0 - confidence) / 2.0 * 100.0
     mean = float(d.mean())
     lo, hi = float(np.percentile(means, tail)), float(np.percentile(means, 100.0 - tail))

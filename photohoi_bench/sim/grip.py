@@ -133,8 +133,9 @@ PALM = len(CHAINS)
 def hand_object_pair_chains(geom_chain: np.ndarray, object_geoms: np.ndarray) -> np.ndarray:
     """(ngeom, ngeom) int8: for a contact between geoms (g1, g2), the chain of its hand side when
     one is a hand geom (``geom_chain`` (ngeom,) >= 0) and the other the object's (``object_geoms``
-    (ngeom,) bool), else -1. One gather per contact read classifies every contact at once."""
-    hand = geom_chain >= 0
+    (ngeom,) bool), else -1; an object geom is never the hand's. One gather per contact read
+    classifies every contact at once."""
+    hand = (geom_chain >= 0) & ~object_geoms
     out = np.full((len(geom_chain), len(geom_chain)), -1, dtype=np.int8)
     hand_first = hand[:, None] & object_geoms[None, :]
     out[hand_first] = np.broadcast_to(geom_chain[:, None], out.shape)[hand_first]
@@ -167,12 +168,9 @@ def _mj_hand(sim) -> _MjHand:
         ids = [b for b in range(m.nbody) if chain_of_name(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) or "")
                == CHAINS.index(c)]
         tips.append(max(ids) if ids else wrist)  # deepest body of the chain (bodies are in tree order)
-    from photohoi_bench.sim.mujoco_backend import is_elliptic
-
-    gchain[obj] = -1  # an object geom is never the hand's
     return _MjHand(np.array([m.jnt_qposadr[j] for j in jid]), np.array([m.jnt_dofadr[j] for j in jid]),
                    np.array([chain_of_name(h) for h in hinges]), gchain, obj, free, np.array(tips),
-                   hand_object_pair_chains(gchain, obj), is_elliptic(m))
+                   hand_object_pair_chains(gchain, obj), sim.elliptic)
 
 
 def _chain_contacts(m, d, hand: _MjHand, force: bool, buf: np.ndarray, depths: bool = True):

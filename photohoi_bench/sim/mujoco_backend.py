@@ -150,6 +150,7 @@ class MujocoBackend(Backend):
         self._pair_code = np.where(lo >= 0, lo * self._ncat + hi, -1).astype(np.int32)
         # state(): the object, the wrist and the others read with one gather per array
         self._state_bodies = np.concatenate([[self._obj_body, self._wrist_body], self._other_bodies]).astype(np.int64)
+        self._state_free_bodies = [self._obj_body] + self._other_bodies.tolist()  # rows of _state_vel
         self._state_vel = np.concatenate([[self._obj_dof], self._other_dof]).astype(np.int64)[:, None] + np.arange(6)
         self.elliptic = is_elliptic(m)
         self._bad_warnings = [mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
@@ -231,7 +232,7 @@ class MujocoBackend(Backend):
         pos, quat = self._xpos[rows], self._xquat[rows]  # gathers are copies: the fields are views of them
         vel = self._qvel[self._state_vel]  # (1 + K, 6) free-joint velocities of the object and the others
         # free-joint angular velocity is in the body frame
-        ang = [xmat[b].reshape(3, 3) @ v[3:6] for b, v in zip(rows[:1].tolist() + rows[2:].tolist(), vel)]
+        ang = [xmat[b].reshape(3, 3) @ v[3:6] for b, v in zip(self._state_free_bodies, vel)]
         return SimState(
             time=self.time,
             object_pos=pos[0],
