@@ -170,3 +170,36 @@ def test_chains_close_during_the_ramp_only_by_default(close_in_ramp):
     expected = cfg.grip_max_extra if close_in_ramp else cfg.grip_contact_floor + step
     assert np.allclose(grip.extra, expected)
     assert np.allclose(out, expected * len(CHAINS))  # every chain's extra along its (unit) direction
+
+
+def test_clear_preshape_opens_only_the_digits_that_would_touch(good):
+    """The "clear" pick-up pre-shape keeps every digit at PICKUP_PRESHAPE of its grasp where the
+    approach leaves it clear, opens the others (the can's thumb), and the good grasp still picks
+    the can up with it; a clearance any pose meets keeps every digit at PICKUP_PRESHAPE."""
+    from photohoi_bench.sim.grasp_tests import PICKUP_PRESHAPE, PICKUP_PRESHAPES, _hand_targets, clear_preshape
+    from photohoi_bench.sim.mujoco_backend import MujocoBackend
+    from photohoi_bench.sim.scene_model import PhysicsScene, geometry_body_spec
+
+    rig, params, geom, pose = good
+    pick = pickup_test(rig, params, geom, pose, preshape="clear")
+    assert pick.passed, pick.to_dict()
+    shares = np.array(pick.preshape_shares)
+    assert shares.shape == (len(CHAINS),) and np.all((shares >= 0) & (shares <= PICKUP_PRESHAPE))
+    assert shares[CHAINS.index("thumb")] < PICKUP_PRESHAPE  # the thumb's 0.8 sweeps into the can
+    assert pickup_test(rig, params, geom, pose).preshape_shares == ()  # "fixed": every hinge at 0.8
+    assert set(PICKUP_PRESHAPES) == {"fixed", "clear"}
+    with pytest.raises(Exception, match="preshape"):
+        pickup_test(rig, params, geom, pose, preshape="wide")
+
+    # the rule on the grasp pose itself (a path of one position)
+    rig_s, wpos, wquat, fingers = _hand_targets(rig, params)
+    body = geometry_body_spec("object", geom.mesh, geom.density_kg_m3, pose[:3, :3], pose[:3, 3], SimConfig(), None)
+    sim = MujocoBackend(PhysicsScene(None, body, (), rig_s, wpos, wquat, fingers, 1.0), SimConfig())
+    try:
+        free = sim.hand_free_qpos_adr
+        q0 = sim.data.qpos.copy()
+        pre, loose = clear_preshape(sim, fingers, wpos[None], free, clearance=-1.0)  # anything "clears"
+        assert np.array_equal(sim.data.qpos, q0)  # a scratch copy: the simulation is untouched
+    finally:
+        sim.close()
+    assert np.all(loose == PICKUP_PRESHAPE) and np.allclose(pre, PICKUP_PRESHAPE * fingers)

@@ -52,6 +52,11 @@ PUSHED_OUT_M = 0.01
 KNOCKED_M = 0.02
 
 
+#: the one variant setting that is not a SimConfig field: the pick-up's pre-shape rule
+#: (``sim.grasp_tests.pickup_test(preshape=...)``; "fixed" where a variant does not name it)
+PICKUP_PRESHAPE_KEY = "pickup_preshape"
+
+
 def _grip_variants() -> dict:
     """Grip variants measured (name -> SimConfig overrides; every switch explicit, so that a
     variant stays the same when the defaults move); ``judge`` is SimConfig's default."""
@@ -60,6 +65,8 @@ def _grip_variants() -> dict:
     return {
         "judge": {},
         "judge+engaged": {"grip_close_in_ramp": False},
+        # the judge's grip, the pick-up approached with the "clear" pre-shape (sim.grasp_tests.clear_preshape)
+        "judge+clear": {PICKUP_PRESHAPE_KEY: "clear"},
         "bias": {"grip_mode": "bias", "grip_backout": False, "grip_settle_damping": 0.0},
         "contact": plain,
         "contact+thumb": plain | {"grip_thumb_opposition": True},
@@ -232,11 +239,14 @@ def evaluate_grasp(grasps: HumanGrasps, i: int, fit: dict, k: int, grips: tuple[
     world = make_params(fit["hand_pose"][sl], rot.matrix_to_axis_angle(r_world)[None], t_world[None],
                         scale=fit["scale"][sl])
     for g in grips:
-        config = replace(SimConfig(), **GRIP_VARIANTS[g])
+        overrides = dict(GRIP_VARIANTS[g])
+        preshape = overrides.pop(PICKUP_PRESHAPE_KEY, "fixed")
+        config = replace(SimConfig(), **overrides)
         t0 = time.perf_counter()
         res = {"hold": hold_test(rig, params, geom, np.eye(4), config=config, friction=FRICTION).to_dict(),
                "shake": lift_and_shake_test(rig, params, geom, np.eye(4), config=config, friction=FRICTION).to_dict(),
-               "pickup": pickup_test(rig, world, geom, rest, config=config, friction=FRICTION).to_dict()}
+               "pickup": pickup_test(rig, world, geom, rest, config=config, friction=FRICTION,
+                                     preshape=preshape).to_dict()}
         res["reasons"] = failure_reasons(res)
         res["seconds"] = time.perf_counter() - t0
         row["grips"][g] = res
@@ -360,7 +370,8 @@ def write_report(doc: dict, path: Path, command: str) -> None:
              f"fitted with {doc['fitter']} in {doc['fit_seconds']:.1f} s; wall time {doc['wall_seconds'] / 60:.1f} min. "
              "Hold = six-direction hold test, shake = lift-and-shake, pick-up = tabletop pick-up "
              "(sim/grasp_tests.py); friction 1.0, the objects' real masses. "
-             f"Grip settings per variant (overrides of SimConfig): `{json.dumps(doc['grip_settings'])}`.", "",
+             f"Grip settings per variant (overrides of SimConfig; `{PICKUP_PRESHAPE_KEY}` is the pick-up's "
+             f"pre-shape rule, `fixed` where absent): `{json.dumps(doc['grip_settings'])}`.", "",
              "## Fit and static measures", "",
              "| grasps | fit error mm (mean / median / max) | IV cm^3 | ID mm | CR % | SP mm |",
              "| ---: | :--- | ---: | ---: | ---: | ---: |",

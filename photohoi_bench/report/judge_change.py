@@ -18,7 +18,6 @@ import logging
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from photohoi_bench.report.aggregate import BOOTSTRAP_SEED, _stable_seed, paired_difference_ci

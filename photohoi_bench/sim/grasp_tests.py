@@ -122,6 +122,16 @@ PICKUP_BACKOFF_M = 0.03
 #: ... with every hinge at this share of its grasp angle (the open pre-shape; a pre-shape much
 #: more open than 0.8 sweeps the fingers through the object's neighbourhood and knocks it over)
 PICKUP_PRESHAPE = 0.8
+#: pick-up pre-shapes (``pickup_test(preshape=...)``): "fixed", every hinge at PICKUP_PRESHAPE of
+#: its grasp angle; "clear", per digit the most closed share of its grasp angles, from
+#: PICKUP_PRESHAPE down to 0 (straight) in PICKUP_CLEAR_STEPS, whose capsules keep
+#: PICKUP_CLEARANCE_M from the object and the table all along the approach (a person opens the
+#: digits that would otherwise sweep through the object, not all of them alike)
+PICKUP_PRESHAPES = ("fixed", "clear")
+PICKUP_CLEAR_STEPS = 9
+PICKUP_CLEARANCE_M = 0.002
+#: approach positions checked by the "clear" pre-shape (start, ..., grasp)
+PICKUP_CLEAR_SAMPLES = 7
 #: pick-up timeline (s): approach, closing to the grasp, lift, hold at the top
 PICKUP_APPROACH_S = 0.5
 PICKUP_CLOSE_S = 0.3
@@ -558,6 +568,8 @@ class PickupResult:
             (after the closing, before the lift).
         max_slip_m: largest wrist-frame centre-of-mass displacement during lift and hold, from
             where it was when the lift began.
+        preshape: the pre-shape rule (:data:`PICKUP_PRESHAPES`); preshape_shares: with "clear",
+            the share of its grasp angles each digit (``grip.CHAINS`` order) approached with.
         mass_kg, diverged, message, timing: as :class:`HoldTestResult`.
     """
 
@@ -570,6 +582,8 @@ class PickupResult:
     max_slip_m: float
     mass_kg: float
     min_rise_m: float = PICKUP_LIFT_M - PICKUP_TOLERANCE_M
+    preshape: str = "fixed"
+    preshape_shares: tuple = ()
     diverged: bool = False
     message: str = ""
     timing: dict = field(default_factory=dict)
@@ -578,6 +592,8 @@ class PickupResult:
         return {
             "passed": bool(self.passed),
             "rise_m": float(self.rise_m),
+            "preshape": self.preshape,
+            "preshape_shares": [float(x) for x in self.preshape_shares],
             "contact_at_end": bool(self.contact_at_end),
             "table_contact_at_end": bool(self.table_contact_at_end),
             "approach_displacement_m": float(self.approach_displacement_m),
@@ -608,9 +624,70 @@ def approach_direction(rig, params, object_geometry, object_pose) -> np.ndarray:
     return a / n if n > 1e-9 else np.array([0.0, 0.0, -1.0])
 
 
+def _digit_geoms(sim) -> list[np.ndarray]:
+    """Per chain of ``grip.CHAINS`` the hand's collision geom ids on that digit."""
+    import mujoco
+
+    from photohoi_bench.sim.grip import CHAINS, chain_of_name
+
+    m = sim.model
+    root = m.body_rootid[sim.wrist_body]
+    out = [[] for _ in CHAINS]
+    for g in range(m.ngeom):
+        b = m.geom_bodyid[g]
+        if m.body_rootid[b] != root or (m.geom_contype[g] == 0 and m.geom_conaffinity[g] == 0):
+            continue
+        k = chain_of_name(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) or "")
+        if k >= 0:
+            out[k].append(g)
+    return [np.array(x, dtype=np.int64) for x in out]
+
+
+def clear_preshape(sim, grasp: np.ndarray, path: np.ndarray, free_adr: int, *,
+                   top: float = PICKUP_PRESHAPE, steps: int = PICKUP_CLEAR_STEPS,
+                   clearance: float = PICKUP_CLEARANCE_M) -> tuple[np.ndarray, np.ndarray]:
+    """The "clear" pick-up pre-shape: hinge targets (J,) and the share (5,) of its grasp angles
+    kept per digit (``grip.CHAINS`` order). Per digit, the largest share in ``linspace(top, 0,
+    steps)`` at which the digit's capsules stay ``clearance`` (m) from the object and the support
+    at every wrist position of ``path`` (P, 3) (the hand's free joint moved there, its rotation
+    kept); where none clears, the share with the largest clearance. Reads a scratch copy of
+    ``sim.data`` (positions only, ``mj_kinematics``); the simulation itself is untouched."""
+    import mujoco
+
+    from photohoi_bench.sim.grip import chain_of_name
+
+    m = sim.model
+    d = mujoco.MjData(m)
+    mujoco.mj_copyData(d, m, sim.data)
+    obstacles = np.flatnonzero(sim.object_geoms() | sim.support_geoms())
+    digits = _digit_geoms(sim)
+    hinge_chain = np.array([chain_of_name(n) for n in sim.hinge_names])
+    hinges = sim.hinge_qpos_adr
+    shares = np.linspace(top, 0.0, steps)
+    reach = clearance + 0.05  # mj_geomDistance's distmax: farther is clear anyway
+    # clearance (shares, digits): the smallest digit-obstacle distance over the path
+    dist = np.full((steps, len(digits)), np.inf)
+    wrist0 = d.qpos[free_adr:free_adr + 3].copy()
+    for i, f in enumerate(shares):
+        d.qpos[hinges] = f * grasp
+        for p in path:
+            d.qpos[free_adr:free_adr + 3] = wrist0 + (p - path[-1])
+            mujoco.mj_kinematics(m, d)
+            for k, geoms in enumerate(digits):
+                for g in geoms:
+                    for o in obstacles:
+                        dist[i, k] = min(dist[i, k], mujoco.mj_geomDistance(m, d, int(g), int(o), reach, None))
+    share = np.empty(len(digits))
+    for k in range(len(digits)):
+        ok = np.flatnonzero(dist[:, k] >= clearance)
+        share[k] = shares[ok[0]] if len(ok) else shares[int(np.argmax(dist[:, k]))]
+    per_hinge = np.where(hinge_chain >= 0, share[np.maximum(hinge_chain, 0)], top)
+    return per_hinge * grasp, share
+
+
 def pickup_test(rig, params, object_geometry, object_pose, *, backend: str = "mujoco", config: SimConfig | None = None,
                 friction: float = 1.0, hulls=None, table_height: float | None = None,
-                approach=None) -> PickupResult:
+                approach=None, preshape: str = "fixed") -> PickupResult:
     """Tabletop pick-up: the object rests on a table at ``object_pose`` (4, 4) (the table top at
     its lowest point unless ``table_height`` is given); the hand starts ``PICKUP_BACKOFF_M``
     back along ``approach`` (default :func:`approach_direction`) from its grasp ``params`` (world
@@ -632,6 +709,8 @@ def pickup_test(rig, params, object_geometry, object_pose, *, backend: str = "mu
         raise SchemaError(f"backend: the grasp tests are implemented for {GRASP_TEST_BACKENDS}, got {backend!r}")
     if not (np.isfinite(friction) and friction > 0):
         raise SchemaError(f"friction: expected a positive coefficient, got {friction}")
+    if preshape not in PICKUP_PRESHAPES:
+        raise SchemaError(f"preshape: expected one of {PICKUP_PRESHAPES}, got {preshape!r}")
     wall0 = _time.perf_counter()
     pose = _check_pose(object_pose).copy()
     a = approach_direction(rig, params, object_geometry, pose) if approach is None else np.asarray(approach, float)
@@ -659,8 +738,13 @@ def pickup_test(rig, params, object_geometry, object_pose, *, backend: str = "mu
             raise RuntimeError("the hand has no free joint")
         grasp_wrist = d.mocap_pos[r.mocap].copy()
         grasp = r.fingers0.copy()
-        pre = PICKUP_PRESHAPE * grasp
         start = grasp_wrist - PICKUP_BACKOFF_M * a
+        shares = None
+        if preshape == "clear":  # the hand is still at its grasp pose (the free joint at grasp_wrist)
+            path = start + np.outer(np.linspace(0.0, 1.0, PICKUP_CLEAR_SAMPLES), grasp_wrist - start)
+            pre, shares = clear_preshape(sim, grasp, path, free)
+        else:
+            pre = PICKUP_PRESHAPE * grasp
         # teleport the hand to its start (weld pose and hinge angles), object untouched
         d.qpos[free:free + 3] += start - grasp_wrist
         d.mocap_pos[r.mocap] = start
@@ -701,7 +785,8 @@ def pickup_test(rig, params, object_geometry, object_pose, *, backend: str = "mu
             passed=bool(not r.diverged and contact and not on_table and rise >= min_rise),
             rise_m=rise, contact_at_end=contact, table_contact_at_end=on_table, approach_displacement_m=approach_disp,
             grasp_displacement_m=close_disp,
-            max_slip_m=slip, mass_kg=r.mass, diverged=r.diverged, message=r.message,
+            max_slip_m=slip, mass_kg=r.mass, preshape=preshape, preshape_shares=() if shares is None else tuple(shares),
+            diverged=r.diverged, message=r.message,
             timing={"build_s": build_s, "sim_s": _time.perf_counter() - wall0 - build_s,
                     "wall_s": _time.perf_counter() - wall0, "steps": r.steps})
     finally:

@@ -214,6 +214,10 @@ class MujocoBackend(Backend):
         """(ngeom,) bool: the interaction object's geoms."""
         return self._geom_cat == _OBJECT
 
+    def support_geoms(self) -> np.ndarray:
+        """(ngeom,) bool: the support's geoms (none in a scene without support)."""
+        return self._geom_cat == _SUPPORT
+
     def step(self, targets: StepTargets) -> int:
         m, d, mj_step = self.model, self.data, self._mj.mj_step
         mp, mq, ctrl, k = d.mocap_pos, d.mocap_quat, d.ctrl, self._mocap
