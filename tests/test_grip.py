@@ -67,8 +67,9 @@ def test_contact_grip_does_not_rescue_a_broken_grasp(variant):
     rig, params, geom, pose = _grasp(variant)
     hold = hold_test(rig, params, geom, pose, fail_fast=True)
     assert not hold.passed, hold.to_dict()
-    pick = pickup_test(rig, params, geom, pose)
-    assert not pick.passed, pick.to_dict()
+    for preshape, closing in (("fixed", "full"), ("clear", "contact")):  # nor do the measured pick-up variants
+        pick = pickup_test(rig, params, geom, pose, preshape=preshape, closing=closing)
+        assert not pick.passed, (preshape, closing, pick.to_dict())
 
 
 def test_closing_stops_at_the_bound(good):
@@ -190,6 +191,10 @@ def test_clear_preshape_opens_only_the_digits_that_would_touch(good):
     assert set(PICKUP_PRESHAPES) == {"fixed", "clear"}
     with pytest.raises(Exception, match="preshape"):
         pickup_test(rig, params, geom, pose, preshape="wide")
+    touch = pickup_test(rig, params, geom, pose, closing="contact")  # digits stopped at their first touch
+    assert touch.passed, touch.to_dict()
+    with pytest.raises(Exception, match="closing"):
+        pickup_test(rig, params, geom, pose, closing="fast")
 
     # the rule on the grasp pose itself (a path of one position)
     rig_s, wpos, wquat, fingers = _hand_targets(rig, params)

@@ -55,6 +55,8 @@ KNOCKED_M = 0.02
 #: the one variant setting that is not a SimConfig field: the pick-up's pre-shape rule
 #: (``sim.grasp_tests.pickup_test(preshape=...)``; "fixed" where a variant does not name it)
 PICKUP_PRESHAPE_KEY = "pickup_preshape"
+#: ... and its closing rule (``pickup_test(closing=...)``; "full" where a variant does not name it)
+PICKUP_CLOSING_KEY = "pickup_closing"
 
 
 def _grip_variants() -> dict:
@@ -67,6 +69,9 @@ def _grip_variants() -> dict:
         "judge+engaged": {"grip_close_in_ramp": False},
         # the judge's grip, the pick-up approached with the "clear" pre-shape (sim.grasp_tests.clear_preshape)
         "judge+clear": {PICKUP_PRESHAPE_KEY: "clear"},
+        # the judge's grip, each digit's closing stopped where it first touches (grasp_tests._close_until_contact)
+        "judge+touch": {PICKUP_CLOSING_KEY: "contact"},
+        "judge+clear+touch": {PICKUP_PRESHAPE_KEY: "clear", PICKUP_CLOSING_KEY: "contact"},
         "bias": {"grip_mode": "bias", "grip_backout": False, "grip_settle_damping": 0.0},
         "contact": plain,
         "contact+thumb": plain | {"grip_thumb_opposition": True},
@@ -241,12 +246,13 @@ def evaluate_grasp(grasps: HumanGrasps, i: int, fit: dict, k: int, grips: tuple[
     for g in grips:
         overrides = dict(GRIP_VARIANTS[g])
         preshape = overrides.pop(PICKUP_PRESHAPE_KEY, "fixed")
+        closing = overrides.pop(PICKUP_CLOSING_KEY, "full")
         config = replace(SimConfig(), **overrides)
         t0 = time.perf_counter()
         res = {"hold": hold_test(rig, params, geom, np.eye(4), config=config, friction=FRICTION).to_dict(),
                "shake": lift_and_shake_test(rig, params, geom, np.eye(4), config=config, friction=FRICTION).to_dict(),
                "pickup": pickup_test(rig, world, geom, rest, config=config, friction=FRICTION,
-                                     preshape=preshape).to_dict()}
+                                     preshape=preshape, closing=closing).to_dict()}
         res["reasons"] = failure_reasons(res)
         res["seconds"] = time.perf_counter() - t0
         row["grips"][g] = res
@@ -370,8 +376,8 @@ def write_report(doc: dict, path: Path, command: str) -> None:
              f"fitted with {doc['fitter']} in {doc['fit_seconds']:.1f} s; wall time {doc['wall_seconds'] / 60:.1f} min. "
              "Hold = six-direction hold test, shake = lift-and-shake, pick-up = tabletop pick-up "
              "(sim/grasp_tests.py); friction 1.0, the objects' real masses. "
-             f"Grip settings per variant (overrides of SimConfig; `{PICKUP_PRESHAPE_KEY}` is the pick-up's "
-             f"pre-shape rule, `fixed` where absent): `{json.dumps(doc['grip_settings'])}`.", "",
+             f"Grip settings per variant (overrides of SimConfig; `{PICKUP_PRESHAPE_KEY}` and `{PICKUP_CLOSING_KEY}` "
+             f"are the pick-up's pre-shape and closing rules, `fixed` and `full` where absent): `{json.dumps(doc['grip_settings'])}`.", "",
              "## Fit and static measures", "",
              "| grasps | fit error mm (mean / median / max) | IV cm^3 | ID mm | CR % | SP mm |",
              "| ---: | :--- | ---: | ---: | ---: | ---: |",

@@ -132,6 +132,11 @@ PICKUP_CLEAR_STEPS = 9
 PICKUP_CLEARANCE_M = 0.002
 #: approach positions checked by the "clear" pre-shape (start, ..., grasp)
 PICKUP_CLEAR_SAMPLES = 7
+#: pick-up closings (``pickup_test(closing=...)``): "full", every hinge driven from the pre-shape
+#: to its grasp angle; "contact", a digit's targets stop where they are once it touches the
+#: object (read every ``SimConfig.grip_tick_steps``), so that the first digit to arrive does
+#: not shove the object before the others; the grip then squeezes them all
+PICKUP_CLOSINGS = ("full", "contact")
 #: pick-up timeline (s): approach, closing to the grasp, lift, hold at the top
 PICKUP_APPROACH_S = 0.5
 PICKUP_CLOSE_S = 0.3
@@ -685,9 +690,40 @@ def clear_preshape(sim, grasp: np.ndarray, path: np.ndarray, free_adr: int, *,
     return per_hinge * grasp, share
 
 
+def _close_until_contact(r: _Runner, sim, path: np.ndarray) -> bool:
+    """Run the closing ``path`` (n, J) of posed targets, a digit's targets held where they are
+    from the grip tick at which it touches the object (the "contact" closing)."""
+    from photohoi_bench.sim.grip import CHAINS, chain_of_name, hand_object_pair_chains
+
+    geom_chain = np.full(sim.model.ngeom, -1, dtype=np.int64)
+    for k, geoms in enumerate(_digit_geoms(sim)):
+        geom_chain[geoms] = k
+    pairs = hand_object_pair_chains(geom_chain, sim.object_geoms())
+    hinge_chain = np.array([chain_of_name(n) for n in sim.hinge_names])
+    held = np.zeros(len(CHAINS), bool)
+    path = path.copy()
+    tick = max(1, int(r.config.grip_tick_steps))
+    d = r.d
+    for i in range(0, len(path), tick):
+        j = min(len(path), i + tick)
+        if not r.run(j - i, fingers=path[i:j]):
+            return False
+        n = d.ncon
+        if n:
+            chain = pairs[d.contact.geom[:n, 0], d.contact.geom[:n, 1]]
+            touching = np.zeros(len(CHAINS), bool)
+            touching[chain[chain >= 0]] = True
+            new = touching & ~held
+            if new.any():
+                held |= new
+                rows = np.isin(hinge_chain, np.flatnonzero(new))
+                path[j:, rows] = path[j - 1, rows]
+    return True
+
+
 def pickup_test(rig, params, object_geometry, object_pose, *, backend: str = "mujoco", config: SimConfig | None = None,
                 friction: float = 1.0, hulls=None, table_height: float | None = None,
-                approach=None, preshape: str = "fixed") -> PickupResult:
+                approach=None, preshape: str = "fixed", closing: str = "full") -> PickupResult:
     """Tabletop pick-up: the object rests on a table at ``object_pose`` (4, 4) (the table top at
     its lowest point unless ``table_height`` is given); the hand starts ``PICKUP_BACKOFF_M``
     back along ``approach`` (default :func:`approach_direction`) from its grasp ``params`` (world
@@ -711,6 +747,8 @@ def pickup_test(rig, params, object_geometry, object_pose, *, backend: str = "mu
         raise SchemaError(f"friction: expected a positive coefficient, got {friction}")
     if preshape not in PICKUP_PRESHAPES:
         raise SchemaError(f"preshape: expected one of {PICKUP_PRESHAPES}, got {preshape!r}")
+    if closing not in PICKUP_CLOSINGS:
+        raise SchemaError(f"closing: expected one of {PICKUP_CLOSINGS}, got {closing!r}")
     wall0 = _time.perf_counter()
     pose = _check_pose(object_pose).copy()
     a = approach_direction(rig, params, object_geometry, pose) if approach is None else np.asarray(approach, float)
@@ -760,7 +798,11 @@ def pickup_test(rig, params, object_geometry, object_pose, *, backend: str = "mu
         ok = r.run(n_app, fingers=np.tile(pre, (n_app, 1)), wrist_pos=start + np.outer(s, grasp_wrist - start))
         approach_disp = float(np.linalg.norm(d.xipos[r.body] - p_rest))
         s = min_jerk((np.arange(n_close) + 1) / n_close)
-        ok = ok and r.run(n_close, fingers=pre + np.outer(s, grasp - pre))
+        closing_path = pre + np.outer(s, grasp - pre)
+        if closing == "contact":
+            ok = ok and _close_until_contact(r, sim, closing_path)
+        else:
+            ok = ok and r.run(n_close, fingers=closing_path)
         ok = ok and r.engage()
         close_disp = float(np.linalg.norm(d.xipos[r.body] - p_rest))
         n_lift = int(round(PICKUP_LIFT_S / dt))
