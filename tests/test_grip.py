@@ -112,13 +112,13 @@ def test_store_and_report_carry_the_judge_version(tmp_path):
 def test_rig_kinematics_give_mujocos_closing_directions():
     """PyBullet's grip weights the thumb from the rig's own kinematics; at the same hinge angles
     they are MuJoCo's Jacobian weights (the thumb's distal body towards the finger tips)."""
-    from photohoi_bench.sim.grip import _closing_directions, _mj_hand, fk_closing_directions
+    from photohoi_bench.sim.grip import _closing_directions, fk_closing_directions, mj_hand
     from photohoi_bench.sim.mujoco_backend import MujocoBackend
 
     scene = control_scene("can")
     seq = scripted_grasp_and_carry(scene, "obj", np.array([0.3, 0.0, 0.75]), obstacle_id="obstacle")
     sim = MujocoBackend.build(scene, seq, TrialConditions(), SimConfig())
-    hand = _mj_hand(sim)
+    hand = mj_hand(sim)
     rig = sim.physics_scene.rig
     for opposition in (False, True):
         jac = _closing_directions(sim.model, sim.data, hand, sim.hinge_names, opposition)
@@ -201,9 +201,8 @@ def test_clear_preshape_opens_only_the_digits_that_would_touch(good):
     body = geometry_body_spec("object", geom.mesh, geom.density_kg_m3, pose[:3, :3], pose[:3, 3], SimConfig(), None)
     sim = MujocoBackend(PhysicsScene(None, body, (), rig_s, wpos, wquat, fingers, 1.0), SimConfig())
     try:
-        free = sim.hand_free_qpos_adr
         q0 = sim.data.qpos.copy()
-        pre, loose = clear_preshape(sim, fingers, wpos[None], free, clearance=-1.0)  # anything "clears"
+        pre, loose = clear_preshape(sim, fingers, wpos[None], clearance=-1.0)  # anything "clears"
         assert np.array_equal(sim.data.qpos, q0)  # a scratch copy: the simulation is untouched
     finally:
         sim.close()

@@ -57,15 +57,12 @@ from photohoi_bench.methods.policy import (  # the action layout and the start a
     DEFAULT_CONTROL_HZ, GRIP, WRIST_POS, WRIST_QUAT, HandStart, make_action, split_action,
 )
 from photohoi_bench.sim.contract import SimConfig, StepTargets
-from photohoi_bench.sim.grip import hand_object_pair_chains
+from photohoi_bench.sim.grip import PALM, mj_hand  # finger_object: the grip's chains, then the palm
 
 logger = logging.getLogger(__name__)
 
 #: default length (s) of the controlled part of an episode (the settle time follows)
 DEFAULT_DURATION_S = 6.0
-#: finger chains of the ``finger_object`` contact flags (then the palm)
-CHAIN_NAMES = ("index", "middle", "ring", "pinky", "thumb")
-PALM = len(CHAIN_NAMES)
 SLERP_LINEAR_BELOW = 1e-6  # rad: below this angle SLERP is a normalised lerp
 
 
@@ -170,7 +167,7 @@ class TrialEnv(dm_env.Environment):
         self._grip = make_grip(self.sim, self.config, self.sim.object_mass_kg)
         self._lo, self._hi = m.actuator_ctrlrange[:, 0].copy(), m.actuator_ctrlrange[:, 1].copy()
         self._hinge_dof = np.array([m.jnt_dofadr[m.actuator_trnid[k, 0]] for k in range(m.nu)], dtype=np.int64)
-        self._finger_pairs = hand_object_pair_chains(_hand_geom_chains(self.sim), self.sim.object_geoms())
+        self._finger_pairs = mj_hand(self.sim).pair_chain  # (ngeom, ngeom) chain of a hand-object contact
 
     def _reset_state(self) -> None:
         self._tick = 0
@@ -412,20 +409,3 @@ def _slerp_segment(q0: np.ndarray, q1: np.ndarray, w: np.ndarray) -> np.ndarray:
     else:
         q = (np.sin((1 - w) * theta)[:, None] * q0 + np.sin(w * theta)[:, None] * q1) / np.sin(theta)
     return q / np.linalg.norm(q, axis=1, keepdims=True)
-
-
-def _hand_geom_chains(sim) -> np.ndarray:
-    """(ngeom,) chain index (``CHAIN_NAMES``; PALM for the wrist) of the hand's collision geoms, -1
-    for every other geom."""
-    import mujoco
-
-    m = sim.model
-    out = np.full(m.ngeom, -1, dtype=np.int64)
-    hand_root = m.body_rootid[sim.wrist_body]
-    for g in range(m.ngeom):
-        b = m.geom_bodyid[g]
-        if m.body_rootid[b] != hand_root or (m.geom_contype[g] == 0 and m.geom_conaffinity[g] == 0):
-            continue
-        seg = (mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) or "").rsplit("/", 1)[-1]
-        out[g] = next((k for k, c in enumerate(CHAIN_NAMES) if seg.startswith(c)), PALM)
-    return out

@@ -629,78 +629,60 @@ def approach_direction(rig, params, object_geometry, object_pose) -> np.ndarray:
     return a / n if n > 1e-9 else np.array([0.0, 0.0, -1.0])
 
 
-def _digit_geoms(sim) -> list[np.ndarray]:
-    """Per chain of ``grip.CHAINS`` the hand's collision geom ids on that digit."""
-    import mujoco
-
-    from photohoi_bench.sim.grip import CHAINS, chain_of_name
-
-    m = sim.model
-    root = m.body_rootid[sim.wrist_body]
-    out = [[] for _ in CHAINS]
-    for g in range(m.ngeom):
-        b = m.geom_bodyid[g]
-        if m.body_rootid[b] != root or (m.geom_contype[g] == 0 and m.geom_conaffinity[g] == 0):
-            continue
-        k = chain_of_name(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) or "")
-        if k >= 0:
-            out[k].append(g)
-    return [np.array(x, dtype=np.int64) for x in out]
-
-
-def clear_preshape(sim, grasp: np.ndarray, path: np.ndarray, free_adr: int, *,
-                   top: float = PICKUP_PRESHAPE, steps: int = PICKUP_CLEAR_STEPS,
-                   clearance: float = PICKUP_CLEARANCE_M) -> tuple[np.ndarray, np.ndarray]:
+def clear_preshape(sim, grasp: np.ndarray, path: np.ndarray, *, hand=None, top: float = PICKUP_PRESHAPE,
+                   steps: int = PICKUP_CLEAR_STEPS, clearance: float = PICKUP_CLEARANCE_M
+                   ) -> tuple[np.ndarray, np.ndarray]:
     """The "clear" pick-up pre-shape: hinge targets (J,) and the share (5,) of its grasp angles
     kept per digit (``grip.CHAINS`` order). Per digit, the largest share in ``linspace(top, 0,
     steps)`` at which the digit's capsules stay ``clearance`` (m) from the object and the support
     at every wrist position of ``path`` (P, 3) (the hand's free joint moved there, its rotation
-    kept); where none clears, the share with the largest clearance. Reads a scratch copy of
+    kept); where none clears, the share with the largest clearance. ``hand``: the model's
+    :func:`~photohoi_bench.sim.grip.mj_hand` (built if None). Reads a scratch copy of
     ``sim.data`` (positions only, ``mj_kinematics``); the simulation itself is untouched."""
     import mujoco
 
-    from photohoi_bench.sim.grip import chain_of_name
+    from photohoi_bench.sim.grip import CHAINS, mj_hand
 
+    hand = hand or mj_hand(sim)
     m = sim.model
     d = mujoco.MjData(m)
     mujoco.mj_copyData(d, m, sim.data)
-    obstacles = np.flatnonzero(sim.object_geoms() | sim.support_geoms())
-    digits = _digit_geoms(sim)
-    hinge_chain = np.array([chain_of_name(n) for n in sim.hinge_names])
-    hinges = sim.hinge_qpos_adr
+    obstacles = np.flatnonzero(sim.object_geoms() | sim.support_geoms()).tolist()
+    digits = [np.flatnonzero(hand.geom_chain == k).tolist() for k in range(len(CHAINS))]
     shares = np.linspace(top, 0.0, steps)
     reach = clearance + 0.05  # mj_geomDistance's distmax: farther is clear anyway
-    # clearance (shares, digits): the smallest digit-obstacle distance over the path
+    # clearance (shares, digits): the smallest digit-obstacle distance over the path; a digit
+    # is settled at the first share that clears, so later shares skip it
     dist = np.full((steps, len(digits)), np.inf)
-    wrist0 = d.qpos[free_adr:free_adr + 3].copy()
+    share = np.full(len(digits), np.nan)
+    free = hand.free_qadr
+    wrist0 = d.qpos[free:free + 3].copy()
     for i, f in enumerate(shares):
-        d.qpos[hinges] = f * grasp
+        d.qpos[hand.hinge_qadr] = f * grasp
+        open_digits = [k for k in range(len(digits)) if np.isnan(share[k])]
         for p in path:
-            d.qpos[free_adr:free_adr + 3] = wrist0 + (p - path[-1])
+            d.qpos[free:free + 3] = wrist0 + (p - path[-1])
             mujoco.mj_kinematics(m, d)
-            for k, geoms in enumerate(digits):
-                for g in geoms:
+            for k in open_digits:
+                for g in digits[k]:
                     for o in obstacles:
-                        dist[i, k] = min(dist[i, k], mujoco.mj_geomDistance(m, d, int(g), int(o), reach, None))
-    share = np.empty(len(digits))
-    for k in range(len(digits)):
-        ok = np.flatnonzero(dist[:, k] >= clearance)
-        share[k] = shares[ok[0]] if len(ok) else shares[int(np.argmax(dist[:, k]))]
-    per_hinge = np.where(hinge_chain >= 0, share[np.maximum(hinge_chain, 0)], top)
+                        dist[i, k] = min(dist[i, k], mujoco.mj_geomDistance(m, d, g, o, reach, None))
+        for k in open_digits:
+            if dist[i, k] >= clearance:
+                share[k] = f
+    unsettled = np.isnan(share)
+    share[unsettled] = shares[np.argmax(dist[:, unsettled], axis=0)]
+    per_hinge = np.where(hand.hinge_chain >= 0, share[np.maximum(hand.hinge_chain, 0)], top)
     return per_hinge * grasp, share
 
 
-def _close_until_contact(r: _Runner, sim, path: np.ndarray) -> bool:
+def _close_until_contact(r: _Runner, hand, path: np.ndarray) -> bool:
     """Run the closing ``path`` (n, J) of posed targets, a digit's targets held where they are
-    from the grip tick at which it touches the object (the "contact" closing)."""
-    from photohoi_bench.sim.grip import CHAINS, chain_of_name, hand_object_pair_chains
+    from the grip tick at which it touches the object (the "contact" closing); ``hand``: the
+    model's :func:`~photohoi_bench.sim.grip.mj_hand`."""
+    from photohoi_bench.sim.grip import PALM
 
-    geom_chain = np.full(sim.model.ngeom, -1, dtype=np.int64)
-    for k, geoms in enumerate(_digit_geoms(sim)):
-        geom_chain[geoms] = k
-    pairs = hand_object_pair_chains(geom_chain, sim.object_geoms())
-    hinge_chain = np.array([chain_of_name(n) for n in sim.hinge_names])
-    held = np.zeros(len(CHAINS), bool)
+    held = np.zeros(PALM + 1, bool)  # per chain, the palm's entry unused
     path = path.copy()
     tick = max(1, int(r.config.grip_tick_steps))
     d = r.d
@@ -710,13 +692,14 @@ def _close_until_contact(r: _Runner, sim, path: np.ndarray) -> bool:
             return False
         n = d.ncon
         if n:
-            chain = pairs[d.contact.geom[:n, 0], d.contact.geom[:n, 1]]
-            touching = np.zeros(len(CHAINS), bool)
-            touching[chain[chain >= 0]] = True
-            new = touching & ~held
+            chain = hand.pair_chain[d.contact.geom[:n, 0], d.contact.geom[:n, 1]]
+            new = np.zeros(PALM + 1, bool)
+            new[chain[chain >= 0]] = True
+            new[PALM] = False
+            new &= ~held
             if new.any():
                 held |= new
-                rows = np.isin(hinge_chain, np.flatnonzero(new))
+                rows = np.isin(hand.hinge_chain, np.flatnonzero(new))
                 path[j:, rows] = path[j - 1, rows]
     return True
 
@@ -737,6 +720,7 @@ def pickup_test(rig, params, object_geometry, object_pose, *, backend: str = "mu
     touching the hand and not the table."""
     from photohoi_bench.core.types import SupportSurface
     from photohoi_bench.sim.controls import min_jerk
+    from photohoi_bench.sim.grip import mj_hand
     from photohoi_bench.sim.mujoco_backend import MujocoBackend
     from photohoi_bench.sim.scene_model import PhysicsScene, geometry_body_spec
 
@@ -778,9 +762,10 @@ def pickup_test(rig, params, object_geometry, object_pose, *, backend: str = "mu
         grasp = r.fingers0.copy()
         start = grasp_wrist - PICKUP_BACKOFF_M * a
         shares = None
+        hand = mj_hand(sim) if preshape == "clear" or closing == "contact" else None
         if preshape == "clear":  # the hand is still at its grasp pose (the free joint at grasp_wrist)
             path = start + np.outer(np.linspace(0.0, 1.0, PICKUP_CLEAR_SAMPLES), grasp_wrist - start)
-            pre, shares = clear_preshape(sim, grasp, path, free)
+            pre, shares = clear_preshape(sim, grasp, path, hand=hand)
         else:
             pre = PICKUP_PRESHAPE * grasp
         # teleport the hand to its start (weld pose and hinge angles), object untouched
@@ -800,7 +785,7 @@ def pickup_test(rig, params, object_geometry, object_pose, *, backend: str = "mu
         s = min_jerk((np.arange(n_close) + 1) / n_close)
         closing_path = pre + np.outer(s, grasp - pre)
         if closing == "contact":
-            ok = ok and _close_until_contact(r, sim, closing_path)
+            ok = ok and _close_until_contact(r, hand, closing_path)
         else:
             ok = ok and r.run(n_close, fingers=closing_path)
         ok = ok and r.engage()

@@ -77,8 +77,8 @@ import numpy as np
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["CHAINS", "GRIP_MODES", "JUDGE_VERSION", "GripController", "backout_penetration", "chain_of_name",
-           "make_grip", "open_loop_bias"]
+__all__ = ["CHAINS", "GRIP_MODES", "JUDGE_VERSION", "PALM", "GripController", "MjHand", "backout_penetration",
+           "chain_of_name", "hand_object_pair_chains", "make_grip", "mj_hand", "open_loop_bias"]
 
 #: version of the judge (grip controller + its settings, the physics model); recorded in every replay, store
 #: and report. judge-v2.1 = judge-v2's grip with the bodies' hulls in one canonical order on MuJoCo too
@@ -113,8 +113,9 @@ def open_loop_bias(hinge_names, bias: float) -> np.ndarray:
 
 
 @dataclass
-class _MjHand:
-    """Indices of the rig in a compiled MuJoCo model (built once per controller)."""
+class MjHand:
+    """Indices of the rig in a compiled MuJoCo model (:func:`mj_hand`; built once per controller,
+    grasp test or environment)."""
 
     hinge_qadr: np.ndarray  # (J,)
     hinge_dof: np.ndarray  # (J,)
@@ -144,7 +145,7 @@ def hand_object_pair_chains(geom_chain: np.ndarray, object_geoms: np.ndarray) ->
     return out
 
 
-def _mj_hand(sim) -> _MjHand:
+def mj_hand(sim) -> MjHand:
     import mujoco
 
     m = sim.model
@@ -168,12 +169,12 @@ def _mj_hand(sim) -> _MjHand:
         ids = [b for b in range(m.nbody) if chain_of_name(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) or "")
                == CHAINS.index(c)]
         tips.append(max(ids) if ids else wrist)  # deepest body of the chain (bodies are in tree order)
-    return _MjHand(np.array([m.jnt_qposadr[j] for j in jid]), np.array([m.jnt_dofadr[j] for j in jid]),
+    return MjHand(np.array([m.jnt_qposadr[j] for j in jid]), np.array([m.jnt_dofadr[j] for j in jid]),
                    np.array([chain_of_name(h) for h in hinges]), gchain, obj, free, np.array(tips),
                    hand_object_pair_chains(gchain, obj), sim.elliptic)
 
 
-def _chain_contacts(m, d, hand: _MjHand, force: bool, buf: np.ndarray, depths: bool = True):
+def _chain_contacts(m, d, hand: MjHand, force: bool, buf: np.ndarray, depths: bool = True):
     """Per chain (6: five fingers + palm): summed normal force (N) if ``force``, and, if
     ``depths``, the deepest penetration (m, >= 0) of hand-object contacts now with the direction
     that moves that chain out of the object (6, 3) (zeros otherwise). Read from the contact
@@ -208,7 +209,7 @@ def _chain_contacts(m, d, hand: _MjHand, force: bool, buf: np.ndarray, depths: b
     return f, depth, normal
 
 
-def _closing_directions(m, d, hand: _MjHand, hinge_names, thumb_opposition: bool) -> np.ndarray:
+def _closing_directions(m, d, hand: MjHand, hinge_names, thumb_opposition: bool) -> np.ndarray:
     """(5, J) closing direction of every chain: +1 on its flexion hinges; the thumb's other
     hinges weighted by how much they move its tip towards the finger tips' centroid."""
     import mujoco
@@ -244,7 +245,7 @@ def backout_penetration(sim, config, fingers: np.ndarray) -> tuple[np.ndarray, n
     import mujoco
 
     m, d = sim.model, sim.data
-    hand = _mj_hand(sim)
+    hand = mj_hand(sim)
     buf = np.zeros(6)
     bend = np.array([n.endswith(BEND_SUFFIX) for n in sim.hinge_names])
     q = np.asarray(fingers, dtype=np.float64).copy()
@@ -302,7 +303,7 @@ class _MujocoContacts:
 
     def __init__(self, sim) -> None:
         self.m, self.d = sim.model, sim.data
-        self.hand = _mj_hand(sim)
+        self.hand = mj_hand(sim)
         self.hinge_names = tuple(sim.hinge_names)
         self.lo = self.m.actuator_ctrlrange[:, 0].copy()
         self.hi = self.m.actuator_ctrlrange[:, 1].copy()
