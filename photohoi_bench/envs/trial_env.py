@@ -218,7 +218,7 @@ class TrialEnv(dm_env.Environment):
         wp, wq, fg, grip = split_action(a)
         fg = np.minimum(np.maximum(fg, self._lo), self._hi)  # np.clip, without its dispatch cost
         q0 = self._prev[WRIST_QUAT]
-        if np.dot(q0, wq) < 0:  # same hemisphere as the previous target (SLERP the short way)
+        if q0.dot(wq) < 0:  # same hemisphere as the previous target (SLERP the short way)
             wq = -wq
         cmd = make_action(wp, wq, fg, grip)
         k = self._tick
@@ -227,11 +227,11 @@ class TrialEnv(dm_env.Environment):
         t0 = k / self.control_hz
         times = (np.arange(self._steps, end) + 1) * dt
         w = np.minimum(np.maximum((times - t0) * self.control_hz, 0.0), 1.0)
-        p = self._prev
-        targets = StepTargets((1 - w)[:, None] * p[WRIST_POS] + w[:, None] * wp, _slerp_segment(q0, wq, w),
-                              (1 - w)[:, None] * p[7:GRIP] + w[:, None] * fg)
-        weights = (1 - w) * p[GRIP] + w * grip
-        self._advance(targets, weights)
+        # the whole action vector at once, previous to new: position, fingers and grip are linear
+        # (each entry the value of its own interpolation); the quaternion is SLERPed apart
+        lerp = (1 - w)[:, None] * self._prev + w[:, None] * cmd
+        targets = StepTargets(lerp[:, WRIST_POS], _slerp_segment(q0, wq, w), lerp[:, 7:GRIP])
+        self._advance(targets, lerp[:, GRIP])
         self._prev = cmd
         self._commands.append(cmd)
         self._tick += 1
@@ -293,6 +293,8 @@ class TrialEnv(dm_env.Environment):
         flags = np.array([self._steps * self.config.timestep, float(c.hand_object > 0), c.hand_object_force,
                           float(c.object_support > 0), float(c.hand_support > 0)])
         task = self._task_flat.copy()
+        k = len(c.hand_other)
+        others = (np.concatenate((c.hand_other, c.object_other)) > 0).astype(np.float64)  # (2K,): two views
         obs = {
             "time": flags[0:1],
             "wrist_pos": s.wrist_pos, "wrist_quat": s.wrist_quat,
@@ -302,8 +304,7 @@ class TrialEnv(dm_env.Environment):
             "other_pos": s.other_pos, "other_quat": s.other_quat,
             "hand_object": flags[1:2], "hand_object_force": flags[2:3],
             "object_support": flags[3:4], "hand_support": flags[4:5],
-            "hand_other": (np.asarray(c.hand_other) > 0).astype(np.float64),
-            "object_other": (np.asarray(c.object_other) > 0).astype(np.float64),
+            "hand_other": others[:k], "object_other": others[k:],
             "finger_object": self._finger_contacts(),
             **{k: task[a:b] for k, (a, b) in self._task_slices},
         }
@@ -402,10 +403,12 @@ def _grip_chunk(grip, posed: np.ndarray, weights: np.ndarray) -> np.ndarray:
 def _slerp_segment(q0: np.ndarray, q1: np.ndarray, w: np.ndarray) -> np.ndarray:
     """SLERP from q0 to q1 (4,) wxyz, same hemisphere, at fractions w (n,): (n, 4) unit. One
     segment at many fractions (what a control period needs), a few microseconds."""
-    d = min(max(float(np.dot(q0, q1)), -1.0), 1.0)  # np.clip's value, without its dispatch
+    d = min(max(float(q0.dot(q1)), -1.0), 1.0)  # np.clip's value, without its dispatch
     theta = np.arccos(d)
     if theta < SLERP_LINEAR_BELOW:
         q = (1 - w)[:, None] * q0 + w[:, None] * q1
     else:
-        q = (np.sin((1 - w) * theta)[:, None] * q0 + np.sin(w * theta)[:, None] * q1) / np.sin(theta)
-    return q / np.linalg.norm(q, axis=1, keepdims=True)
+        n = len(w)
+        s = np.sin(np.concatenate(((1 - w) * theta, w * theta)))  # both weights' sines in one call
+        q = (s[:n, None] * q0 + s[n:, None] * q1) / np.sin(theta)
+    return q / np.sqrt(np.add.reduce(q * q, axis=1, keepdims=True))  # np.linalg.norm's value, without its dispatch

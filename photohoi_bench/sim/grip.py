@@ -176,15 +176,24 @@ def mj_hand(sim) -> MjHand:
 
 def _chain_contacts(m, d, hand: MjHand, force: bool, buf: np.ndarray, depths: bool = True):
     """Per chain (6: five fingers + palm): summed normal force (N) if ``force``, and, if
-    ``depths``, the deepest penetration (m, >= 0) of hand-object contacts now with the direction
+    ``depths`` (else None, None), the deepest penetration (m, >= 0) of hand-object contacts now with the direction
     that moves that chain out of the object (6, 3) (zeros otherwise). Read from the contact
     arrays at once: a Python loop over ``d.contact[i]`` cost more than the physics step."""
     from photohoi_bench.sim.mujoco_backend import normal_forces
 
     f = np.zeros(PALM + 1)
+    n = d.ncon
+    if not depths:  # the grip's read every tick: forces alone, with the fewest calls
+        if n == 0:
+            return f, None, None
+        geom = d.contact.geom[:n]  # (n, 2)
+        pair = hand.pair_chain[geom[:, 0], geom[:, 1]]
+        hits = np.flatnonzero(pair >= 0)
+        if len(hits) and force:  # bincount adds in contact order, as an unbuffered np.add.at onto zeros does
+            f = np.bincount(pair[hits], weights=normal_forces(m, d, hits, buf, hand.elliptic), minlength=PALM + 1)
+        return f, None, None
     depth = np.zeros(PALM + 1)
     normal = np.zeros((PALM + 1, 3))
-    n = d.ncon
     if n == 0:
         return f, depth, normal
     geom = d.contact.geom[:n]  # (n, 2)
@@ -196,8 +205,6 @@ def _chain_contacts(m, d, hand: MjHand, force: bool, buf: np.ndarray, depths: bo
     if force:
         # bincount adds in contact order, as an unbuffered np.add.at onto zeros does
         f = np.bincount(chain, weights=normal_forces(m, d, hits, buf, hand.elliptic), minlength=PALM + 1)
-    if not depths:
-        return f, depth, normal
     first = hand.object_geoms[geom[hits, 0]]  # normal from geom1 (object) to geom2 (hand)
     pen = -d.contact.dist[hits]
     for c in np.unique(chain).tolist():
@@ -425,12 +432,17 @@ class GripController:
         self.last_force = f
         if c.grip_close_in_ramp or weight[0] >= 1.0:
             dq = c.grip_rate * c.timestep * len(weight)
-            closing = f < self.force_target
-            opening = (c.grip_release_ratio > 0) & (f > c.grip_release_ratio * self.force_target)
-            # np.clip's values, without its dispatch cost (a call every grip tick)
-            self.extra = np.minimum(np.maximum(self.extra + dq * closing - dq * opening, -c.grip_max_open), c.grip_max_extra)
-        out = posed + weight[:, None] * (self.extra @ self.dirs)[None, :]
-        return np.minimum(np.maximum(out, self.lo), self.hi)  # np.clip, without its dispatch cost
+            target, ratio = self.force_target, c.grip_release_ratio
+            release, lo, hi = ratio * target, -c.grip_max_open, c.grip_max_extra
+            # each chain closes below the target force, opens above the release force, within its
+            # limits: the values of the (5,) array expression, in Python floats (a call every grip
+            # tick; five numpy calls on five numbers cost more than the physics between ticks)
+            self.extra = np.array([min(max(e + (dq if fc < target else 0.0) - (dq if ratio > 0 and fc > release else 0.0),
+                                           lo), hi) for e, fc in zip(self.extra.tolist(), f.tolist())])
+        out = weight[:, None] * (self.extra @ self.dirs)[None, :]
+        out += posed
+        np.maximum(out, self.lo, out=out)  # np.clip's values, in place, without its dispatch cost
+        return np.minimum(out, self.hi, out=out)
 
 
 class _BiasGrip:
