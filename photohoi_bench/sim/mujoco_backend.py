@@ -150,7 +150,7 @@ class MujocoBackend(Backend):
         self._pair_code = np.where(lo >= 0, lo * self._ncat + hi, -1).astype(np.int32)
         # state(): the object, the wrist and the others read with one gather per array
         self._state_bodies = np.concatenate([[self._obj_body, self._wrist_body], self._other_bodies]).astype(np.int64)
-        self._state_free_bodies = [self._obj_body] + self._other_bodies.tolist()  # rows of _state_vel
+        self._state_free_bodies = np.array([self._obj_body] + self._other_bodies.tolist(), dtype=np.int64)  # rows of _state_vel
         self._state_vel = np.concatenate([[self._obj_dof], self._other_dof]).astype(np.int64)[:, None] + np.arange(6)
         self.elliptic = is_elliptic(m)
         self._bad_warnings = [mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
@@ -235,8 +235,9 @@ class MujocoBackend(Backend):
         rows = self._state_bodies  # the object, the wrist, the others
         pos, quat = self._xpos[rows], self._xquat[rows]  # gathers are copies: the fields are views of them
         vel = self._qvel[self._state_vel]  # (1 + K, 6) free-joint velocities of the object and the others
-        # free-joint angular velocity is in the body frame
-        ang = [xmat[b].reshape(3, 3) @ v[3:6] for b, v in zip(self._state_free_bodies, vel)]
+        # free-joint angular velocity is in the body frame; one stacked matmul, the values of a
+        # matmul per body (numpy's stacked loop; einsum's sums differ in the last bit)
+        ang = np.matmul(xmat[self._state_free_bodies].reshape(-1, 3, 3), vel[:, 3:6, None])[..., 0]
         return SimState(
             time=self.time,
             object_pos=pos[0],
@@ -249,7 +250,7 @@ class MujocoBackend(Backend):
             other_pos=pos[2:],
             other_quat=quat[2:],
             other_linvel=vel[1:, :3],
-            other_angvel=np.array(ang[1:]).reshape(-1, 3),
+            other_angvel=ang[1:],
         )
 
     def contacts(self) -> ContactSummary:
