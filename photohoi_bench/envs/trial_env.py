@@ -293,7 +293,7 @@ class TrialEnv(dm_env.Environment):
         flags = np.array([self._steps * self.config.timestep, float(c.hand_object > 0), c.hand_object_force,
                           float(c.object_support > 0), float(c.hand_support > 0)])
         task = self._task_flat.copy()
-        k = len(c.hand_other)
+        n_other = len(c.hand_other)
         others = (np.concatenate((c.hand_other, c.object_other)) > 0).astype(np.float64)  # (2K,): two views
         obs = {
             "time": flags[0:1],
@@ -304,7 +304,7 @@ class TrialEnv(dm_env.Environment):
             "other_pos": s.other_pos, "other_quat": s.other_quat,
             "hand_object": flags[1:2], "hand_object_force": flags[2:3],
             "object_support": flags[3:4], "hand_support": flags[4:5],
-            "hand_other": others[:k], "object_other": others[k:],
+            "hand_other": others[:n_other], "object_other": others[n_other:],
             "finger_object": self._finger_contacts(),
             **{k: task[a:b] for k, (a, b) in self._task_slices},
         }
