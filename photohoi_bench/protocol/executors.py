@@ -8,7 +8,11 @@ results as they complete (any order; the store and the DataFrame sort them).
   machine's core count and gives K-fold throughput). A worker is replaced by a fresh one after
   ``max_trials_per_worker`` trials (:data:`DEFAULT_MAX_TRIALS_PER_WORKER`; 0 = never): a long
   run's workers otherwise only grow (rerun 0.41 keeps ~2 MB per written recording, 3x the
-  file, and the per-scale caches fill), and a fresh worker costs ~50 s of warm-up.
+  file, and the per-scale caches fill), and a fresh worker costs ~50 s of warm-up. Used as a
+  context manager it stops its workers when the block is left by an exception, SIGTERM
+  included (``kill``, a scheduler's stop; turned into ``SystemExit`` while the pool runs): the
+  default SIGTERM ended the parent alone and left the spawned workers behind, idle, ~0.8 GB each.
+  Stored trials stay stored; ``run --resume`` runs the rest.
 - ``ray``: every trial a Ray task on an existing cluster (``address``, e.g. ``10.0.0.5:6379`` or
   ``ray://head:10001``) or on a local one started on the fly (``address=None``); Ray is imported
   only here, and a missing Ray raises an error naming the ``ray`` extra.
@@ -21,6 +25,8 @@ from __future__ import annotations
 import abc
 import logging
 import os
+import signal
+import threading
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
@@ -40,6 +46,8 @@ RAY_IN_FLIGHT_PER_CPU = 2
 #: PhotoHOI variants with failures recorded, against 8 GB and growing after 70 min without it)
 DEFAULT_MAX_TRIALS_PER_WORKER = 500
 RAY_CPUS_PER_TRIAL = 1
+#: seconds to wait for a terminated local worker to exit
+WORKER_JOIN_TIMEOUT_S = 10.0
 
 
 def init_worker() -> None:
@@ -98,11 +106,29 @@ class LocalExecutor(Executor):
         self.workers = int(workers)
         self.max_trials_per_worker = int(max_trials_per_worker)
         self._pool = None
+        self._children_before: set[int] = set()
+        self._sigterm = None
+
+    def __enter__(self) -> LocalExecutor:
+        if threading.current_thread() is threading.main_thread():  # signal handlers live in the main thread
+            self._sigterm = signal.signal(signal.SIGTERM, _raise_system_exit)
+        return self
+
+    def __exit__(self, exc_type, *exc) -> None:
+        try:
+            if exc_type is not None:
+                self.terminate()
+            self.close()
+        finally:
+            if self._sigterm is not None:
+                signal.signal(signal.SIGTERM, self._sigterm)
+                self._sigterm = None
 
     def imap_unordered(self, fn, payloads):
         import concurrent.futures as cf
         import multiprocessing as mp
 
+        self._children_before = {p.pid for p in mp.active_children()}
         self._pool = cf.ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"),
                                             initializer=init_worker, max_tasks_per_child=self.max_trials_per_worker or None)
         pending: set = set()
@@ -129,6 +155,26 @@ class LocalExecutor(Executor):
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
+
+    def terminate(self) -> None:
+        """Stop the pool's workers now (their running trials are lost) and drop the pool."""
+        import multiprocessing as mp
+
+        if self._pool is None:
+            return
+        workers = [p for p in mp.active_children() if p.pid not in self._children_before]
+        for p in workers:
+            p.terminate()
+        for p in workers:
+            p.join(timeout=WORKER_JOIN_TIMEOUT_S)
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        self._pool = None
+        logger.warning("local executor: %d worker(s) stopped before their trials ended", len(workers))
+
+
+def _raise_system_exit(signum, frame) -> None:
+    """SIGTERM -> ``SystemExit`` (exit status 128 + signal), so that ``with`` blocks unwind."""
+    raise SystemExit(128 + signum)
 
 
 def _import_ray():
