@@ -57,7 +57,7 @@ from photohoi_bench.methods.policy import (  # the action layout and the start a
     DEFAULT_CONTROL_HZ, GRIP, WRIST_POS, WRIST_QUAT, HandStart, make_action, split_action,
 )
 from photohoi_bench.sim.contract import SimConfig, StepTargets
-from photohoi_bench.sim.grip import PALM, mj_hand  # finger_object: the grip's chains, then the palm
+from photohoi_bench.sim.grip import PALM, mj_hand, touching_chains  # finger_object: the grip's chains, then the palm
 
 logger = logging.getLogger(__name__)
 
@@ -167,7 +167,7 @@ class TrialEnv(dm_env.Environment):
         self._grip = make_grip(self.sim, self.config, self.sim.object_mass_kg)
         self._lo, self._hi = m.actuator_ctrlrange[:, 0].copy(), m.actuator_ctrlrange[:, 1].copy()
         self._hinge_dof = np.array([m.jnt_dofadr[m.actuator_trnid[k, 0]] for k in range(m.nu)], dtype=np.int64)
-        self._finger_pairs = mj_hand(self.sim).pair_chain  # (ngeom, ngeom) chain of a hand-object contact
+        self._hand = mj_hand(self.sim)  # the chain of a hand-object contact (finger_object)
 
     def _reset_state(self) -> None:
         self._tick = 0
@@ -314,15 +314,7 @@ class TrialEnv(dm_env.Environment):
         return obs
 
     def _finger_contacts(self) -> np.ndarray:
-        d = self.sim.data
-        out = np.zeros(PALM + 1)
-        n = d.ncon
-        if n == 0:
-            return out
-        geoms = d.contact.geom[:n]  # (n, 2)
-        chain = self._finger_pairs[geoms[:, 0], geoms[:, 1]]
-        out[chain[chain >= 0]] = 1.0
-        return out
+        return touching_chains(self.sim.data, self._hand).astype(np.float64)
 
     def observation_spec(self) -> dict[str, specs.Array]:
         k, j = len(self.other_ids), len(self.hinge_names)

@@ -680,27 +680,22 @@ def _close_until_contact(r: _Runner, hand, path: np.ndarray) -> bool:
     """Run the closing ``path`` (n, J) of posed targets, a digit's targets held where they are
     from the grip tick at which it touches the object (the "contact" closing); ``hand``: the
     model's :func:`~photohoi_bench.sim.grip.mj_hand`."""
-    from photohoi_bench.sim.grip import PALM
+    from photohoi_bench.sim.grip import PALM, touching_chains
 
     held = np.zeros(PALM + 1, bool)  # per chain, the palm's entry unused
     path = path.copy()
     tick = max(1, int(r.config.grip_tick_steps))
-    d = r.d
     for i in range(0, len(path), tick):
         j = min(len(path), i + tick)
         if not r.run(j - i, fingers=path[i:j]):
             return False
-        n = d.ncon
-        if n:
-            chain = hand.pair_chain[d.contact.geom[:n, 0], d.contact.geom[:n, 1]]
-            new = np.zeros(PALM + 1, bool)
-            new[chain[chain >= 0]] = True
-            new[PALM] = False
-            new &= ~held
-            if new.any():
-                held |= new
-                rows = np.isin(hand.hinge_chain, np.flatnonzero(new))
-                path[j:, rows] = path[j - 1, rows]
+        new = touching_chains(r.d, hand)
+        new[PALM] = False
+        new &= ~held
+        if new.any():
+            held |= new
+            rows = np.isin(hand.hinge_chain, np.flatnonzero(new))
+            path[j:, rows] = path[j - 1, rows]
     return True
 
 

@@ -78,7 +78,8 @@ import numpy as np
 logger = logging.getLogger(__name__)
 
 __all__ = ["CHAINS", "GRIP_MODES", "JUDGE_VERSION", "PALM", "GripController", "MjHand", "backout_penetration",
-           "chain_of_name", "hand_object_pair_chains", "make_grip", "mj_hand", "open_loop_bias"]
+           "chain_of_name", "contact_chains", "hand_object_pair_chains", "make_grip", "mj_hand", "open_loop_bias",
+           "touching_chains"]
 
 #: version of the judge (grip controller + its settings, the physics model); recorded in every replay, store
 #: and report. judge-v2.1 = judge-v2's grip with the bodies' hulls in one canonical order on MuJoCo too
@@ -174,6 +175,22 @@ def mj_hand(sim) -> MjHand:
                    hand_object_pair_chains(gchain, obj), sim.elliptic)
 
 
+def contact_chains(d, hand: MjHand) -> np.ndarray:
+    """(ncon,) per contact now, the chain of its hand side when it is a hand-object contact, else
+    -1 (one gather from ``hand.pair_chain``)."""
+    geom = d.contact.geom[:d.ncon]  # (n, 2)
+    return hand.pair_chain[geom[:, 0], geom[:, 1]]
+
+
+def touching_chains(d, hand: MjHand) -> np.ndarray:
+    """(6,) bool: which chains (five fingers, then the palm) touch the object now."""
+    out = np.zeros(PALM + 1, bool)
+    if d.ncon:
+        chain = contact_chains(d, hand)
+        out[chain[chain >= 0]] = True
+    return out
+
+
 def _chain_contacts(m, d, hand: MjHand, force: bool, buf: np.ndarray, depths: bool = True):
     """Per chain (6: five fingers + palm): summed normal force (N) if ``force``, and, if
     ``depths`` (else None, None), the deepest penetration (m, >= 0) of hand-object contacts now with the direction
@@ -182,30 +199,20 @@ def _chain_contacts(m, d, hand: MjHand, force: bool, buf: np.ndarray, depths: bo
     from photohoi_bench.sim.mujoco_backend import normal_forces
 
     f = np.zeros(PALM + 1)
-    n = d.ncon
-    if not depths:  # the grip's read every tick: forces alone, with the fewest calls
-        if n == 0:
-            return f, None, None
-        geom = d.contact.geom[:n]  # (n, 2)
-        pair = hand.pair_chain[geom[:, 0], geom[:, 1]]
+    hits = np.zeros(0, np.int64)
+    if d.ncon:
+        pair = contact_chains(d, hand)
         hits = np.flatnonzero(pair >= 0)
-        if len(hits) and force:  # bincount adds in contact order, as an unbuffered np.add.at onto zeros does
-            f = np.bincount(pair[hits], weights=normal_forces(m, d, hits, buf, hand.elliptic), minlength=PALM + 1)
+    if len(hits) and force:  # bincount adds in contact order, as an unbuffered np.add.at onto zeros does
+        f = np.bincount(pair[hits], weights=normal_forces(m, d, hits, buf, hand.elliptic), minlength=PALM + 1)
+    if not depths:  # the grip's read every tick: forces alone
         return f, None, None
     depth = np.zeros(PALM + 1)
     normal = np.zeros((PALM + 1, 3))
-    if n == 0:
-        return f, depth, normal
-    geom = d.contact.geom[:n]  # (n, 2)
-    pair = hand.pair_chain[geom[:, 0], geom[:, 1]]
-    hits = np.flatnonzero(pair >= 0)
     if len(hits) == 0:
         return f, depth, normal
     chain = pair[hits].astype(np.int64)  # the hand side's chain
-    if force:
-        # bincount adds in contact order, as an unbuffered np.add.at onto zeros does
-        f = np.bincount(chain, weights=normal_forces(m, d, hits, buf, hand.elliptic), minlength=PALM + 1)
-    first = hand.object_geoms[geom[hits, 0]]  # normal from geom1 (object) to geom2 (hand)
+    first = hand.object_geoms[d.contact.geom[hits, 0]]  # normal from geom1 (object) to geom2 (hand)
     pen = -d.contact.dist[hits]
     for c in np.unique(chain).tolist():
         mine = np.flatnonzero(chain == c)

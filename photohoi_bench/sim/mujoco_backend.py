@@ -150,7 +150,7 @@ class MujocoBackend(Backend):
         self._pair_code = np.where(lo >= 0, lo * self._ncat + hi, -1).astype(np.int32)
         # state(): the object, the wrist and the others read with one gather per array
         self._state_bodies = np.concatenate([[self._obj_body, self._wrist_body], self._other_bodies]).astype(np.int64)
-        self._state_free_bodies = np.array([self._obj_body] + self._other_bodies.tolist(), dtype=np.int64)  # rows of _state_vel
+        self._state_free_bodies = np.delete(self._state_bodies, 1)  # the free bodies, rows of _state_vel
         self._state_vel = np.concatenate([[self._obj_dof], self._other_dof]).astype(np.int64)[:, None] + np.arange(6)
         self.elliptic = is_elliptic(m)
         self._bad_warnings = [mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
