@@ -14,6 +14,11 @@ physics, and judged again (:func:`~photohoi_bench.protocol.trial.judge_sequence`
 - ``hull_order``: every body's convex hulls handed to the backend in reverse order
   (:func:`reversed_hull_order`): the same solid.
 
+A kinematic method's sequence is replayed again; a policy method's policy acts again in the
+perturbed scene (``protocol.policy_trial.run_policy``, closed loop): replaying its recorded
+commands open loop would judge another controller, not the perturbation (before 2026-12-18
+this module did, and measured 9 "flips" of 76 for track-ref-v5 that were that difference).
+
 A replay whose (TSR, SCR) differs from the unperturbed one is a flip. The flip rate is flipped
 replays / perturbed replays, per method and perturbation. Trials that fail before the physics
 (parse, plan, synthesis) have no physical verdict to flip and are counted apart.
@@ -124,15 +129,22 @@ def _perturbed_verdicts(outcome, spec, rng: np.random.Generator,
     oid = seq.task.interaction_object
     cond = _sim_conditions(spec.conditions)
     out: dict[str, list[tuple[bool, bool]]] = {k: [] for k in perturbations}
+    def judged(scene) -> tuple[bool, bool]:
+        if outcome.policy is not None:  # a policy acts again, closed loop, in the perturbed scene
+            from photohoi_bench.protocol.policy_trial import run_policy
+
+            s, res = run_policy(outcome.policy, scene, outcome.task, cond, outcome.trajectory,
+                                trial_id=spec.trial_id, method=seq.method)
+            ev, _ = judge_sequence(scene, s, res)
+        else:
+            ev, _ = judge_sequence(scene, seq, replay(scene, seq, conditions=cond))
+        return bool(ev.tsr), bool(ev.scr)
+
     for _ in range(POSE_REPEATS if "pose_1um" in perturbations else 0):
-        moved = _shifted(true, oid, POSE_PERTURBATION_M * _unit(rng))
-        ev, _ = judge_sequence(moved, seq, replay(moved, seq, conditions=cond))
-        out["pose_1um"].append((bool(ev.tsr), bool(ev.scr)))
+        out["pose_1um"].append(judged(_shifted(true, oid, POSE_PERTURBATION_M * _unit(rng))))
     if "hull_order" in perturbations:
         with reversed_hull_order():
-            res = replay(true, seq, conditions=cond)
-        ev, _ = judge_sequence(true, seq, res)
-        out["hull_order"].append((bool(ev.tsr), bool(ev.scr)))
+            out["hull_order"].append(judged(true))
     return out
 
 

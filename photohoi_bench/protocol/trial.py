@@ -63,7 +63,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from photohoi_bench.core.types import (
-    HOISequence, ReplayResult, Scene, TaskSpec, TrialConditions, TrialResult, TrialSpec,
+    HOISequence, ObjectTrajectory, ReplayResult, Scene, TaskSpec, TrialConditions, TrialResult, TrialSpec,
 )
 
 if TYPE_CHECKING:  # annotations only: the CLI imports this module to build its parser
@@ -109,6 +109,10 @@ class TrialOutcome:
     sequence: HOISequence | None = None
     replay: ReplayResult | None = None
     evaluation: object | None = None  # metrics.task.TaskEvaluation
+    #: a policy method's policy (None for a kinematic method) and the planner's trajectory it
+    #: was given: what a re-run of the episode on a perturbed scene needs (protocol.flips)
+    policy: object | None = None
+    trajectory: ObjectTrajectory | None = None
 
 
 # ---- conditions ------------------------------------------------------------------------------
@@ -341,7 +345,7 @@ def execute_trial(spec: TrialSpec, method_name: str | None = None, *, method=Non
     return TrialOutcome(spec=dataclasses.replace(spec, method=name), result=result,
                         true_scene=state.get("true_scene"), method_scene=state.get("method_scene"),
                         task=state.get("task"), sequence=state.get("sequence"), replay=state.get("replay"),
-                        evaluation=state.get("evaluation"))
+                        evaluation=state.get("evaluation"), policy=state.get("policy"), trajectory=state.get("trajectory"))
 
 
 def _stages(spec: TrialSpec, name: str, method, state: dict, metrics: dict, scenes_dir, backend: str,
@@ -392,6 +396,7 @@ def _stages(spec: TrialSpec, name: str, method, state: dict, metrics: dict, scen
 
         with _stage("synthesis"):
             policy = method.make_policy(refined, task, trajectory, seed=int(spec.conditions.sampler_seed))
+        state["policy"], state["trajectory"] = policy, trajectory
         try:
             sequence, replay = run_policy(policy, true, task, _sim_conditions(spec.conditions), trajectory,
                                           trial_id=spec.trial_id, method=name)
