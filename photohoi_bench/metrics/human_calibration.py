@@ -72,6 +72,12 @@ def _grip_variants() -> dict:
         # the judge's grip, each digit's closing stopped where it first touches (grasp_tests._close_until_contact)
         "judge+touch": {PICKUP_CLOSING_KEY: "contact"},
         "judge+clear+touch": {PICKUP_PRESHAPE_KEY: "clear", PICKUP_CLOSING_KEY: "contact"},
+        # compliant finger pads (SimConfig.finger_solref / finger_solimp): soft at first touch
+        "judge+pad5": {"finger_solimp": (0.5, 0.95, 0.005)},
+        "judge+pad10": {"finger_solimp": (0.3, 0.95, 0.01)},
+        "judge+slow": {"finger_solref": (0.05, 1.0)},
+        "judge+stiff": {"finger_solref": (0.01, 1.0), "finger_solimp": (0.95, 0.99, 0.001)},
+        "judge+stiff2": {"finger_solref": (0.005, 1.0), "finger_solimp": (0.95, 0.99, 0.001)},
         "bias": {"grip_mode": "bias", "grip_backout": False, "grip_settle_damping": 0.0},
         "contact": plain,
         "contact+thumb": plain | {"grip_thumb_opposition": True},

@@ -56,6 +56,10 @@ class SimConfig:
             on which "contact" runs closed loop (others get the bias); PyBullet's closed loop
             exists but is not the judge's (it passed 7 of 166 broken pinch controls that the
             bias rejects: ``docs/controls.md``).
+        finger_solref / finger_solimp: MuJoCo solref (timeconst s, dampratio) and solimp (dmin,
+            dmax, width m) of the rig's collision capsules, weighted over the other geom's by
+            ``mjcf_models.HAND_SOLMIX`` in each contact: a compliant finger pad. None keeps
+            MuJoCo's defaults (the judge's rigid capsules). PyBullet ignores them.
         weld_timeconst (s) / weld_dampratio / weld_solimp: the soft weld from the mocap target
             to the wrist (MuJoCo solref/solimp). PyBullet: a fixed constraint with force limit
             ``wrist_max_force`` (N).
@@ -100,6 +104,8 @@ class SimConfig:
     grip_contact_floor: float = 0.12
     grip_close_in_ramp: bool = True
     grip_contact_backends: tuple[str, ...] = ("mujoco",)
+    finger_solref: tuple[float, float] | None = None
+    finger_solimp: tuple[float, float, float] | None = None
     weld_timeconst: float = 0.01
     weld_dampratio: float = 1.0
     weld_solimp: tuple[float, float, float] = (0.95, 0.99, 0.001)

@@ -35,6 +35,9 @@ FLOOR_GEOM = "floor"
 SUPPORT_GEOM = "support"
 OBJECT_RGBA = (0.3, 0.5, 0.8, 1.0)
 OBJECT_CONDIM = 4  # sliding + torsional friction
+# weight of the rig's solref/solimp against the other geom's in a contact (MuJoCo's solmix): with
+# SimConfig.finger_solref/solimp set, a finger's pad law governs its contacts, not an average
+HAND_SOLMIX = 1000.0
 FLOOR_SIZE = (0.0, 0.0, 1.0)  # an infinite plane (MuJoCo: size 0 = infinite; third = grid spacing)
 FREE_JOINT = "free"
 # MuJoCo's solimp has five numbers; SimConfig sets the first three, the last two are MuJoCo's defaults
@@ -142,6 +145,14 @@ def scene_model(ps: PhysicsScene, config, visual_meshes: bool = False):
     friction = [ps.friction, config.torsional_friction, config.rolling_friction]
     for g in root.find_all("geom"):
         g.friction = friction
+    if config.finger_solref is not None or config.finger_solimp is not None:
+        for g in hand.find_all("geom"):
+            if g.contype != 0 or g.conaffinity != 0:  # the collision capsules, not the skin
+                g.solmix = HAND_SOLMIX
+                if config.finger_solref is not None:
+                    g.solref = list(config.finger_solref)
+                if config.finger_solimp is not None:
+                    g.solimp = [*config.finger_solimp, *SOLIMP_TAIL]
     hinge_els = [hand.find("joint", h) for h in hinge_names(ps.rig, prefix="")]
     names = SceneNames(
         target=frames[0].full_identifier, target_joint=frames[0].freejoint.full_identifier,
