@@ -259,7 +259,7 @@ def test_training_recipes_by_name():
 
     v1, nxt = recipe_config("v1", seed=3), recipe_config("next", seed=3, quick=True)
     assert v1.seed == 3 and v1 == replace(TrainConfig(), seed=3)
-    assert nxt.net.wrist_latent and nxt.decoded_contact_share == NEXT_TRAIN.decoded_contact_share
+    assert nxt.net.wrist_hypotheses == 4 and nxt.decoded_contact_share == NEXT_TRAIN.decoded_contact_share
     assert all(getattr(nxt, k) == v for k, v in QUICK_STEPS.items())
     with pytest.raises(ValueError):
         recipe_config("v9")

@@ -180,8 +180,8 @@ def add_synthesis_commands(sub) -> None:
     p.add_argument("--no-baselines", action="store_true", help="train PhotoHOI only")
     p.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
     p.add_argument("--recipe", default="v1", choices=("v1", "next"),
-                   help="training recipe (training.photohoi.RECIPES): v1 (photohoi-v1-v3's) or next (the wrist head "
-                        "reads z, half the grasp prior's items see decoded contact maps; not yet trained at scale)")
+                   help="training recipe (training.photohoi.RECIPES): v1 (photohoi-v1-v3's) or next (a head of 4 "
+                        "wrists, half the grasp prior's items see decoded contact maps; not yet trained at scale)")
     p.add_argument("--max-shapes", type=int, default=None,
                    help="train on the dataset's first N shapes only (generation order: a dataset extended later "
                         "still gives the weights made before)")

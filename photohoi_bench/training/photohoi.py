@@ -15,7 +15,11 @@ Schedule (paper Sec. "Task-conditioned Contact Prior": coarse-to-fine):
    J(theta)|^2 (the rig's 16 joints and 5 tips in the hand frame, in cm^2) + ``kl_grasp`` x
    KL(q(z | theta, y) || p(z | y)) (ramped in over ``kl_ramp`` of the steps) + the wrist head:
    ``w_rot`` x |R_hat - R|_F^2 + ``w_transl`` x |t_hat - t|^2 (cm^2) + ``w_hand_object`` x the
-   keypoints placed by the predicted wrist against the true ones (cm^2, object frame).
+   keypoints placed by the predicted wrist against the true ones (cm^2, object frame). A head of
+   H > 1 wrists (``NetConfig.wrist_hypotheses``) is trained winner-takes-all on the sum of those
+   three terms: (1 - ``wta_mean_weight``) x the best hypothesis' + ``wta_mean_weight`` x their
+   mean (so that no hypothesis is left untrained; multiple-hypothesis prediction, Rupprecht et
+   al., ICCV 2017).
 
 Adam, batch ``batch`` of ``points`` of the M surface samples, a random yaw per item. Everything
 is seeded (``seed``) and runs on ``threads`` CPU threads, so a run is repeatable on a machine.
@@ -69,6 +73,8 @@ class TrainConfig:
     #: share of the grasp prior's items conditioned on the contact prior's decoded map of their
     #: own contact (:func:`decoded_contact`) instead of the true map (0: v1-v3's training)
     decoded_contact_share: float = 0.0
+    #: a head of H > 1 wrists: the weight of the hypotheses' mean error beside the best one's
+    wta_mean_weight: float = 0.05
     net: NetConfig = field(default_factory=NetConfig)
 
     def to_dict(self) -> dict:
@@ -77,9 +83,11 @@ class TrainConfig:
         return d
 
 
-#: the recipe for the next full training run (issue 19 "Priors"; not yet trained at scale): the
-#: wrist head reads the latent, and half the grasp prior's items see decoded contact maps
-NEXT_TRAIN = replace(TrainConfig(), decoded_contact_share=0.5, net=NetConfig(wrist_latent=True))
+#: the recipe for the next full training run (issue 19 "Priors"; not yet trained at scale): a
+#: head of 4 wrists trained winner-takes-all (on the synthetic two-sided set it fits within 19-23 mm
+#: / 11-15 deg where one head stays at 54-68 mm and a head reading z at 28-37 mm with the best of
+#: 8 draws: docs/photohoi-v4.md), and half the grasp prior's items see decoded contact maps
+NEXT_TRAIN = replace(TrainConfig(), decoded_contact_share=0.5, net=NetConfig(wrist_hypotheses=4))
 #: training recipes by name (``photohoi-bench train --recipe``): "v1" trained photohoi-v1-v3
 RECIPES = {"v1": TrainConfig(), "next": NEXT_TRAIN}
 #: step counts of ``train --quick`` (a smoke test of a recipe, not weights to ship)
@@ -155,9 +163,36 @@ def _grasp_losses(rig, net: GraspCVAE, b: dict, config: TrainConfig, kl_weight: 
                                - place(b["wrist_r"], b["wrist_t"], kp.detach())) ** 2).sum(-1).mean(),
     }
     c = config
-    total = (c.w_theta * terms["theta"] + c.w_joints * terms["joints"] + kl_weight * terms["kl"] + c.w_rot * terms["rot"]
-             + c.w_transl * terms["transl"] + c.w_hand_object * terms["hand_object"])
+    if net.hypotheses == 1:
+        wrist = c.w_rot * terms["rot"] + c.w_transl * terms["transl"] + c.w_hand_object * terms["hand_object"]
+    else:
+        wrist, best = _wrist_wta(out["wrist_r_all"], out["wrist_t_all"], b, kp.detach(), c)
+        for k, v in best.items():  # the reported terms: those of each item's best hypothesis
+            terms[k] = v
+    total = c.w_theta * terms["theta"] + c.w_joints * terms["joints"] + kl_weight * terms["kl"] + wrist
     return total, terms
+
+
+def _wrist_errors(r: torch.Tensor, t: torch.Tensor, b: dict, kp: torch.Tensor) -> dict[str, torch.Tensor]:
+    """Per item and hypothesis (B, H): the wrist head's three loss terms (rot: |R_hat - R|_F^2;
+    transl and hand_object in cm^2) of rotations r (B, H, 3, 3), translations t (B, H, 3) against
+    the batch's wrists, keypoints kp (B, 21, 3) hand frame."""
+    cm2 = 1e4
+    rt, tt = b["wrist_r"][:, None], b["wrist_t"][:, None]
+    placed = lambda r, t: torch.einsum("bhij,bkj->bhki", r, kp) + t[:, :, None]
+    return {"rot": ((r - rt) ** 2).sum((-1, -2)), "transl": cm2 * ((t - tt) ** 2).sum(-1),
+            "hand_object": cm2 * ((placed(r, t) - placed(rt, tt)) ** 2).sum(-1).mean(-1)}
+
+
+def _wrist_wta(r, t, b, kp, c: TrainConfig) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+    """The winner-takes-all wrist loss (module docstring) of H hypotheses, and the mean terms
+    of each item's best hypothesis."""
+    e = _wrist_errors(r, t, b, kp)
+    per = c.w_rot * e["rot"] + c.w_transl * e["transl"] + c.w_hand_object * e["hand_object"]  # (B, H)
+    best = per.argmin(1)
+    loss = ((1 - c.wta_mean_weight) * per.min(1).values + c.wta_mean_weight * per.mean(1)).mean()
+    rows = torch.arange(len(best))
+    return loss, {k: v[rows, best].mean() for k, v in e.items()}
 
 
 @torch.no_grad()
@@ -261,7 +296,23 @@ def validation_figures(rig, contact: ContactCVAE, grasp: GraspCVAE, data: Traini
         "wrist_translation_error_mm": float(1e3 * (t - b["wrist_t"]).norm(dim=-1).mean()),
         "wrist_rotation_error_deg": float(np.rad2deg(torch.arccos(cos)).mean()),
         f"wrist_translation_error_best_of_{BEST_OF}_mm": float(1e3 * best_t.mean()),
+        **(_best_hypothesis_figures(grasp, y, b, kp) if grasp.hypotheses > 1 else {}),
     }
+
+
+def _best_hypothesis_figures(grasp: GraspCVAE, y, b: dict, kp) -> dict[str, float]:
+    """A head of H wrists: the errors (mm, deg) of each item's best hypothesis (the smallest
+    training loss of the three wrist terms at unit weights but translation at ``w_transl``'s
+    default share): what a method that tries all H wrists can reach."""
+    r, t = grasp.wrist_poses(y, b["points"], b["contact"])
+    e = _wrist_errors(r, t, b, kp)
+    pick = (e["rot"] + TrainConfig.w_transl * e["transl"]).argmin(1)
+    rows = torch.arange(len(pick))
+    rb, tb = r[rows, pick], t[rows, pick]
+    cos = ((torch.einsum("bii->b", rb.transpose(1, 2) @ b["wrist_r"]) - 1) / 2).clamp(-1, 1)
+    h = grasp.hypotheses
+    return {f"wrist_translation_error_best_of_{h}_hypotheses_mm": float(1e3 * (tb - b["wrist_t"]).norm(dim=-1).mean()),
+            f"wrist_rotation_error_best_of_{h}_hypotheses_deg": float(torch.rad2deg(torch.arccos(cos)).mean())}
 
 
 def train_priors(dataset_dir: str | Path, config: TrainConfig = TrainConfig(), *, data: TrainingSet | None = None
@@ -382,7 +433,8 @@ def model_card(report: dict, weights_path: str | Path, command: str) -> str:
         *[f"| {k} | {v.get(k, float('nan')):.3f} | {f.get(k, float('nan')):.3f} |"
           for k in ("contact_bce", "contact_iou", "contact_ap", "contact_topk_iou", "contact_positive_rate",
                     "theta_error_deg", "keypoint_error_mm", "wrist_translation_error_mm", "wrist_rotation_error_deg",
-                    f"wrist_translation_error_best_of_{BEST_OF}_mm")
+                    f"wrist_translation_error_best_of_{BEST_OF}_mm",
+                    *sorted(k for k in v if "_hypotheses_" in k))
           if k in v or k in f],  # weights trained before a figure existed have no row for it
         "",
         ("Contact figures are of the prior's mode (z = 0) against the validated map: IoU at 0.5, average precision "

@@ -495,14 +495,15 @@ class PhotoHOIV4(PhotoHOIMethod):
             else:  # ablation: the hand is pulled onto the whole surface
                 maps = torch.full((m, len(pts)), UNIFORM_CONTACT)
             y_maps = grasp_net.encode(P, N, maps)
-            if v.hand_prior:
-                r_head, t_head = (x.numpy().astype(np.float64) for x in grasp_net.wrist_pose(y_maps, P, maps))
+            if v.hand_prior:  # (m, H, ...): every wrist of a multi-hypothesis head (H = 1 for the shipped weights)
+                r_head, t_head = (x.numpy().astype(np.float64) for x in grasp_net.wrist_poses(y_maps, P, maps))
             else:  # ablation: v1's geometric wrist facing each map's contact region
-                r_head, t_head = _geometric_wrists(pts, nrm, maps.numpy(), rng)
+                r_head, t_head = (x[:, None] for x in _geometric_wrists(pts, nrm, maps.numpy(), rng))
         hull_vertices = scaled_hull_vertices(object_id, key, scale)
         r_pow, t_pow = power_placements(rig, hull_vertices, support)
         # candidate rows: (map, wrist rotation, wrist position, latent sample index, palm flag)
-        rows = [(i, r_head[i], t_head[i], j, 0.0) for i in range(m) for j in range(V4_LATENTS)]
+        rows = [(i, r_head[i, h], t_head[i, h], j, 0.0) for i in range(m) for h in range(r_head.shape[1])
+                for j in range(V4_LATENTS)]
         rows += [(0, r, t, j, 1.0) for r, t in zip(r_pow, t_pow) for j in range(V4_POWER_LATENTS)]
         latent = v.mode == "latent"
         sdf = (_canonical_sdf(object_id, key), float(scale))

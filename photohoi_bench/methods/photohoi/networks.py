@@ -13,7 +13,7 @@ rotation (6-D, the first two columns of the matrix) and a translation in the obj
   (point feature, geometry feature, action, z) -> logit c_j.
 - :class:`GraspCVAE`: the point-set encoder ``y = Phi_enc({(x_j, n_j, c_j)})``, the conditional
   prior p(z | y), the posterior q(z | theta, y), the decoder D(z, y) -> theta, and the separate
-  wrist-pose head W(y) -> (rot6d, translation).
+  wrist-pose head W(y) -> (rot6d, translation), or H such wrists (``NetConfig.wrist_hypotheses``).
 """
 
 from __future__ import annotations
@@ -44,6 +44,10 @@ class NetConfig:
     #: the wrist head reads the grasp latent z too, and the posterior reads the wrist, so that z
     #: carries the wrist's mode (a head of y alone averages the modes a contact map allows)
     wrist_latent: bool = False
+    #: H wrists per contact map, trained winner-takes-all: a map has no digit identity, so a
+    #: two-sided (pinch) map allows the palm on either side, and one head returns their average
+    #: (training.wrist_diagnosis, "synthetic"); 1 = the single head of v1-v3's weights
+    wrist_hypotheses: int = 1
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -154,7 +158,10 @@ class GraspCVAE(nn.Module):
         self.wrist_latent = c.wrist_latent
         self.posterior = _mlp([c.hidden + THETA_DIM + (WRIST_DIM if c.wrist_latent else 0), c.hidden, 2 * c.grasp_latent])
         self.decoder = _mlp([c.hidden + c.grasp_latent, c.hidden, c.hidden, THETA_DIM])
-        self.wrist = _mlp([c.hidden + (c.grasp_latent if c.wrist_latent else 0), c.hidden, c.hidden, 9])
+        if c.wrist_hypotheses < 1:
+            raise ValueError(f"NetConfig.wrist_hypotheses: expected >= 1, got {c.wrist_hypotheses}")
+        self.hypotheses = c.wrist_hypotheses
+        self.wrist = _mlp([c.hidden + (c.grasp_latent if c.wrist_latent else 0), c.hidden, c.hidden, WRIST_DIM * c.wrist_hypotheses])
 
     def encode(self, points, normals, contact) -> torch.Tensor:
         """y (B, hidden)."""
@@ -172,22 +179,34 @@ class GraspCVAE(nn.Module):
         return self.decoder(torch.cat([y, z], dim=-1))
 
     def wrist_pose(self, y, points, contact, z=None) -> tuple[torch.Tensor, torch.Tensor]:
-        """(rotation (B, 3, 3), translation (B, 3) metres, object frame). The translation is the
-        contact-weighted centroid of the points plus an offset predicted in the hand's own frame
-        (POINT_SCALE units): the wrist sits ~10 cm from the contact region, along the hand.
-        With ``wrist_latent`` the head reads z (B, latent) too (default: the prior's mean)."""
+        """(rotation (B, 3, 3), translation (B, 3) metres, object frame): the first of
+        :meth:`wrist_poses` (the only one of a single head)."""
+        r, t = self.wrist_poses(y, points, contact, z)
+        return r[:, 0], t[:, 0]
+
+    def wrist_poses(self, y, points, contact, z=None) -> tuple[torch.Tensor, torch.Tensor]:
+        """(rotations (B, H, 3, 3), translations (B, H, 3) metres, object frame), H =
+        ``wrist_hypotheses``. Each translation is the contact-weighted centroid of the points
+        plus an offset predicted in that wrist's own frame (POINT_SCALE units): the wrist sits
+        ~10 cm from the contact region, along the hand. With ``wrist_latent`` the head reads z
+        (B, latent) too (default: the prior's mean)."""
         if self.wrist_latent:
             if z is None:
                 z, _ = self.prior_stats(y)
             out = self.wrist(torch.cat([y, z], dim=-1))
         else:
             out = self.wrist(y)
-        r = rot6d_to_matrix(out[:, :6])
         centre = torch.einsum("bm,bmj->bj", contact_weights(contact), points)
-        return r, centre + torch.einsum("bij,bj->bi", r, out[:, 6:]) * POINT_SCALE
+        if self.hypotheses == 1:  # v1-v3's expressions as they were: the shipped weights' wrists bit for bit
+            r = rot6d_to_matrix(out[:, :6])
+            return r[:, None], (centre + torch.einsum("bij,bj->bi", r, out[:, 6:]) * POINT_SCALE)[:, None]
+        out = out.reshape(out.shape[0], self.hypotheses, WRIST_DIM)
+        r = rot6d_to_matrix(out[..., :6])
+        return r, centre[:, None] + torch.einsum("bhij,bhj->bhi", r, out[..., 6:]) * POINT_SCALE
 
     def forward(self, points, normals, contact, theta, wrist=None) -> dict[str, torch.Tensor]:
-        """Training pass: decoded theta from the posterior, KL(q || p), the wrist prediction;
+        """Training pass: decoded theta from the posterior, KL(q || p), the wrist prediction (the
+        first, and all H as ``wrist_r_all`` (B, H, 3, 3) / ``wrist_t_all`` (B, H, 3));
         ``wrist`` (rot6d (B, 6), translation (B, 3) m, object frame) feeds the posterior when
         ``wrist_latent`` is set."""
         y = self.encode(points, normals, contact)
@@ -200,5 +219,6 @@ class GraspCVAE(nn.Module):
         mu_q, lv_q = self.posterior(torch.cat(post_in, dim=-1)).chunk(2, dim=-1)
         lv_q = lv_q.clamp(-8.0, 4.0)
         z = mu_q + torch.randn_like(mu_q) * (0.5 * lv_q).exp()
-        r, t = self.wrist_pose(y, points, contact, z if self.wrist_latent else None)
-        return {"theta": self.decode(z, y), "kl": kl_normal(mu_q, lv_q, mu_p, lv_p), "wrist_r": r, "wrist_t": t}
+        r, t = self.wrist_poses(y, points, contact, z if self.wrist_latent else None)
+        return {"theta": self.decode(z, y), "kl": kl_normal(mu_q, lv_q, mu_p, lv_p), "wrist_r": r[:, 0], "wrist_t": t[:, 0],
+                "wrist_r_all": r, "wrist_t_all": t}
