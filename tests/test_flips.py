@@ -81,12 +81,15 @@ def test_every_report_quotes_its_judges_measured_flip_rate():
     from photohoi_bench.sim.grip import JUDGE_VERSION
 
     assert JUDGE_VERSION in MEASURED_FLIP_RATES  # a judge change re-measures its flips
-    flips, replays, _, report = MEASURED_FLIP_RATES[JUDGE_VERSION]
-    assert 0 <= flips <= replays and report.startswith("reports/calibration/")
     from pathlib import Path
 
-    assert (Path(__file__).resolve().parents[1] / report).is_file()
-    assert "0.5 %" in flip_rate_text("judge-v2.1") and "1.3 %" in flip_rate_text("judge-v2.1")
+    assert set(MEASURED_FLIP_RATES[JUDGE_VERSION]) == {"kinematic", "policy"}
+    for flips, replays, _, report in MEASURED_FLIP_RATES[JUDGE_VERSION].values():
+        assert 0 <= flips <= replays and report.startswith("reports/calibration/")
+        assert (Path(__file__).resolve().parents[1] / report).is_file()
+    text = flip_rate_text("judge-v2.1")
+    assert "kinematic methods 6 / 1040" in text and "0.6 %" in text and "1.1 %" in text
+    assert "policy methods 5 / 152" in text and "3.3 %" in text and "6.8 %" in text
     assert flip_rate_text("judge-v0") == "not measured for judge-v0"
     import pandas as pd
 

@@ -54,10 +54,12 @@ POSE_REPEATS = 2
 PERTURBATIONS = ("pose_1um", "hull_order")
 #: a judge that flips more often than this needs a robust verdict (issue 18 part 6)
 FLIP_RATE_GOAL = 0.01
-#: flip rates measured with this module, per judge version: (flipped replays, perturbed replays,
-#: perturbation, the report); every protocol report quotes its judge's entry
-MEASURED_FLIP_RATES: dict[str, tuple[int, int, str, str]] = {
-    "judge-v2.1": (3, 584, "pose_1um", "reports/calibration/verdict-flips-judge-v2.1-seed0.md"),
+#: flip rates measured with this module, per judge version and kind of method ("kinematic"
+#: sequences, closed-loop "policy" methods): (flipped replays, perturbed replays, perturbation,
+#: the report); every protocol report quotes its judge's entries
+MEASURED_FLIP_RATES: dict[str, dict[str, tuple[int, int, str, str]]] = {
+    "judge-v2.1": {"kinematic": (6, 1040, "pose_1um", "reports/calibration/verdict-flips-judge-v2.1-per-method-seed0.md"),
+                   "policy": (5, 152, "pose_1um", "reports/calibration/verdict-flips-judge-v2.1-per-method-seed0.md")},
 }
 DEFAULT_METHODS = ("heuristic-grasp-v1", "photohoi-v1", "graspd-ref", "diffh2o-ref", "text2hoi-ref", "openhoi-ref")
 
@@ -162,13 +164,15 @@ def flip_rate_upper_bound(flips: int, replays: int, confidence: float = 0.95) ->
 
 def flip_rate_text(judge_version: str) -> str:
     """One line on the measured verdict-flip rate of ``judge_version`` (or that none was measured)."""
-    entry = MEASURED_FLIP_RATES.get(judge_version)
-    if entry is None:
+    entries = MEASURED_FLIP_RATES.get(judge_version)
+    if not entries:
         return f"not measured for {judge_version}"
-    flips, replays, kind, report = entry
-    return (f"{flips} / {replays} perturbed replays ({100.0 * flips / replays:.1f} %, 95 % upper bound "
-            f"{100.0 * flip_rate_upper_bound(flips, replays):.1f} %; {kind}) measured for {judge_version} on a sample "
-            f"of protocol trials, not on this run: {report}")
+    parts = [f"{methods} methods {flips} / {replays} perturbed replays ({100.0 * flips / replays:.1f} %, 95 % upper "
+             f"bound {100.0 * flip_rate_upper_bound(flips, replays):.1f} %; {kind})"
+             for methods, (flips, replays, kind, _) in entries.items()]
+    reports = sorted({e[3] for e in entries.values()})
+    return (f"{'; '.join(parts)}, measured for {judge_version} on a sample of protocol trials, not on this run: "
+            f"{', '.join(reports)}")
 
 
 def majority_verdict(verdicts: list[tuple[bool, bool]]) -> tuple[bool, bool]:
