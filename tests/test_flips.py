@@ -97,17 +97,12 @@ def test_every_report_quotes_its_judges_measured_flip_rate():
     assert rows["verdict flips"] == flip_rate_text("judge-v2.1")
 
 
-def test_a_policy_method_acts_again_in_each_perturbed_scene():
-    """A policy's perturbed verdicts come from new closed-loop episodes in the moved scene, not
-    from an open-loop replay of its recorded commands (which judges another controller)."""
-    import numpy as np
-
+def _still_method(starts: list | None = None):
+    """A policy method whose policy holds the hand at its home pose; ``starts`` collects, per
+    episode, where the interaction object was when the episode began."""
     from photohoi_bench.methods.policy import PolicyMethod, make_action
-    from photohoi_bench.protocol.flips import POSE_PERTURBATION_M, POSE_REPEATS, _perturbed_verdicts
-    from photohoi_bench.protocol.spec import REAL_PHOTO_V1
-    from photohoi_bench.protocol.trial import execute_trial
 
-    starts = []
+    starts = [] if starts is None else starts
 
     class Still:
         hand_start, duration_s, trajectory, phases = None, 0.5, None, ()
@@ -117,7 +112,7 @@ def test_a_policy_method_acts_again_in_each_perturbed_scene():
 
         def __call__(self, ts):
             o = ts.observation
-            if len(starts) and starts[-1] is None:
+            if starts and starts[-1] is None:
                 starts[-1] = o["object_pos"].copy()  # the object where this episode found it
             return make_action(o["wrist_pos"], o["wrist_quat"], o["finger_qpos"], 0.0)
 
@@ -127,10 +122,23 @@ def test_a_policy_method_acts_again_in_each_perturbed_scene():
         def make_policy(self, scene, task, trajectory, *, seed):
             return Still()
 
+    return StillMethod()
+
+
+def test_a_policy_method_acts_again_in_each_perturbed_scene():
+    """A policy's perturbed verdicts come from new closed-loop episodes in the moved scene, not
+    from an open-loop replay of its recorded commands (which judges another controller)."""
+    import numpy as np
+
+    from photohoi_bench.protocol.flips import POSE_PERTURBATION_M, POSE_REPEATS, _perturbed_verdicts
+    from photohoi_bench.protocol.spec import REAL_PHOTO_V1
+    from photohoi_bench.protocol.trial import execute_trial
+
+    starts: list = []
     spec = REAL_PHOTO_V1.spec_for("real-photo-v1/block/003")
-    out = execute_trial(spec, method=StillMethod(), sim_displacement=False)
+    out = execute_trial(spec, method=_still_method(starts), sim_displacement=False)
     assert out.policy is not None and out.replay is not None and len(starts) == 1
-    verdicts = _perturbed_verdicts(out, spec, np.random.default_rng(0), ("pose_1um",))
+    verdicts = _perturbed_verdicts(out, spec, 0, ("pose_1um",))
     assert len(starts) == 1 + POSE_REPEATS  # one new episode per perturbed scene
     assert verdicts["pose_1um"] == [(bool(out.evaluation.tsr), bool(out.evaluation.scr))] * POSE_REPEATS
     for moved in starts[1:]:

@@ -524,6 +524,10 @@ class TrialResult(Record):
     failure_message: str = ""
     events: dict[str, float] = field(default_factory=dict)
     duration_s: float = 0.0
+    #: under the "majority3" verdict rule: the (TSR, SCR) of the trial's judged replay or episode,
+    #: then of the two with the start moved by 1 um (``protocol.trial.VERDICT_RULES``); tsr / scr
+    #: are their majority. Empty under the default single verdict.
+    verdict_votes: tuple[tuple[bool, bool], ...] = ()
 
     def validate(self) -> None:
         if self.failure_category is not None and self.failure_category not in FAILURE_CATEGORIES:

@@ -3,7 +3,8 @@
 - ``photohoi-bench run --protocol real-photo-v1 --methods A,B [--trials-per-object N]
   [--objects O1,O2] [--workers K] [--executor local|ray] [--address HOST:PORT]
   [--record failures|all|none] [--resume RUN] [--db PATH] [--out DIR] [--run-id ID]
-  [--timeout S] [--max-trials-per-worker N] [--no-progress] [--json]`` -> :func:`run_command`
+  [--timeout S] [--verdict single|majority3] [--max-trials-per-worker N] [--no-progress] [--json]``
+  -> :func:`run_command`
 - ``photohoi-bench trial RUN TRIAL_ID [--method M] [--db PATH] [--out DIR] [--json]``
   -> :func:`trial_command` (re-run one trial alone and compare with the stored result)
 - ``photohoi-bench results RUN [RUN ...] [--db PATH] [--json]`` -> :func:`results_command`
@@ -64,6 +65,10 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default=DEFAULT_OUT_DIR, help=f"runs folder for artefacts (default {DEFAULT_OUT_DIR})")
     p.add_argument("--run-id", default=None, help="id of a new run (default: <protocol>-<UTC time>-<hex>)")
     p.add_argument("--timeout", type=float, default=DEFAULT_TRIAL_TIMEOUT_S, help="per-trial timeout, s")
+    p.add_argument("--verdict", choices=("single", "majority3"), default="single",
+                   help="verdict rule: the judged replay alone (default), or the majority of it and two with the "
+                        "object's start moved by 1 um (3x the physics; for closed-loop policies, whose verdicts flip "
+                        "3.3 %%: docs/controls.md)")
     p.add_argument("--max-trials-per-worker", type=int, default=DEFAULT_MAX_TRIALS_PER_WORKER,
                    help=f"replace a local worker after this many trials, bounding its memory (0: never; "
                         f"default {DEFAULT_MAX_TRIALS_PER_WORKER})")
@@ -99,7 +104,7 @@ def run_command(args: argparse.Namespace, recorder: Callable | None = None) -> d
               workers=args.workers, executor=args.executor, address=args.address, record=args.record,
               resume=args.resume, db=args.db, out_dir=args.out, recorder=recorder, timeout_s=args.timeout,
               run_id=args.run_id, progress=not args.no_progress, max_trials_per_worker=args.max_trials_per_worker,
-              warm_geometry=True)
+              warm_geometry=True, verdict=args.verdict)
     with ResultsStore(args.db) as store:
         meta = store.run(rid)
         df = store.to_dataframe(rid)
@@ -136,13 +141,15 @@ def load_run(run_id: str, db: str | os.PathLike = DEFAULT_DB_PATH):
         later = [s["git_commit"] for s in store.sessions(rid) if s.get("git_commit")]
         meta["resumed_at_commits"] = [c for c in dict.fromkeys(later) if c != meta.get("git_commit")]
         df = store.to_dataframe(rid)
+        meta["verdict_flips"] = store.verdict_flips(rid)
     if selected is None:
         return df, meta
     missing = [m for m in selected if m not in meta["methods"]]
     if not selected or missing:
         raise SchemaError(f"{run_id}: {', '.join(missing) or 'no method named'}: expected some of the run's methods "
                           f"({', '.join(meta['methods'])})")
-    meta = {**meta, "methods": [m for m in meta["methods"] if m in selected], "all_methods": list(meta["methods"])}
+    meta = {**meta, "methods": [m for m in meta["methods"] if m in selected], "all_methods": list(meta["methods"]),
+            "verdict_flips": {m: v for m, v in meta["verdict_flips"].items() if m in selected}}
     return df[df["method"].isin(meta["methods"])].reset_index(drop=True), meta
 
 
@@ -210,6 +217,7 @@ def load_runs(run_ids, db: str | os.PathLike = DEFAULT_DB_PATH, *, shared_object
         "finished_at": None if None in finished else max(finished),
         "status": "finished" if all(m["status"] == "finished" for m in metas) else "incomplete",
         "config": {**first["config"], "run_dir": None}, "versions": first["versions"], "runs": metas,
+        "verdict_flips": {m: v for meta in metas for m, v in meta.get("verdict_flips", {}).items()},
     }
     df = pd.concat([df for df, _ in loaded], ignore_index=True)
     return df[df["object_id"].isin(objects)].reset_index(drop=True), joined
@@ -288,7 +296,8 @@ def trial_command(run_id: str, trial_id: str, *, method: str | None = None, db: 
             raise SchemaError(f"--method {method!r}: run {run_id} has methods {meta['methods']}")
         row = store.result(run_id, method, trial_id)
     spec = get_protocol(meta["protocol"]).spec_for(trial_id, method)
-    outcome = execute_trial(spec, method, timeout_s=meta["config"].get("timeout_s"))
+    outcome = execute_trial(spec, method, timeout_s=meta["config"].get("timeout_s"),
+                            verdict=meta["config"].get("verdict", "single"))
     rerun = outcome.result.to_dict()
     stored = json.loads(row["result_json"]) if row else None
     diffs = []

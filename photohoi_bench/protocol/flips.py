@@ -88,7 +88,8 @@ def reversed_hull_order() -> Iterator[None]:
         scene_model.body_spec = original
 
 
-def _shifted(scene, instance_id: str, delta: np.ndarray):
+def shifted_scene(scene, instance_id: str, delta: np.ndarray):
+    """``scene`` with object ``instance_id`` translated by ``delta`` (3,) m."""
     import dataclasses
 
     from photohoi_bench.protocol.trial import _replace_object
@@ -97,7 +98,8 @@ def _shifted(scene, instance_id: str, delta: np.ndarray):
     return _replace_object(scene, instance_id, dataclasses.replace(pose, translation=pose.translation + delta))
 
 
-def _unit(rng: np.random.Generator) -> np.ndarray:
+def unit_vector(rng: np.random.Generator) -> np.ndarray:
+    """A random direction (3,)."""
     v = rng.normal(size=3)
     return v / np.linalg.norm(v)
 
@@ -122,31 +124,31 @@ class TrialFlips:
         return sum(len(self.perturbed.get(k, ())) for k in kinds)
 
 
-def _perturbed_verdicts(outcome, spec, rng: np.random.Generator,
+def _perturbed_verdicts(outcome, spec, seed: int = 0,
                         perturbations: tuple[str, ...] = PERTURBATIONS) -> dict[str, list[tuple[bool, bool]]]:
-    from photohoi_bench.protocol.trial import _sim_conditions, judge_sequence
+    """(TSR, SCR) of each perturbed replay (a policy's: each new episode) of a trial's outcome;
+    ``pose_1um`` is :func:`~photohoi_bench.protocol.trial.perturbed_judgements` (the directions
+    from ``seed`` and the trial's seed), the same judgements a ``majority3`` run makes."""
+    from photohoi_bench.protocol.trial import _sim_conditions, judge_sequence, perturbed_judgements
     from photohoi_bench.sim import replay
 
     true, seq = outcome.true_scene, outcome.sequence
-    oid = seq.task.interaction_object
-    cond = _sim_conditions(spec.conditions)
     out: dict[str, list[tuple[bool, bool]]] = {k: [] for k in perturbations}
-    def judged(scene) -> tuple[bool, bool]:
-        if outcome.policy is not None:  # a policy acts again, closed loop, in the perturbed scene
-            from photohoi_bench.protocol.policy_trial import run_policy
-
-            s, res = run_policy(outcome.policy, scene, outcome.task, cond, outcome.trajectory,
-                                trial_id=spec.trial_id, method=seq.method)
-            ev, _ = judge_sequence(scene, s, res)
-        else:
-            ev, _ = judge_sequence(scene, seq, replay(scene, seq, conditions=cond))
-        return bool(ev.tsr), bool(ev.scr)
-
-    for _ in range(POSE_REPEATS if "pose_1um" in perturbations else 0):
-        out["pose_1um"].append(judged(_shifted(true, oid, POSE_PERTURBATION_M * _unit(rng))))
+    if "pose_1um" in perturbations:
+        for *_, ev, _ in perturbed_judgements(spec, true, seq, outcome.task, policy=outcome.policy,
+                                              trajectory=outcome.trajectory, method=seq.method, seed=seed):
+            out["pose_1um"].append((bool(ev.tsr), bool(ev.scr)))
     if "hull_order" in perturbations:
         with reversed_hull_order():
-            out["hull_order"].append(judged(true))
+            if outcome.policy is not None:
+                from photohoi_bench.protocol.policy_trial import run_policy
+
+                s, res = run_policy(outcome.policy, true, outcome.task, _sim_conditions(spec.conditions),
+                                    outcome.trajectory, trial_id=spec.trial_id, method=seq.method)
+            else:
+                s, res = seq, replay(true, seq, conditions=_sim_conditions(spec.conditions))
+        ev, _ = judge_sequence(true, s, res)
+        out["hull_order"].append((bool(ev.tsr), bool(ev.scr)))
     return out
 
 
@@ -205,9 +207,8 @@ def measure_flips(methods=DEFAULT_METHODS, trials: int = 20, seed: int = 0, *, s
                                        seconds=time.perf_counter() - t1))
                 continue
             ev = outcome.evaluation
-            rng = np.random.default_rng(np.random.SeedSequence([seed, spec.seed]))
             try:
-                perturbed = _perturbed_verdicts(outcome, spec, rng, tuple(perturbations))
+                perturbed = _perturbed_verdicts(outcome, spec, seed, tuple(perturbations))
             except Exception as exc:  # noqa: BLE001 - a perturbed replay that raises is reported, not hidden
                 logger.warning("%s %s: perturbed replay failed: %s", method, spec.trial_id, exc)
                 rows.append(TrialFlips(spec.trial_id, method, (bool(ev.tsr), bool(ev.scr)), f"perturbed replay: {exc}",

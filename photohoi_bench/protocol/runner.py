@@ -95,6 +95,7 @@ def run(
     progress: bool = True,
     max_trials_per_worker: int = DEFAULT_MAX_TRIALS_PER_WORKER,
     warm_geometry: bool = False,
+    verdict: str = "single",
 ) -> str:
     """Run (or resume) a protocol; returns the run id.
 
@@ -121,7 +122,12 @@ def run(
         warm_geometry: build the hulls and SDF grids the remaining trials need once, in
             parallel, before the first trial (:mod:`photohoi_bench.protocol.warmup`; cached on
             disk; the `run` command turns it on). Off by default: a warm cache still spawns the pool.
+        verdict: the verdict rule of every trial (``protocol.trial.VERDICT_RULES``; on resume: the run's).
     """
+    from photohoi_bench.protocol.trial import VERDICT_RULES
+
+    if verdict not in VERDICT_RULES:
+        raise SchemaError(f"verdict: {verdict!r} is not one of {VERDICT_RULES}")
     if executor not in EXECUTORS:
         raise SchemaError(f"executor: {executor!r} is not one of {EXECUTORS}")
     if record not in RECORD_MODES:
@@ -145,6 +151,7 @@ def run(
             cfg = meta["config"]
             record = cfg.get("record", record)
             timeout_s = cfg.get("timeout_s", timeout_s)
+            verdict = cfg.get("verdict", "single")  # runs made before the rule existed: single
             run_dir = Path(cfg.get("run_dir") or Path(out_dir) / rid)
         else:
             proto = get_protocol(protocol or DEFAULT_PROTOCOL)
@@ -160,7 +167,7 @@ def run(
             rid = run_id or new_run_id(proto.protocol_id)
             run_dir = (Path(out_dir) / rid).resolve()
             cfg = {"executor": executor, "workers": workers, "address": address, "record": record,
-                   "timeout_s": timeout_s, "run_dir": str(run_dir), "protocol": proto.to_dict(),
+                   "timeout_s": timeout_s, "verdict": verdict, "run_dir": str(run_dir), "protocol": proto.to_dict(),
                    "recorder": None if recorder is None else f"{recorder.__module__}:{recorder.__qualname__}"}
             store.create_run(rid, protocol=proto.protocol_id, methods=methods_t, seed=proto.seed, trials_per_object=n_per,
                              objects=objs, config=cfg, versions=collect_versions(), git_commit=git_commit())
@@ -168,7 +175,7 @@ def run(
         # index-major (trial 0 of every object and method, then trial 1, ...): any prefix of the
         # run, an interrupted one included, is then a balanced sample of every object and method
         specs = sorted(proto.trial_specs(n_per, objects=objs), key=lambda sp: (sp.trial_index, objs.index(sp.object_id)))
-        jobs = [TrialJob(rid, spec, m, record, str(run_dir), timeout_s, recorder)
+        jobs = [TrialJob(rid, spec, m, record, str(run_dir), timeout_s, recorder, verdict)
                 for spec in specs for m in todo_methods if (m, spec.trial_id) not in done]
         total = len(methods_t) * len(objs) * n_per
         commit = git_commit()

@@ -417,6 +417,18 @@ class ResultsStore:
                                  (run_id, method, trial_id)).fetchone()
         return None if row is None else dict(row)
 
+    def verdict_flips(self, run_id: str) -> dict[str, tuple[int, int]]:
+        """Per method of a run whose trials carry verdict votes (the ``majority3`` rule):
+        (perturbed votes that differ from their trial's first, perturbed votes)."""
+        out: dict[str, list[int]] = {}
+        for method, text in self._conn.execute("SELECT method, result_json FROM results WHERE run_id = ?", (run_id,)):
+            votes = json.loads(text).get("verdict_votes") or []
+            if len(votes) > 1:
+                c = out.setdefault(method, [0, 0])
+                c[0] += sum(v != votes[0] for v in votes[1:])
+                c[1] += len(votes) - 1
+        return {m: (f, n) for m, (f, n) in out.items()}
+
     def to_dataframe(self, run_id: str):
         """The run's results as a pandas DataFrame with exactly :data:`RESULT_COLUMNS` (module docstring)."""
         import numpy as np

@@ -71,13 +71,18 @@ if TYPE_CHECKING:  # annotations only: the CLI imports this module to build its 
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["DEFAULT_TRIAL_TIMEOUT_S", "METRIC_COLUMNS", "TrialOutcome", "TrialTimeout", "execute_trial",
+__all__ = ["DEFAULT_TRIAL_TIMEOUT_S", "METRIC_COLUMNS", "VERDICT_RULES", "TrialOutcome", "TrialTimeout", "execute_trial",
            "judge_sequence", "method_scene", "run_trial", "true_scene"]
 
 #: wall-clock limit of one trial (s); beyond it the trial fails with category ``timeout``
 DEFAULT_TRIAL_TIMEOUT_S = 600.0
 #: the physics backend of the protocol
 PROTOCOL_BACKEND = "mujoco"
+#: how a trial's verdict is reached: "single", the judged replay (or a policy's episode) alone;
+#: "majority3", the per-field majority of it and two more with the interaction object's start
+#: moved by protocol.flips.POSE_PERTURBATION_M (1 um) in random directions, for a method whose
+#: verdicts flip more often than flips.FLIP_RATE_GOAL (a closed-loop policy: 3.3 %)
+VERDICT_RULES = ("single", "majority3")
 #: the metrics every result carries (NaN when not measured)
 METRIC_COLUMNS = ("iv_cm3", "id_mm", "cr_percent", "cr_coupled_percent", "sp_mm", "sim_displacement_cm")
 #: the task fields that must match the ground truth for the parse to count as correct
@@ -303,7 +308,7 @@ def _sim_displacement_cm(sequence: HOISequence, scene: Scene) -> float:
 
 def execute_trial(spec: TrialSpec, method_name: str | None = None, *, method=None,
                   timeout_s: float | None = DEFAULT_TRIAL_TIMEOUT_S, scenes_dir=None,
-                  backend: str = PROTOCOL_BACKEND, sim_displacement: bool = True) -> TrialOutcome:
+                  backend: str = PROTOCOL_BACKEND, sim_displacement: bool = True, verdict: str = "single") -> TrialOutcome:
     """Run one trial (see the module docstring); never raises for a failure of the trial.
 
     Args:
@@ -314,7 +319,10 @@ def execute_trial(spec: TrialSpec, method_name: str | None = None, *, method=Non
         scenes_dir: the protocol scenes (default: the repository's ``scenes/``).
         backend: the physics backend.
         sim_displacement: also measure the ObMan-style simulation displacement of the grasp.
+        verdict: the verdict rule (:data:`VERDICT_RULES`).
     """
+    if verdict not in VERDICT_RULES:
+        raise ValueError(f"verdict: expected one of {VERDICT_RULES}, got {verdict!r}")
     t0 = time.perf_counter()
     name = method_name or (method.name if method is not None else spec.method)
     state: dict = {}
@@ -325,7 +333,8 @@ def execute_trial(spec: TrialSpec, method_name: str | None = None, *, method=Non
     try:
         with _deadline(timeout_s):
             try:
-                tsr, scr, category, message = _stages(spec, name, method, state, metrics, scenes_dir, backend, sim_displacement)
+                tsr, scr, category, message = _stages(spec, name, method, state, metrics, scenes_dir, backend, sim_displacement,
+                                                      verdict)
             except _StageFailure as fail:
                 category, message = fail.category, fail.message
     except TrialTimeout as exc:
@@ -340,7 +349,7 @@ def execute_trial(spec: TrialSpec, method_name: str | None = None, *, method=Non
     result = TrialResult(
         trial_id=spec.trial_id, method=name, tsr=bool(tsr), scr=bool(scr), metrics=metrics,
         failure_category=category, failure_message=message, events=_events(state.get("replay")),
-        duration_s=time.perf_counter() - t0,
+        duration_s=time.perf_counter() - t0, verdict_votes=state.get("verdict_votes", ()),
     )
     return TrialOutcome(spec=dataclasses.replace(spec, method=name), result=result,
                         true_scene=state.get("true_scene"), method_scene=state.get("method_scene"),
@@ -349,7 +358,7 @@ def execute_trial(spec: TrialSpec, method_name: str | None = None, *, method=Non
 
 
 def _stages(spec: TrialSpec, name: str, method, state: dict, metrics: dict, scenes_dir, backend: str,
-            sim_displacement: bool) -> tuple[bool, bool, str | None, str]:
+            sim_displacement: bool, verdict: str = "single") -> tuple[bool, bool, str | None, str]:
     from photohoi_bench.methods.contract import get_method
 
     with _stage("internal"):
@@ -425,12 +434,63 @@ def _stages(spec: TrialSpec, name: str, method, state: dict, metrics: dict, scen
         evaluation, measures = judge_sequence(true, sequence, replay)
         state["evaluation"] = evaluation
         metrics.update(measures)
+    if verdict == "majority3":
+        try:
+            _majority_of_three(spec, name, state, metrics, backend)
+        except Exception as exc:  # noqa: BLE001 - a perturbed episode that fails is the trial's own failure
+            raise _StageFailure("sim_error", "a perturbed replay of the majority verdict failed: " + _message(exc)) from exc
+        evaluation, sequence = state["evaluation"], state["sequence"]
     if sim_displacement:
         try:
             metrics["sim_displacement_cm"] = _sim_displacement_cm(sequence, true)
         except Exception as exc:  # noqa: BLE001 - an optional measure: NaN, logged
             logger.info("trial %s: no simulation displacement (%s)", spec.trial_id, _message(exc))
     return bool(evaluation.tsr), bool(evaluation.scr), evaluation.failure_category, evaluation.failure_message
+
+
+def perturbed_judgements(spec: TrialSpec, true: Scene, sequence: HOISequence, task: TaskSpec, *, policy=None,
+                         trajectory=None, method: str = "", backend: str = PROTOCOL_BACKEND, seed: int = 0) -> list[tuple]:
+    """The trial judged again on ``POSE_REPEATS`` scenes whose interaction object starts
+    ``POSE_PERTURBATION_M`` away in a random direction (``protocol.flips``; one generator per
+    (seed, trial)): a kinematic sequence replayed again, a policy acting again, closed loop.
+    Returns (moved scene, sequence, replay, evaluation, measures) per perturbed scene."""
+    from photohoi_bench.protocol.flips import POSE_PERTURBATION_M, POSE_REPEATS, shifted_scene, unit_vector
+    from photohoi_bench.sim import replay as sim_replay
+
+    rng = np.random.default_rng(np.random.SeedSequence([seed, spec.seed]))
+    cond = _sim_conditions(spec.conditions)
+    out = []
+    for _ in range(POSE_REPEATS):
+        moved = shifted_scene(true, task.interaction_object, POSE_PERTURBATION_M * unit_vector(rng))
+        if policy is not None:
+            from photohoi_bench.protocol.policy_trial import run_policy
+
+            seq, rep = run_policy(policy, moved, task, cond, trajectory, trial_id=spec.trial_id, method=method)
+        else:
+            seq, rep = sequence, sim_replay(moved, sequence, backend=backend, conditions=cond)
+        ev, measures = judge_sequence(moved, seq, rep)
+        out.append((moved, seq, rep, ev, measures))
+    return out
+
+
+def _majority_of_three(spec: TrialSpec, name: str, state: dict, metrics: dict, backend: str) -> None:
+    """The "majority3" verdict (:data:`VERDICT_RULES`): two perturbed judgements beside the
+    trial's; where their per-field majority differs from the trial's verdict, the first perturbed
+    one that gave it becomes the trial's (its scene, sequence, replay, evaluation and measures,
+    so that the recording shows the episode the verdict is of)."""
+    from photohoi_bench.protocol.flips import majority_verdict
+
+    base = state["evaluation"]
+    extra = perturbed_judgements(spec, state["true_scene"], state["sequence"], state["task"], policy=state.get("policy"),
+                                 trajectory=state.get("trajectory"), method=name, backend=backend)
+    votes = [(bool(base.tsr), bool(base.scr))] + [(bool(e[3].tsr), bool(e[3].scr)) for e in extra]
+    state["verdict_votes"] = tuple(votes)
+    winner = majority_verdict(votes)
+    if winner == votes[0]:
+        return
+    moved, seq, rep, ev, measures = extra[votes[1:].index(winner)]  # a per-field majority of 3 is always a vote
+    state.update(true_scene=moved, sequence=seq, replay=rep, evaluation=ev)
+    metrics.update(measures)
 
 
 def judge_sequence(true: Scene, sequence: HOISequence, replay: ReplayResult) -> tuple:

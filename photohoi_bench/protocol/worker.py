@@ -46,6 +46,7 @@ class TrialJob:
     run_dir: str | None = None
     timeout_s: float | None = None
     recorder: Callable | None = None
+    verdict: str = "single"  # protocol.trial.VERDICT_RULES
 
 
 @dataclass(frozen=True)
@@ -134,7 +135,7 @@ def run_job(job: TrialJob) -> JobResult:
     """Run one trial (never raises for a trial failure) and save its artefacts if asked."""
     from photohoi_bench.protocol.trial import execute_trial
 
-    outcome = execute_trial(job.spec, job.method, timeout_s=job.timeout_s)
+    outcome = execute_trial(job.spec, job.method, timeout_s=job.timeout_s, verdict=job.verdict)
     path = None
     if job.run_dir is not None and should_record(job.record, outcome.result):
         try:
