@@ -48,7 +48,7 @@ def _csv(text: str | None) -> list[str] | None:
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
     from photohoi_bench.protocol.executors import DEFAULT_MAX_TRIALS_PER_WORKER, EXECUTORS
     from photohoi_bench.protocol.runner import DEFAULT_OUT_DIR, DEFAULT_WORKERS
-    from photohoi_bench.protocol.trial import DEFAULT_TRIAL_TIMEOUT_S
+    from photohoi_bench.protocol.trial import DEFAULT_TRIAL_TIMEOUT_S, DEFAULT_VERDICT, VERDICT_RULES
     from photohoi_bench.protocol.worker import RECORD_MODES
 
     p.add_argument("--protocol", default=None, help="protocol id (default real-photo-v1; on --resume: the run's)")
@@ -65,7 +65,7 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default=DEFAULT_OUT_DIR, help=f"runs folder for artefacts (default {DEFAULT_OUT_DIR})")
     p.add_argument("--run-id", default=None, help="id of a new run (default: <protocol>-<UTC time>-<hex>)")
     p.add_argument("--timeout", type=float, default=DEFAULT_TRIAL_TIMEOUT_S, help="per-trial timeout, s")
-    p.add_argument("--verdict", choices=("single", "majority3"), default="single",
+    p.add_argument("--verdict", choices=VERDICT_RULES, default=DEFAULT_VERDICT,
                    help="verdict rule: the judged replay alone (default), or the majority of it and two with the "
                         "object's start moved by 1 um (3x the physics; for closed-loop policies, whose verdicts flip "
                         "3.3 %%: docs/controls.md)")
@@ -284,7 +284,7 @@ def trial_command(run_id: str, trial_id: str, *, method: str | None = None, db: 
     import json
 
     from photohoi_bench.protocol.spec import get_protocol
-    from photohoi_bench.protocol.trial import execute_trial
+    from photohoi_bench.protocol.trial import DEFAULT_VERDICT, execute_trial
     from photohoi_bench.protocol.worker import save_artifacts
 
     with ResultsStore(db, readonly=True) as store:
@@ -297,7 +297,7 @@ def trial_command(run_id: str, trial_id: str, *, method: str | None = None, db: 
         row = store.result(run_id, method, trial_id)
     spec = get_protocol(meta["protocol"]).spec_for(trial_id, method)
     outcome = execute_trial(spec, method, timeout_s=meta["config"].get("timeout_s"),
-                            verdict=meta["config"].get("verdict", "single"))
+                            verdict=meta["config"].get("verdict", DEFAULT_VERDICT))
     rerun = outcome.result.to_dict()
     stored = json.loads(row["result_json"]) if row else None
     diffs = []

@@ -44,7 +44,7 @@ import numpy as np
 logger = logging.getLogger(__name__)
 
 __all__ = ["FLIP_RATE_GOAL", "MEASURED_FLIP_RATES", "PERTURBATIONS", "POSE_PERTURBATION_M", "FlipReport", "TrialFlips",
-           "flip_rate_text", "flip_rate_upper_bound", "majority_verdict",
+           "flip_rate_text", "flip_rate_upper_bound", "majority_verdict", "rate_text",
            "measure_flips", "reversed_hull_order"]
 
 #: size of the start-pose perturbation (m): three orders below anything a sensor could tell apart
@@ -129,8 +129,7 @@ def _perturbed_verdicts(outcome, spec, seed: int = 0,
     """(TSR, SCR) of each perturbed replay (a policy's: each new episode) of a trial's outcome;
     ``pose_1um`` is :func:`~photohoi_bench.protocol.trial.perturbed_judgements` (the directions
     from ``seed`` and the trial's seed), the same judgements a ``majority3`` run makes."""
-    from photohoi_bench.protocol.trial import _sim_conditions, judge_sequence, perturbed_judgements
-    from photohoi_bench.sim import replay
+    from photohoi_bench.protocol.trial import judge_again, perturbed_judgements
 
     true, seq = outcome.true_scene, outcome.sequence
     out: dict[str, list[tuple[bool, bool]]] = {k: [] for k in perturbations}
@@ -140,14 +139,8 @@ def _perturbed_verdicts(outcome, spec, seed: int = 0,
             out["pose_1um"].append((bool(ev.tsr), bool(ev.scr)))
     if "hull_order" in perturbations:
         with reversed_hull_order():
-            if outcome.policy is not None:
-                from photohoi_bench.protocol.policy_trial import run_policy
-
-                s, res = run_policy(outcome.policy, true, outcome.task, _sim_conditions(spec.conditions),
-                                    outcome.trajectory, trial_id=spec.trial_id, method=seq.method)
-            else:
-                s, res = seq, replay(true, seq, conditions=_sim_conditions(spec.conditions))
-        ev, _ = judge_sequence(true, s, res)
+            _, _, ev, _ = judge_again(spec, true, seq, outcome.task, policy=outcome.policy, trajectory=outcome.trajectory,
+                                      method=seq.method)
         out["hull_order"].append((bool(ev.tsr), bool(ev.scr)))
     return out
 
@@ -164,13 +157,18 @@ def flip_rate_upper_bound(flips: int, replays: int, confidence: float = 0.95) ->
     return float(beta.ppf(confidence, flips + 1, replays - flips))
 
 
+def rate_text(flips: int, replays: int, unit: str = "", note: str = "") -> str:
+    """``"f / n [unit] (x %, 95 % upper bound y %[; note])"``: a flip count, its rate and upper bound."""
+    return (f"{flips} / {replays}{' ' + unit if unit else ''} ({100.0 * flips / replays:.1f} %, 95 % upper bound "
+            f"{100.0 * flip_rate_upper_bound(flips, replays):.1f} %{'; ' + note if note else ''})")
+
+
 def flip_rate_text(judge_version: str) -> str:
     """One line on the measured verdict-flip rate of ``judge_version`` (or that none was measured)."""
     entries = MEASURED_FLIP_RATES.get(judge_version)
     if not entries:
         return f"not measured for {judge_version}"
-    parts = [f"{methods} methods {flips} / {replays} perturbed replays ({100.0 * flips / replays:.1f} %, 95 % upper "
-             f"bound {100.0 * flip_rate_upper_bound(flips, replays):.1f} %; {kind})"
+    parts = [f"{methods} methods {rate_text(flips, replays, 'perturbed replays', kind)}"
              for methods, (flips, replays, kind, _) in entries.items()]
     reports = sorted({e[3] for e in entries.values()})
     return (f"{'; '.join(parts)}, measured for {judge_version} on a sample of protocol trials, not on this run: "

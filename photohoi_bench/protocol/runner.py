@@ -95,7 +95,7 @@ def run(
     progress: bool = True,
     max_trials_per_worker: int = DEFAULT_MAX_TRIALS_PER_WORKER,
     warm_geometry: bool = False,
-    verdict: str = "single",
+    verdict: str | None = None,
 ) -> str:
     """Run (or resume) a protocol; returns the run id.
 
@@ -122,10 +122,12 @@ def run(
         warm_geometry: build the hulls and SDF grids the remaining trials need once, in
             parallel, before the first trial (:mod:`photohoi_bench.protocol.warmup`; cached on
             disk; the `run` command turns it on). Off by default: a warm cache still spawns the pool.
-        verdict: the verdict rule of every trial (``protocol.trial.VERDICT_RULES``; on resume: the run's).
+        verdict: the verdict rule of every trial (``protocol.trial.VERDICT_RULES``; default
+            ``DEFAULT_VERDICT``; on resume: the run's).
     """
-    from photohoi_bench.protocol.trial import VERDICT_RULES
+    from photohoi_bench.protocol.trial import DEFAULT_VERDICT, VERDICT_RULES
 
+    verdict = verdict or DEFAULT_VERDICT
     if verdict not in VERDICT_RULES:
         raise SchemaError(f"verdict: {verdict!r} is not one of {VERDICT_RULES}")
     if executor not in EXECUTORS:
@@ -151,7 +153,7 @@ def run(
             cfg = meta["config"]
             record = cfg.get("record", record)
             timeout_s = cfg.get("timeout_s", timeout_s)
-            verdict = cfg.get("verdict", "single")  # runs made before the rule existed: single
+            verdict = cfg.get("verdict", DEFAULT_VERDICT)  # runs made before the rule existed
             run_dir = Path(cfg.get("run_dir") or Path(out_dir) / rid)
         else:
             proto = get_protocol(protocol or DEFAULT_PROTOCOL)

@@ -71,7 +71,7 @@ if TYPE_CHECKING:  # annotations only: the CLI imports this module to build its 
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["DEFAULT_TRIAL_TIMEOUT_S", "METRIC_COLUMNS", "VERDICT_RULES", "TrialOutcome", "TrialTimeout", "execute_trial",
+__all__ = ["DEFAULT_TRIAL_TIMEOUT_S", "DEFAULT_VERDICT", "METRIC_COLUMNS", "VERDICT_RULES", "TrialOutcome", "TrialTimeout", "execute_trial",
            "judge_sequence", "method_scene", "run_trial", "true_scene"]
 
 #: wall-clock limit of one trial (s); beyond it the trial fails with category ``timeout``
@@ -83,6 +83,7 @@ PROTOCOL_BACKEND = "mujoco"
 #: moved by protocol.flips.POSE_PERTURBATION_M (1 um) in random directions, for a method whose
 #: verdicts flip more often than flips.FLIP_RATE_GOAL (a closed-loop policy: 3.3 %)
 VERDICT_RULES = ("single", "majority3")
+DEFAULT_VERDICT = VERDICT_RULES[0]  # and the rule of runs stored before there was a choice
 #: the metrics every result carries (NaN when not measured)
 METRIC_COLUMNS = ("iv_cm3", "id_mm", "cr_percent", "cr_coupled_percent", "sp_mm", "sim_displacement_cm")
 #: the task fields that must match the ground truth for the parse to count as correct
@@ -308,7 +309,7 @@ def _sim_displacement_cm(sequence: HOISequence, scene: Scene) -> float:
 
 def execute_trial(spec: TrialSpec, method_name: str | None = None, *, method=None,
                   timeout_s: float | None = DEFAULT_TRIAL_TIMEOUT_S, scenes_dir=None,
-                  backend: str = PROTOCOL_BACKEND, sim_displacement: bool = True, verdict: str = "single") -> TrialOutcome:
+                  backend: str = PROTOCOL_BACKEND, sim_displacement: bool = True, verdict: str = DEFAULT_VERDICT) -> TrialOutcome:
     """Run one trial (see the module docstring); never raises for a failure of the trial.
 
     Args:
@@ -358,7 +359,7 @@ def execute_trial(spec: TrialSpec, method_name: str | None = None, *, method=Non
 
 
 def _stages(spec: TrialSpec, name: str, method, state: dict, metrics: dict, scenes_dir, backend: str,
-            sim_displacement: bool, verdict: str = "single") -> tuple[bool, bool, str | None, str]:
+            sim_displacement: bool, verdict: str = DEFAULT_VERDICT) -> tuple[bool, bool, str | None, str]:
     from photohoi_bench.methods.contract import get_method
 
     with _stage("internal"):
@@ -455,22 +456,31 @@ def perturbed_judgements(spec: TrialSpec, true: Scene, sequence: HOISequence, ta
     (seed, trial)): a kinematic sequence replayed again, a policy acting again, closed loop.
     Returns (moved scene, sequence, replay, evaluation, measures) per perturbed scene."""
     from photohoi_bench.protocol.flips import POSE_PERTURBATION_M, POSE_REPEATS, shifted_scene, unit_vector
-    from photohoi_bench.sim import replay as sim_replay
 
     rng = np.random.default_rng(np.random.SeedSequence([seed, spec.seed]))
-    cond = _sim_conditions(spec.conditions)
     out = []
     for _ in range(POSE_REPEATS):
         moved = shifted_scene(true, task.interaction_object, POSE_PERTURBATION_M * unit_vector(rng))
-        if policy is not None:
-            from photohoi_bench.protocol.policy_trial import run_policy
-
-            seq, rep = run_policy(policy, moved, task, cond, trajectory, trial_id=spec.trial_id, method=method)
-        else:
-            seq, rep = sequence, sim_replay(moved, sequence, backend=backend, conditions=cond)
-        ev, measures = judge_sequence(moved, seq, rep)
-        out.append((moved, seq, rep, ev, measures))
+        out.append((moved, *judge_again(spec, moved, sequence, task, policy=policy, trajectory=trajectory,
+                                        method=method, backend=backend)))
     return out
+
+
+def judge_again(spec: TrialSpec, scene: Scene, sequence: HOISequence, task: TaskSpec, *, policy=None, trajectory=None,
+                method: str = "", backend: str = PROTOCOL_BACKEND) -> tuple:
+    """The trial judged once more in ``scene``: a kinematic ``sequence`` replayed, or ``policy``
+    acting again, closed loop. Returns (sequence, replay, evaluation, measures)."""
+    cond = _sim_conditions(spec.conditions)
+    if policy is not None:
+        from photohoi_bench.protocol.policy_trial import run_policy
+
+        seq, rep = run_policy(policy, scene, task, cond, trajectory, trial_id=spec.trial_id, method=method)
+    else:
+        from photohoi_bench.sim import replay as sim_replay
+
+        seq, rep = sequence, sim_replay(scene, sequence, backend=backend, conditions=cond)
+    ev, measures = judge_sequence(scene, seq, rep)
+    return seq, rep, ev, measures
 
 
 def _majority_of_three(spec: TrialSpec, name: str, state: dict, metrics: dict, backend: str) -> None:

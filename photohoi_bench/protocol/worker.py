@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from photohoi_bench.core.types import TrialResult, TrialSpec
+from photohoi_bench.protocol.trial import DEFAULT_VERDICT
 
 logger = logging.getLogger(__name__)
 
@@ -46,7 +47,7 @@ class TrialJob:
     run_dir: str | None = None
     timeout_s: float | None = None
     recorder: Callable | None = None
-    verdict: str = "single"  # protocol.trial.VERDICT_RULES
+    verdict: str = DEFAULT_VERDICT  # protocol.trial.VERDICT_RULES
 
 
 @dataclass(frozen=True)

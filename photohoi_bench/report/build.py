@@ -283,14 +283,14 @@ def _meta_rows(df: pd.DataFrame, meta: dict) -> list[tuple[str, str]]:
 
 def _verdict_text(meta: dict) -> str:
     """The run's verdict rule and, under ``majority3``, the flips its own perturbed replays showed."""
-    from photohoi_bench.protocol.flips import flip_rate_upper_bound
+    from photohoi_bench.protocol.flips import rate_text
+    from photohoi_bench.protocol.trial import DEFAULT_VERDICT
 
-    rule = str(((meta or {}).get("config") or {}).get("verdict") or "single")
+    rule = str(((meta or {}).get("config") or {}).get("verdict") or DEFAULT_VERDICT)
     flips = (meta or {}).get("verdict_flips") or {}
     if not flips:
         return f"{rule}: the judged replay (a policy's episode) alone" if rule == "single" else rule
-    parts = [f"{m} {f} / {n} ({100.0 * f / n:.1f} %, 95 % upper bound {100.0 * flip_rate_upper_bound(f, n):.1f} %)"
-             for m, (f, n) in sorted(flips.items())]
+    parts = [f"{m} {rate_text(f, n)}" for m, (f, n) in sorted(flips.items())]
     return ("majority3: the majority of the judged replay and two with the object's start moved by 1 um; "
             "perturbed replays that differ from the first in this run: " + "; ".join(parts))
 

@@ -157,19 +157,21 @@ def _grasp_losses(rig, net: GraspCVAE, b: dict, config: TrainConfig, kl_weight: 
         "theta": ((out["theta"] - b["theta"]) ** 2).mean(),
         "joints": cm2 * ((kp_hat - kp) ** 2).sum(-1).mean(),
         "kl": out["kl"].mean(),
+    }
+    c = config
+    if net.hypotheses > 1:  # winner-takes-all; the reported terms are each item's best hypothesis'
+        wrist, best = _wrist_wta(out["wrist_r_all"], out["wrist_t_all"], b, kp.detach(), c)
+        terms.update(best)
+        return c.w_theta * terms["theta"] + c.w_joints * terms["joints"] + kl_weight * terms["kl"] + wrist, terms
+    # the single head's terms and sum in v1-v3's order, so that their cards' commands reproduce them
+    terms.update({
         "rot": ((out["wrist_r"] - b["wrist_r"]) ** 2).sum((-1, -2)).mean(),
         "transl": cm2 * ((out["wrist_t"] - b["wrist_t"]) ** 2).sum(-1).mean(),
         "hand_object": cm2 * ((place(out["wrist_r"], out["wrist_t"], kp.detach())
                                - place(b["wrist_r"], b["wrist_t"], kp.detach())) ** 2).sum(-1).mean(),
-    }
-    c = config
-    if net.hypotheses == 1:
-        wrist = c.w_rot * terms["rot"] + c.w_transl * terms["transl"] + c.w_hand_object * terms["hand_object"]
-    else:
-        wrist, best = _wrist_wta(out["wrist_r_all"], out["wrist_t_all"], b, kp.detach(), c)
-        for k, v in best.items():  # the reported terms: those of each item's best hypothesis
-            terms[k] = v
-    total = c.w_theta * terms["theta"] + c.w_joints * terms["joints"] + kl_weight * terms["kl"] + wrist
+    })
+    total = (c.w_theta * terms["theta"] + c.w_joints * terms["joints"] + kl_weight * terms["kl"] + c.w_rot * terms["rot"]
+             + c.w_transl * terms["transl"] + c.w_hand_object * terms["hand_object"])
     return total, terms
 
 
@@ -275,7 +277,8 @@ def validation_figures(rig, contact: ContactCVAE, grasp: GraspCVAE, data: Traini
     y = grasp.encode(b["points"], b["normals"], tgt)
     mu, _ = grasp.prior_stats(y)
     theta = grasp.decode(mu, y)
-    r, t = grasp.wrist_pose(y, b["points"], tgt)
+    r_all, t_all = grasp.wrist_poses(y, b["points"], tgt)
+    r, t = r_all[:, 0], t_all[:, 0]  # the head's first wrist (wrist_pose's)
     kp_hat, kp = _rig_keypoints(rig, theta), _rig_keypoints(rig, b["theta"])
     cos = ((torch.einsum("bii->b", r.transpose(1, 2) @ b["wrist_r"]) - 1) / 2).clamp(-1, 1)
     # the best of BEST_OF draws z ~ p(z | y) (what a sampling method can reach; the mode's
@@ -296,21 +299,20 @@ def validation_figures(rig, contact: ContactCVAE, grasp: GraspCVAE, data: Traini
         "wrist_translation_error_mm": float(1e3 * (t - b["wrist_t"]).norm(dim=-1).mean()),
         "wrist_rotation_error_deg": float(np.rad2deg(torch.arccos(cos)).mean()),
         f"wrist_translation_error_best_of_{BEST_OF}_mm": float(1e3 * best_t.mean()),
-        **(_best_hypothesis_figures(grasp, y, b, kp) if grasp.hypotheses > 1 else {}),
+        **(_best_hypothesis_figures(r_all, t_all, b, kp) if grasp.hypotheses > 1 else {}),
     }
 
 
-def _best_hypothesis_figures(grasp: GraspCVAE, y, b: dict, kp) -> dict[str, float]:
-    """A head of H wrists: the errors (mm, deg) of each item's best hypothesis (the smallest
-    training loss of the three wrist terms at unit weights but translation at ``w_transl``'s
-    default share): what a method that tries all H wrists can reach."""
-    r, t = grasp.wrist_poses(y, b["points"], b["contact"])
+def _best_hypothesis_figures(r: torch.Tensor, t: torch.Tensor, b: dict, kp) -> dict[str, float]:
+    """A head of H wrists (r (B, H, 3, 3), t (B, H, 3)): the errors (mm, deg) of each item's best
+    hypothesis (the smallest training loss of the three wrist terms at unit weights but
+    translation at ``w_transl``'s default share): what a method that tries all H wrists can reach."""
     e = _wrist_errors(r, t, b, kp)
     pick = (e["rot"] + TrainConfig.w_transl * e["transl"]).argmin(1)
     rows = torch.arange(len(pick))
     rb, tb = r[rows, pick], t[rows, pick]
     cos = ((torch.einsum("bii->b", rb.transpose(1, 2) @ b["wrist_r"]) - 1) / 2).clamp(-1, 1)
-    h = grasp.hypotheses
+    h = r.shape[1]
     return {f"wrist_translation_error_best_of_{h}_hypotheses_mm": float(1e3 * (tb - b["wrist_t"]).norm(dim=-1).mean()),
             f"wrist_rotation_error_best_of_{h}_hypotheses_deg": float(torch.rad2deg(torch.arccos(cos)).mean())}
 
