@@ -11,9 +11,8 @@ This stage sits above ``sim/``: a policy method never imports it, it only sees o
 
 from __future__ import annotations
 
-from photohoi_bench.envs.trial_env import (
-    DEFAULT_CONTROL_HZ, DEFAULT_DURATION_S, HandStart, TrialEnv, home_hand_start, make_action, split_action,
-)
+from photohoi_bench.envs.trial_env import DEFAULT_CONTROL_HZ, DEFAULT_DURATION_S, HandStart, TrialEnv, home_hand_start
+from photohoi_bench.methods.policy import make_action, split_action
 
 __all__ = ["DEFAULT_CONTROL_HZ", "DEFAULT_DURATION_S", "HandStart", "TrialEnv", "home_hand_start", "make_action",
            "run_episode", "split_action"]

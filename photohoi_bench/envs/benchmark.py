@@ -46,16 +46,16 @@ def _episode(scene, seq, cond, config, grip: bool) -> tuple[float, float, int]:
                    duration_s=policy.duration_s, phases=seq.phases, config=config)
     ts = env.reset()
     applied = []
-    backend_step = env.sim.step
+    backend_step = env.sim.step_rows
 
-    def logged(targets):  # what the environment hands MuJoCo, logged outside the timed region
+    def logged(wrist_pos, wrist_quat, fingers):  # what the environment hands MuJoCo, logged outside the timed region
         t1 = time.perf_counter()
-        applied.append(targets)
+        applied.append((wrist_pos, wrist_quat, fingers))
         logged.cost += time.perf_counter() - t1
-        return backend_step(targets)
+        return backend_step(wrist_pos, wrist_quat, fingers)
 
     logged.cost = 0.0
-    env.sim.step = logged
+    env.sim.step_rows = logged
     env_s = 0.0
     while not ts.last():
         a = policy(ts)
@@ -69,9 +69,7 @@ def _episode(scene, seq, cond, config, grip: bool) -> tuple[float, float, int]:
     env.reset()  # a fresh model and data for the raw loop
     m, d, k = env.sim.model, env.sim.data, env.sim.mocap_index
     mj_step = mujoco.mj_step
-    wp = np.concatenate([t.wrist_pos for t in applied])
-    wq = np.concatenate([t.wrist_quat for t in applied])
-    fg = np.concatenate([t.fingers for t in applied])
+    wp, wq, fg = (np.concatenate(rows) for rows in zip(*applied))
     t0 = time.perf_counter()
     for i in range(len(wp)):
         d.mocap_pos[k] = wp[i]

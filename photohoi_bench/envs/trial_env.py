@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+import math
 
 import dm_env
 import numpy as np
@@ -54,10 +55,10 @@ from photohoi_bench.core.types import (
 )
 from photohoi_bench.geometry import rotations as rot
 from photohoi_bench.methods.policy import (  # the action layout and the start are the policy contract's
-    DEFAULT_CONTROL_HZ, GRIP, WRIST_POS, WRIST_QUAT, HandStart, make_action, split_action,
+    DEFAULT_CONTROL_HZ, GRIP, WRIST_POS, WRIST_QUAT, HandStart, make_action,
 )
 from photohoi_bench.sim.contract import SimConfig, StepTargets
-from photohoi_bench.sim.grip import PALM, mj_hand, touching_chains  # finger_object: the grip's chains, then the palm
+from photohoi_bench.sim.grip import PALM, mj_hand  # finger_object: the grip's chains, then the palm
 
 logger = logging.getLogger(__name__)
 
@@ -137,6 +138,7 @@ class TrialEnv(dm_env.Environment):
             raise ValueError("TrialEnv: control_hz and duration_s must be positive")
         self.n_ticks = int(round(self.duration_s * self.control_hz))
         self._record_every = max(1, int(round(self.config.record_dt / self.config.timestep)))
+        self._schedule = _control_schedule(self.n_ticks, self.control_hz, self.config.timestep)
         pose = true_scene.object(task.interaction_object).pose
         if trajectory is None:
             trajectory = ObjectTrajectory(task.interaction_object, pose.translation[None], pose.rotation_matrix[None],
@@ -165,9 +167,12 @@ class TrialEnv(dm_env.Environment):
         self.hinge_names = self.sim.hinge_names
         self.other_ids = self.sim.other_ids
         self._grip = make_grip(self.sim, self.config, self.sim.object_mass_kg)
+        self._grip_chunk = grip_chunk_function(self._grip)
         self._lo, self._hi = m.actuator_ctrlrange[:, 0].copy(), m.actuator_ctrlrange[:, 1].copy()
         self._hinge_dof = np.array([m.jnt_dofadr[m.actuator_trnid[k, 0]] for k in range(m.nu)], dtype=np.int64)
         self._hand = mj_hand(self.sim)  # the chain of a hand-object contact (finger_object)
+        self._pair_chain = self._hand.pair_chain.ravel()  # indexed by g1 * ngeom + g2
+        self._geom_stride = np.array([m.ngeom, 1], dtype=np.int32)
 
     def _reset_state(self) -> None:
         self._tick = 0
@@ -175,8 +180,8 @@ class TrialEnv(dm_env.Environment):
         self._prev = None
         self._commands: list[np.ndarray] = []
         self._rows: list = []
-        self._detector = None
-        self._diverged, self._message = False, ""
+        self._start_z = 0.0  # the object's height at reset (the event rules' reference)
+        self._diverged, self._message, self._diverged_at = False, "", 0.0
         self._done = False
         self._sample = None
 
@@ -197,12 +202,9 @@ class TrialEnv(dm_env.Environment):
     # ---- dm_env API ----------------------------------------------------------------------------
 
     def reset(self) -> dm_env.TimeStep:
-        from photohoi_bench.sim.replay import EventDetector
-
         self._build()
         self._reset_state()
-        s0 = self.sim.state()
-        self._detector = EventDetector(float(s0.object_pos[2]), self.other_ids, self.task.goal_object, self.duration_s)
+        self._start_z = float(self.sim.state().object_pos[2])
         hs = self._physics_scene
         self._prev = make_action(hs.wrist_pos0, hs.wrist_quat0, hs.fingers0, 0.0)
         self._commands = [self._prev.copy()]
@@ -212,25 +214,17 @@ class TrialEnv(dm_env.Environment):
     def step(self, action) -> dm_env.TimeStep:
         if self._done or self._prev is None:
             return self.reset()
-        a = np.asarray(action, np.float64)
-        if a.shape != (len(self._prev),):
-            raise ValueError(f"TrialEnv.step: expected an action of shape ({len(self._prev)},), got {a.shape}")
-        wp, wq, fg, grip = split_action(a)
-        fg = np.minimum(np.maximum(fg, self._lo), self._hi)  # np.clip, without its dispatch cost
+        cmd = np.array(action, np.float64)  # the period's command: a copy, normalised in place
+        if cmd.shape != self._prev.shape:
+            raise ValueError(f"TrialEnv.step: expected an action of shape ({len(self._prev)},), got {cmd.shape}")
         q0 = self._prev[WRIST_QUAT]
-        if q0.dot(wq) < 0:  # same hemisphere as the previous target (SLERP the short way)
-            wq = -wq
-        cmd = make_action(wp, wq, fg, grip)
-        k = self._tick
+        wp, wq, fg, grip = _normalise_command(cmd, q0, self._lo, self._hi)
         dt = self.config.timestep
-        end = int(round((k + 1) / (self.control_hz * dt)))
-        t0 = k / self.control_hz
-        times = (np.arange(self._steps, end) + 1) * dt
-        w = np.minimum(np.maximum((times - t0) * self.control_hz, 0.0), 1.0)
+        both, w_prev, w_new = self._schedule[self._tick]  # the period's physics steps start where the last ended
         # the whole action vector at once, previous to new: position, fingers and grip are linear
         # (each entry the value of its own interpolation); the quaternion is SLERPed apart
-        lerp = (1 - w)[:, None] * self._prev + w[:, None] * cmd
-        targets = StepTargets(lerp[:, WRIST_POS], _slerp_segment(q0, wq, w), lerp[:, 7:GRIP])
+        lerp = w_prev * self._prev + w_new * cmd
+        targets = StepTargets(lerp[:, WRIST_POS], _slerp_segment(q0, wq, both), lerp[:, 7:GRIP])
         self._advance(targets, lerp[:, GRIP])
         self._prev = cmd
         self._commands.append(cmd)
@@ -257,13 +251,14 @@ class TrialEnv(dm_env.Environment):
         every = self._record_every
         tick = max(1, int(getattr(self.config, "grip_tick_steps", 1)))
         n, i = len(targets), 0
+        engaged = (weights > 0).tolist()
+        wrist_pos, wrist_quat, posed = targets.wrist_pos, targets.wrist_quat, targets.fingers
         while i < n and not self._diverged:
             g = self._steps
             j = i + min(n - i, every - g % every)
-            if (weights[i:j] > 0).any():  # the grip is engaged: it reads the contacts every tick
+            if any(engaged[i:j]):  # the grip is engaged: it reads the contacts every tick
                 j = min(j, i + tick - g % tick)
-            fingers = _grip_chunk(self._grip, targets.fingers[i:j], weights[i:j])
-            self.sim.step(StepTargets(targets.wrist_pos[i:j], targets.wrist_quat[i:j], fingers))
+            self.sim.step_rows(wrist_pos[i:j], wrist_quat[i:j], self._grip_chunk(posed[i:j], weights[i:j]))
             self._steps += j - i
             i = j
             if self._steps % every == 0:
@@ -272,14 +267,12 @@ class TrialEnv(dm_env.Environment):
     def _record(self, t: float) -> None:
         why = self.sim.check_divergence()
         if why is not None:
-            self._diverged, self._message = True, why
-            self._detector._emit("divergence", t, why)
+            self._diverged, self._message, self._diverged_at = True, why, t
             logger.warning("episode of %s diverged: %s", self.trial_id or self.task.interaction_object, why)
             return
         s, c = self.sim.state(), self.sim.contacts()
         self._sample = (self._steps, s, c)
-        self._rows.append((t, s, c))
-        self._detector.update(t, s, c)
+        self._rows.append((t, s, c))  # the events come from these rows (recording): nothing in the episode reads them
 
     def _observation(self) -> dict[str, np.ndarray]:
         recorded = self._sample is not None and self._sample[0] == self._steps  # at this very step
@@ -298,7 +291,7 @@ class TrialEnv(dm_env.Environment):
         obs = {
             "time": flags[0:1],
             "wrist_pos": s.wrist_pos, "wrist_quat": s.wrist_quat,
-            "finger_qpos": s.finger_qpos, "finger_qvel": d.qvel[self._hinge_dof],
+            "finger_qpos": s.finger_qpos, "finger_qvel": d.qvel.take(self._hinge_dof),
             "object_pos": s.object_pos, "object_quat": s.object_quat,
             "object_linvel": s.object_linvel, "object_angvel": s.object_angvel,
             "other_pos": s.other_pos, "other_quat": s.other_quat,
@@ -314,7 +307,14 @@ class TrialEnv(dm_env.Environment):
         return obs
 
     def _finger_contacts(self) -> np.ndarray:
-        return touching_chains(self.sim.data, self._hand).astype(np.float64)
+        """(6,) 1.0 where a chain (five fingers, then the palm) touches the object now
+        (``grip.touching_chains``' flags, read with one gather of the flat pair table)."""
+        d = self.sim.data
+        out = np.zeros(PALM + 1)
+        if d.ncon:
+            chain = self._pair_chain.take(d.contact.geom.dot(self._geom_stride))
+            out[chain[chain >= 0]] = 1.0
+        return out
 
     def observation_spec(self) -> dict[str, specs.Array]:
         k, j = len(self.other_ids), len(self.hinge_names)
@@ -346,16 +346,22 @@ class TrialEnv(dm_env.Environment):
         return self.n_ticks
 
     def recording(self) -> ReplayResult:
-        """The episode so far as a ReplayResult (the replay's fields, samples and events)."""
-        from photohoi_bench.sim.replay import result_from_samples
+        """The episode so far as a ReplayResult (the replay's fields, samples and events: the
+        replay's event rules over the recorded samples, in order, then the divergence)."""
+        from photohoi_bench.sim.replay import EventDetector, result_from_samples
 
         rows = self._rows
+        detector = EventDetector(self._start_z, self.other_ids, self.task.goal_object, self.duration_s)
+        for t, s, c in rows:
+            detector.update(t, s, c)
+        if self._diverged:
+            detector._emit("divergence", self._diverged_at, self._message)
         cfg = self.config.to_dict()
         cfg["episode"] = {"control_hz": self.control_hz, "duration_s": self.duration_s, "ticks": self._tick,
                           "steps": self._steps}
         return result_from_samples(rows, backend=self.sim.name, object_id=self.sim.object_id,
                                    record_dt=self._record_every * self.config.timestep, other_ids=tuple(self.other_ids),
-                                   events=tuple(self._detector.events), sequence_end_time=self.duration_s,
+                                   events=tuple(detector.events), sequence_end_time=self.duration_s,
                                    diverged=self._diverged, message=self._message, config=cfg)
 
     def commanded_sequence(self, method: str = "policy") -> HOISequence:
@@ -383,24 +389,62 @@ _STATE_OBSERVED = ("wrist_pos", "wrist_quat", "finger_qpos", "object_pos", "obje
                    "object_angvel", "other_pos", "other_quat")
 
 
-def _grip_chunk(grip, posed: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """The judge's grip controller on a chunk of steps (posed (n, J), engagement (n,)) -> servo
-    targets (n, J): ``chunk`` where the controller offers it (one contact read per chunk, as the
-    replay calls it), else one ``targets`` call per step (the controller's earlier interface)."""
+def _normalise_command(cmd: np.ndarray, q0: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+    """The values of ``make_action(*split_action(cmd))`` with the fingers clipped to [lo, hi] and the
+    quaternion on q0's hemisphere (SLERP the short way), written into ``cmd`` (3 + 4 + J + 1,) in
+    place; returns its (wrist_pos, wrist_quat, fingers) views and the grip."""
+    q = cmd[WRIST_QUAT]
+    n = math.sqrt(float(q.dot(q)))  # split_action's norm
+    if n > 0:
+        q /= n
+    else:
+        q[:] = (1.0, 0.0, 0.0, 0.0)
+    if q0.dot(q) < 0:
+        np.negative(q, out=q)
+    fg = cmd[7:GRIP]
+    np.maximum(fg, lo, out=fg)  # np.clip's values, without its dispatch cost
+    np.minimum(fg, hi, out=fg)
+    grip = min(max(float(cmd[GRIP]), 0.0), 1.0)
+    cmd[GRIP] = grip
+    return cmd[WRIST_POS], q, fg, grip
+
+
+def _control_schedule(n_ticks: int, control_hz: float, dt: float) -> tuple[tuple[np.ndarray, ...], ...]:
+    """Per control period k, from the interpolation fractions ``w`` (n_k,) of its physics steps (step
+    s ends at ``(s + 1) dt``; the period starts at ``k / control_hz``; the steps of period k are
+    those up to ``round((k + 1) / (control_hz dt))``, from where period k - 1 ended): ``1 - w``
+    then ``w`` (2 n_k,) (:func:`_slerp_segment`'s weights) and the columns ``1 - w`` and ``w``
+    (n_k, 1) that weight the previous and the new action. A function of the tick alone, so
+    computed once per environment rather than every period."""
+    out, start = [], 0
+    for k in range(n_ticks):
+        end = int(round((k + 1) / (control_hz * dt)))
+        times = (np.arange(start, end) + 1) * dt
+        w = np.minimum(np.maximum((times - k / control_hz) * control_hz, 0.0), 1.0)
+        out.append((np.concatenate((1 - w, w)), (1 - w)[:, None], w[:, None]))
+        start = end
+    return tuple(out)
+
+
+def grip_chunk_function(grip):
+    """The judge's grip controller on a chunk of steps, ``(posed (n, J), engagement (n,)) -> servo
+    targets (n, J)``: its ``chunk`` where it offers one (one contact read per chunk, as the replay
+    calls it), else one ``targets`` call per step (the controller's earlier interface)."""
     if hasattr(grip, "chunk"):
-        return grip.chunk(posed, weights)
-    return np.array([grip.targets(p, w) for p, w in zip(posed, weights)])
+        return grip.chunk
+    return lambda posed, weights: np.array([grip.targets(p, w) for p, w in zip(posed, weights)])
 
 
-def _slerp_segment(q0: np.ndarray, q1: np.ndarray, w: np.ndarray) -> np.ndarray:
-    """SLERP from q0 to q1 (4,) wxyz, same hemisphere, at fractions w (n,): (n, 4) unit. One
-    segment at many fractions (what a control period needs), a few microseconds."""
+def _slerp_segment(q0: np.ndarray, q1: np.ndarray, both: np.ndarray) -> np.ndarray:
+    """SLERP from q0 to q1 (4,) wxyz, same hemisphere, at n fractions w, given as ``both`` =
+    ``1 - w`` then ``w`` (2 n,): (n, 4) unit. One segment at many fractions (what a control
+    period needs), a few microseconds."""
+    n = len(both) // 2
     d = min(max(float(q0.dot(q1)), -1.0), 1.0)  # np.clip's value, without its dispatch
     theta = np.arccos(d)
     if theta < SLERP_LINEAR_BELOW:
-        q = (1 - w)[:, None] * q0 + w[:, None] * q1
+        q = both[:n, None] * q0 + both[n:, None] * q1
     else:
-        n = len(w)
-        s = np.sin(np.concatenate(((1 - w) * theta, w * theta)))  # both weights' sines in one call
+        s = np.sin(both * theta)  # both weights' sines in one call
         q = (s[:n, None] * q0 + s[n:, None] * q1) / np.sin(theta)
     return q / np.sqrt(np.add.reduce(q * q, axis=1, keepdims=True))  # np.linalg.norm's value, without its dispatch

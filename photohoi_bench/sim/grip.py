@@ -322,9 +322,24 @@ class _MujocoContacts:
         self.lo = self.m.actuator_ctrlrange[:, 0].copy()
         self.hi = self.m.actuator_ctrlrange[:, 1].copy()
         self._buf = np.zeros(6)
+        self._pair_chain = self.hand.pair_chain.ravel()  # indexed by g1 * ngeom + g2
+        self._geom_stride = np.array([self.m.ngeom, 1], dtype=np.int32)
 
     def chain_forces(self) -> np.ndarray:
-        return _chain_contacts(self.m, self.d, self.hand, True, self._buf, depths=False)[0]
+        """(6,) summed hand-object normal force (N) per chain now: ``_chain_contacts``' forces,
+        read with the fewest array calls (the grip reads them every tick)."""
+        from photohoi_bench.sim.mujoco_backend import normal_forces
+
+        d = self.d
+        if not d.ncon:
+            return np.zeros(PALM + 1)
+        con = d.contact
+        pair = self._pair_chain.take(con.geom.dot(self._geom_stride))  # contact_chains' values, one gather
+        hits = (pair >= 0).nonzero()[0]
+        if not len(hits):
+            return np.zeros(PALM + 1)
+        return np.bincount(pair[hits], weights=normal_forces(self.m, d, hits, self._buf, self.hand.elliptic, con),
+                           minlength=PALM + 1)
 
     def closing_directions(self, thumb_opposition: bool) -> np.ndarray:
         return _closing_directions(self.m, self.d, self.hand, self.hinge_names, thumb_opposition)
@@ -446,7 +461,7 @@ class GripController:
             # tick; five numpy calls on five numbers cost more than the physics between ticks)
             self.extra = np.array([min(max(e + (dq if fc < target else 0.0) - (dq if ratio > 0 and fc > release else 0.0),
                                            lo), hi) for e, fc in zip(self.extra.tolist(), f.tolist())])
-        out = weight[:, None] * (self.extra @ self.dirs)[None, :]
+        out = np.multiply.outer(weight, self.extra @ self.dirs)
         out += posed
         np.maximum(out, self.lo, out=out)  # np.clip's values, in place, without its dispatch cost
         return np.minimum(out, self.hi, out=out)

@@ -58,28 +58,30 @@ def compile_scene(ps: PhysicsScene, config: SimConfig, visual_meshes: bool = Fal
     return model, names, root
 
 
-def normal_forces(model, data, contacts: np.ndarray, buf: np.ndarray, elliptic: bool | None = None) -> np.ndarray:
+def normal_forces(model, data, contacts: np.ndarray, buf: np.ndarray, elliptic: bool | None = None,
+                  contact=None) -> np.ndarray:
     """Normal force (N) of each of ``contacts`` (K,) indices into ``data.contact``: (K,).
 
     With elliptic cones a contact's normal force is its first constraint force, which is what
     ``mj_contactForce`` copies out (0 for an excluded contact, efc_address -1); reading
     ``efc_force`` at once saves a Python call per contact. Pyramidal cones must be decoded, so
     they go through ``mj_contactForce`` (``buf`` (6,) its output). ``elliptic``: the model's
-    cone, when the caller has it (reading ``model.opt.cone`` costs more than the gather)."""
-    import mujoco
-
+    cone, when the caller has it (reading ``model.opt.cone`` costs more than the gather);
+    ``contact``: ``data.contact``, when the caller has read it already."""
     if len(contacts) == 0:
         return np.zeros(0)
     if elliptic is None:
         elliptic = is_elliptic(model)
     if elliptic:
-        adr = data.contact.efc_address[contacts]
-        excluded = adr < 0
-        if not excluded.any():
+        adr = (data.contact if contact is None else contact).efc_address[contacts]
+        if np.minimum.reduce(adr) >= 0:  # no contact excluded (the common case, in one call)
             return data.efc_force[adr]
+        excluded = adr < 0
         if excluded.all():  # no constraint row to read (efc_force may be empty)
             return np.zeros(len(contacts))
         return np.where(excluded, 0.0, data.efc_force[np.maximum(adr, 0)])
+    import mujoco
+
     out = np.empty(len(contacts))
     for k, i in enumerate(contacts.tolist()):
         mujoco.mj_contactForce(model, data, i, buf)
@@ -144,10 +146,12 @@ class MujocoBackend(Backend):
                 cat[name2id(mujoco.mjtObj.mjOBJ_GEOM, geom_name)] = kind
         self._geom_cat = cat
         self._ncat = _OTHER0 + len(self.other_ids)
-        # (ngeom, ngeom) category-pair code of a contact, min * ncat + max, -1 where either geom has no
-        # category: one gather per contact read instead of a minimum, a maximum and a product
+        # (ngeom * ngeom,) category-pair code of a contact, 1 + min * ncat + max, 0 where either geom
+        # has no category (bincount's bin 0), flat at g1 * ngeom + g2: one gather per contact read
+        # instead of a minimum, a maximum and a product
         lo, hi = np.minimum.outer(cat, cat), np.maximum.outer(cat, cat)
-        self._pair_code = np.where(lo >= 0, lo * self._ncat + hi, -1).astype(np.int32)
+        self._pair_code = np.where(lo >= 0, 1 + lo * self._ncat + hi, 0).astype(np.int32).ravel()
+        self._geom_stride = np.array([m.ngeom, 1], dtype=np.int32)  # (g1, g2) @ stride: the flat pair index
         # state(): the object, the wrist and the others read with one gather per array
         self._state_bodies = np.concatenate([[self._obj_body, self._wrist_body], self._other_bodies]).astype(np.int64)
         self._state_free_bodies = np.delete(self._state_bodies, 1)  # the free bodies, rows of _state_vel
@@ -155,7 +159,7 @@ class MujocoBackend(Backend):
         self.elliptic = is_elliptic(m)
         self._bad_warnings = [mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
                               mujoco.mjtWarning.mjWARN_BADQVEL]
-        self._bad_warning_idx = np.array([int(w) for w in self._bad_warnings], dtype=np.int64)
+        self._bad_warning_idx_list = [int(w) for w in self._bad_warnings]
         self._steps = 0
         self._force = np.zeros(6)
         # frame 0: hand at its first pose, servos holding it
@@ -219,9 +223,13 @@ class MujocoBackend(Backend):
         return self._geom_cat == _SUPPORT
 
     def step(self, targets: StepTargets) -> int:
+        return self.step_rows(targets.wrist_pos, targets.wrist_quat, targets.fingers)
+
+    def step_rows(self, wp: np.ndarray, wq: np.ndarray, fg: np.ndarray) -> int:
+        """:meth:`step` with the targets' arrays, wrist_pos (n, 3), wrist_quat (n, 4), fingers (n, J)
+        (the environment steps a period's rows in chunks, without a StepTargets per chunk)."""
         m, d, mj_step = self.model, self.data, self._mj.mj_step
         mp, mq, ctrl, k = d.mocap_pos, d.mocap_quat, d.ctrl, self._mocap
-        wp, wq, fg = targets.wrist_pos, targets.wrist_quat, targets.fingers
         for i in range(len(wp)):
             mp[k] = wp[i]
             mq[k] = wq[i]
@@ -231,27 +239,18 @@ class MujocoBackend(Backend):
         return len(wp)
 
     def state(self) -> SimState:
-        xmat = self._xmat
         rows = self._state_bodies  # the object, the wrist, the others
-        pos, quat = self._xpos[rows], self._xquat[rows]  # gathers are copies: the fields are views of them
-        vel = self._qvel[self._state_vel]  # (1 + K, 6) free-joint velocities of the object and the others
+        # take: fancy indexing's copies at a third of its cost (a read every record and control
+        # period); the fields are views of these copies
+        pos, quat = self._xpos.take(rows, 0), self._xquat.take(rows, 0)
+        vel = self._qvel.take(self._state_vel)  # (1 + K, 6) free-joint velocities of the object and the others
         # free-joint angular velocity is in the body frame; one stacked matmul, the values of a
         # matmul per body (numpy's stacked loop; einsum's sums differ in the last bit)
-        ang = np.matmul(xmat[self._state_free_bodies].reshape(-1, 3, 3), vel[:, 3:6, None])[..., 0]
-        return SimState(
-            time=self.time,
-            object_pos=pos[0],
-            object_quat=quat[0],
-            object_linvel=vel[0, :3],
-            object_angvel=ang[0],
-            wrist_pos=pos[1],
-            wrist_quat=quat[1],
-            finger_qpos=self._qpos[self._hinge_qadr],
-            other_pos=pos[2:],
-            other_quat=quat[2:],
-            other_linvel=vel[1:, :3],
-            other_angvel=ang[1:],
-        )
+        ang = np.matmul(self._xmat.take(self._state_free_bodies, 0).reshape(-1, 3, 3), vel[:, 3:6, None])[..., 0]
+        # positional: SimState's field order (time, object pos / quat / linvel / angvel, wrist pos /
+        # quat, finger qpos, other pos / quat / linvel / angvel); keywords cost twice as much
+        return SimState(self._steps * self.config.timestep, pos[0], quat[0], vel[0, :3], ang[0], pos[1], quat[1],
+                        self._qpos.take(self._hinge_qadr), pos[2:], quat[2:], vel[1:, :3], ang[1:])
 
     def contacts(self) -> ContactSummary:
         d = self.data
@@ -260,38 +259,41 @@ class MujocoBackend(Backend):
         if n == 0:
             z = np.zeros(k, dtype=np.int64)
             return ContactSummary(0, 0.0, 0, 0, z, z.copy())
-        geom = d.contact.geom[:n]
-        code = self._pair_code[geom[:, 0], geom[:, 1]]
+        con = d.contact
+        code = self._pair_code.take(con.geom.dot(self._geom_stride))  # (n,) the pairs' category codes
         nc = self._ncat
-        counts = np.bincount(code + 1, minlength=nc * nc + 1)[1:].reshape(nc, nc)  # bin 0: uncategorised pairs
-        hand_obj = np.flatnonzero(code == _HAND * nc + _OBJECT)
+        counts = np.bincount(code, minlength=nc * nc + 1)[1:].reshape(nc, nc)  # bin 0: uncategorised pairs
+        hand_obj = (code == 1 + _HAND * nc + _OBJECT).nonzero()[0]
         force = 0.0
-        for f in normal_forces(self.model, d, hand_obj, self._force, self.elliptic).tolist():
+        for f in normal_forces(self.model, d, hand_obj, self._force, self.elliptic, con).tolist():
             force += f  # in contact order, as a loop over mj_contactForce sums
-        return ContactSummary(
-            hand_object=int(counts[_HAND, _OBJECT]),
-            hand_object_force=force,
-            object_support=int(counts[_OBJECT, _SUPPORT]),
-            hand_support=int(counts[_HAND, _SUPPORT]),
-            hand_other=counts[_HAND, _OTHER0:_OTHER0 + k].copy(),
-            object_other=counts[_OBJECT, _OTHER0:_OTHER0 + k].copy(),
-        )
+        # positional, in ContactSummary's field order (hand_object, hand_object_force, object_support,
+        # hand_support, hand_other, object_other): keywords cost twice as much
+        return ContactSummary(counts.item(_HAND, _OBJECT), force, counts.item(_OBJECT, _SUPPORT),
+                              counts.item(_HAND, _SUPPORT), counts[_HAND, _OTHER0:_OTHER0 + k].copy(),
+                              counts[_OBJECT, _OTHER0:_OTHER0 + k].copy())
 
     def check_divergence(self) -> str | None:
         d, qpos, qvel = self.data, self._qpos, self._qvel
-        if self._warning_number[self._bad_warning_idx].any():  # (mjNWARNING,) counts read at once
+        counts = self._warning_number  # (mjNWARNING,) a view
+        if any(counts[w] for w in self._bad_warning_idx_list):
             for w in self._bad_warnings:
                 if d.warning[w].number > 0:
                     return f"MuJoCo warning {self._mj.mjtWarning(w).name} (dof {d.warning[w].lastinfo}) at t = {self.time:.3f} s"
         # a sum is finite iff every term is (a finite overflow needs |q| ~ 1e308, far past max_speed)
-        if not math.isfinite(qpos.sum() + qvel.sum()):  # an overflow of the sum only takes the slow path
+        add = np.add.reduce  # ndarray.sum's values, without its Python wrapper
+        if not math.isfinite(add(qpos) + add(qvel)):  # an overflow of the sum only takes the slow path
             if not (np.all(np.isfinite(qpos)) and np.all(np.isfinite(qvel))):
                 return f"non-finite state at t = {self.time:.3f} s"
-        qv = qvel[self._free_vel].reshape(-1, 2, 3)  # (free bodies, linear / angular, 3)
-        speeds = np.sqrt(np.einsum("bkj,bkj->bk", qv, qv))
-        fastest = speeds.max(axis=0, initial=0.0).tolist()  # (linear, angular)
+        qv = qvel.take(self._free_vel).reshape(-1, 2, 3)  # (free bodies, linear / angular, 3)
+        if not len(qv):
+            return None
+        # the fastest body's speed is the square root of the largest squared speed (sqrt is
+        # monotonic and correctly rounded): one root per check, not one per body
+        fastest = np.sqrt(np.maximum.reduce(add(qv * qv, axis=2), axis=0)).tolist()  # (linear, angular)
         if fastest[0] <= self.config.max_speed and fastest[1] <= self.config.max_angular_speed:
             return None
+        speeds = np.sqrt(np.einsum("bkj,bkj->bk", qv, qv))
         for v, w in speeds:
             if v > self.config.max_speed:
                 return f"a free body moves at {v:.3g} m/s (> max_speed {self.config.max_speed} m/s) at t = {self.time:.3f} s"
