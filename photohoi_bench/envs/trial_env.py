@@ -139,6 +139,7 @@ class TrialEnv(dm_env.Environment):
         self.n_ticks = int(round(self.duration_s * self.control_hz))
         self._record_every = max(1, int(round(self.config.record_dt / self.config.timestep)))
         self._schedule = _control_schedule(self.n_ticks, self.control_hz, self.config.timestep)
+        self._grip_tick = max(1, int(getattr(self.config, "grip_tick_steps", 1)))  # steps between the grip's reads
         pose = true_scene.object(task.interaction_object).pose
         if trajectory is None:
             trajectory = ObjectTrajectory(task.interaction_object, pose.translation[None], pose.rotation_matrix[None],
@@ -248,9 +249,8 @@ class TrialEnv(dm_env.Environment):
         """Step the physics under per-step targets, in chunks that start at every grip tick and
         end at every record (the replay's loop: the grip reads the contacts at chunk starts);
         while the grip is disengaged it reads nothing, and a chunk runs to the next record."""
-        every = self._record_every
-        tick = max(1, int(getattr(self.config, "grip_tick_steps", 1)))
-        n, i = len(targets), 0
+        every, tick = self._record_every, self._grip_tick
+        n, i = len(weights), 0
         engaged = (weights > 0).tolist()
         wrist_pos, wrist_quat, posed = targets.wrist_pos, targets.wrist_quat, targets.fingers
         while i < n and not self._diverged:
@@ -287,7 +287,8 @@ class TrialEnv(dm_env.Environment):
                           float(c.object_support > 0), float(c.hand_support > 0)])
         task = self._task_flat.copy()
         n_other = len(c.hand_other)
-        others = (np.concatenate((c.hand_other, c.object_other)) > 0).astype(np.float64)  # (2K,): two views
+        others = np.concatenate((c.hand_other, c.object_other), dtype=np.float64)  # (2K,): two views
+        np.minimum(others, 1.0, out=others)  # counts >= 0: 1.0 where any contact
         obs = {
             "time": flags[0:1],
             "wrist_pos": s.wrist_pos, "wrist_quat": s.wrist_quat,
@@ -298,7 +299,7 @@ class TrialEnv(dm_env.Environment):
             "hand_object": flags[1:2], "hand_object_force": flags[2:3],
             "object_support": flags[3:4], "hand_support": flags[4:5],
             "hand_other": others[:n_other], "object_other": others[n_other:],
-            "finger_object": self._finger_contacts(),
+            "finger_object": self._finger_contacts() if c.hand_object else np.zeros(PALM + 1),
             **{k: task[a:b] for k, (a, b) in self._task_slices},
         }
         if recorded:  # copies: a policy may change its observation in place, never the recording

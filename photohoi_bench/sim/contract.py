@@ -149,9 +149,11 @@ class StepTargets:
         return len(self.wrist_pos)
 
 
-@dataclass(frozen=True)
+@dataclass
 class SimState:
-    """A snapshot of the simulation (world frame).
+    """A snapshot of the simulation (world frame); read-only by convention. Not a frozen
+    dataclass: a backend builds one at every record and control period, and a frozen
+    dataclass's field assignment costs five times as much.
 
     object_pos (3,), object_quat (4,) wxyz of the interaction object's canonical origin;
     object_linvel (3,) m/s, object_angvel (3,) rad/s; wrist_pos (3,), wrist_quat (4,);
@@ -172,9 +174,10 @@ class SimState:
     other_angvel: np.ndarray
 
 
-@dataclass(frozen=True)
+@dataclass
 class ContactSummary:
-    """Contacts now: counts of contact points and the summed hand-object normal force (N).
+    """Contacts now: counts of contact points and the summed hand-object normal force (N);
+    read-only by convention (not frozen, as :class:`SimState`).
 
     object_support: object-table contacts; hand_support: hand-table; hand_other (K,),
     object_other (K,): with each other scene object, in ``Backend.other_ids`` order.

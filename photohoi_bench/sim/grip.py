@@ -323,13 +323,14 @@ class _MujocoContacts:
         self.hi = self.m.actuator_ctrlrange[:, 1].copy()
         self._buf = np.zeros(6)
         self._pair_chain = self.hand.pair_chain.ravel()  # indexed by g1 * ngeom + g2
+        from photohoi_bench.sim.mujoco_backend import normal_forces  # once: an import statement costs a tick's gather
+
+        self._normal_forces = normal_forces
         self._geom_stride = np.array([self.m.ngeom, 1], dtype=np.int32)
 
     def chain_forces(self) -> np.ndarray:
         """(6,) summed hand-object normal force (N) per chain now: ``_chain_contacts``' forces,
         read with the fewest array calls (the grip reads them every tick)."""
-        from photohoi_bench.sim.mujoco_backend import normal_forces
-
         d = self.d
         if not d.ncon:
             return np.zeros(PALM + 1)
@@ -338,7 +339,7 @@ class _MujocoContacts:
         hits = (pair >= 0).nonzero()[0]
         if not len(hits):
             return np.zeros(PALM + 1)
-        return np.bincount(pair[hits], weights=normal_forces(self.m, d, hits, self._buf, self.hand.elliptic, con),
+        return np.bincount(pair[hits], weights=self._normal_forces(self.m, d, hits, self._buf, self.hand.elliptic, con),
                            minlength=PALM + 1)
 
     def closing_directions(self, thumb_opposition: bool) -> np.ndarray:
@@ -424,6 +425,8 @@ class GripController:
     the servo targets (n, J) of those steps.
     """
 
+    _closing_of: tuple | None = None  # (extra as a list, dirs, extra @ dirs) of the last chunk
+
     def __init__(self, sim, config, object_mass_kg: float) -> None:
         self.reader = _MujocoContacts(sim) if getattr(sim, "name", "") == "mujoco" else _PybulletContacts(sim)
         self.config = config
@@ -440,6 +443,14 @@ class GripController:
     def restore(self, state: tuple) -> None:
         self.extra, dirs = state[0].copy(), state[1]
         self.dirs = None if dirs is None else dirs.copy()
+
+    def _closing(self) -> np.ndarray:
+        """(J,) ``extra @ dirs``, the hinge offsets of the chains' closing, computed again only when
+        either changed (a chain inside its force band or at a limit keeps its extra, tick after tick)."""
+        extra = self.extra.tolist()
+        if self._closing_of is None or self._closing_of[1] is not self.dirs or self._closing_of[0] != extra:
+            self._closing_of = (extra, self.dirs, self.extra @ self.dirs)
+        return self._closing_of[2]
 
     def chunk(self, posed: np.ndarray, weight: np.ndarray) -> np.ndarray:
         c = self.config
@@ -461,7 +472,7 @@ class GripController:
             # tick; five numpy calls on five numbers cost more than the physics between ticks)
             self.extra = np.array([min(max(e + (dq if fc < target else 0.0) - (dq if ratio > 0 and fc > release else 0.0),
                                            lo), hi) for e, fc in zip(self.extra.tolist(), f.tolist())])
-        out = np.multiply.outer(weight, self.extra @ self.dirs)
+        out = np.multiply.outer(weight, self._closing())
         out += posed
         np.maximum(out, self.lo, out=out)  # np.clip's values, in place, without its dispatch cost
         return np.minimum(out, self.hi, out=out)

@@ -73,9 +73,9 @@ def normal_forces(model, data, contacts: np.ndarray, buf: np.ndarray, elliptic: 
     if elliptic is None:
         elliptic = is_elliptic(model)
     if elliptic:
-        adr = (data.contact if contact is None else contact).efc_address[contacts]
+        adr = (data.contact if contact is None else contact).efc_address.take(contacts)
         if np.minimum.reduce(adr) >= 0:  # no contact excluded (the common case, in one call)
-            return data.efc_force[adr]
+            return data.efc_force.take(adr)
         excluded = adr < 0
         if excluded.all():  # no constraint row to read (efc_force may be empty)
             return np.zeros(len(contacts))
@@ -263,10 +263,11 @@ class MujocoBackend(Backend):
         code = self._pair_code.take(con.geom.dot(self._geom_stride))  # (n,) the pairs' category codes
         nc = self._ncat
         counts = np.bincount(code, minlength=nc * nc + 1)[1:].reshape(nc, nc)  # bin 0: uncategorised pairs
-        hand_obj = (code == 1 + _HAND * nc + _OBJECT).nonzero()[0]
         force = 0.0
-        for f in normal_forces(self.model, d, hand_obj, self._force, self.elliptic, con).tolist():
-            force += f  # in contact order, as a loop over mj_contactForce sums
+        if counts.item(_HAND, _OBJECT):  # the hand touches the object: sum its contacts' normal forces
+            hand_obj = (code == 1 + _HAND * nc + _OBJECT).nonzero()[0]
+            for f in normal_forces(self.model, d, hand_obj, self._force, self.elliptic, con).tolist():
+                force += f  # in contact order, as a loop over mj_contactForce sums
         # positional, in ContactSummary's field order (hand_object, hand_object_force, object_support,
         # hand_support, hand_other, object_other): keywords cost twice as much
         return ContactSummary(counts.item(_HAND, _OBJECT), force, counts.item(_OBJECT, _SUPPORT),
@@ -275,23 +276,23 @@ class MujocoBackend(Backend):
 
     def check_divergence(self) -> str | None:
         d, qpos, qvel = self.data, self._qpos, self._qvel
-        counts = self._warning_number  # (mjNWARNING,) a view
-        if any(counts[w] for w in self._bad_warning_idx_list):
+        counts = self._warning_number.tolist()  # (mjNWARNING,) counts
+        if any([counts[w] for w in self._bad_warning_idx_list]):
             for w in self._bad_warnings:
                 if d.warning[w].number > 0:
                     return f"MuJoCo warning {self._mj.mjtWarning(w).name} (dof {d.warning[w].lastinfo}) at t = {self.time:.3f} s"
-        # a sum is finite iff every term is (a finite overflow needs |q| ~ 1e308, far past max_speed)
-        add = np.add.reduce  # ndarray.sum's values, without its Python wrapper
-        if not math.isfinite(add(qpos) + add(qvel)):  # an overflow of the sum only takes the slow path
+        # a sum of squares is finite iff every term is (an overflow needs |q| ~ 1e154, far past
+        # max_speed, and only takes the exact slow path)
+        if not math.isfinite(qpos.dot(qpos) + qvel.dot(qvel)):
             if not (np.all(np.isfinite(qpos)) and np.all(np.isfinite(qvel))):
                 return f"non-finite state at t = {self.time:.3f} s"
         qv = qvel.take(self._free_vel).reshape(-1, 2, 3)  # (free bodies, linear / angular, 3)
         if not len(qv):
             return None
         # the fastest body's speed is the square root of the largest squared speed (sqrt is
-        # monotonic and correctly rounded): one root per check, not one per body
-        fastest = np.sqrt(np.maximum.reduce(add(qv * qv, axis=2), axis=0)).tolist()  # (linear, angular)
-        if fastest[0] <= self.config.max_speed and fastest[1] <= self.config.max_angular_speed:
+        # monotonic and correctly rounded, math's as numpy's): one root per check, not one per body
+        lin2, ang2 = np.maximum.reduce(np.add.reduce(qv * qv, axis=2), axis=0).tolist()
+        if math.sqrt(lin2) <= self.config.max_speed and math.sqrt(ang2) <= self.config.max_angular_speed:
             return None
         speeds = np.sqrt(np.einsum("bkj,bkj->bk", qv, qv))
         for v, w in speeds:
