@@ -136,7 +136,7 @@ def test_a_policy_method_acts_again_in_each_perturbed_scene():
 
     starts: list = []
     spec = REAL_PHOTO_V1.spec_for("real-photo-v1/block/003")
-    out = execute_trial(spec, method=_still_method(starts), sim_displacement=False)
+    out = execute_trial(spec, method=_still_method(starts), sim_displacement=False, verdict="single")
     assert out.policy is not None and out.replay is not None and len(starts) == 1
     verdicts = _perturbed_verdicts(out, spec, 0, ("pose_1um",))
     assert len(starts) == 1 + POSE_REPEATS  # one new episode per perturbed scene

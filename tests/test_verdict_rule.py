@@ -1,4 +1,5 @@
-"""The "majority3" verdict rule (protocol.trial.VERDICT_RULES): votes, adoption, store, report."""
+"""The verdict rules (protocol.trial.VERDICT_RULES): "majority3"'s votes, adoption, store and report;
+"auto" by the measured flip rate of the kind of method; runs stored without a rule stay "single"."""
 
 from types import SimpleNamespace
 
@@ -41,9 +42,10 @@ def test_a_majority3_trial_stores_its_three_votes_and_refuses_unknown_rules():
     from photohoi_bench.protocol.trial import execute_trial
 
     spec = REAL_PHOTO_V1.spec_for("real-photo-v1/block/003")
-    single = execute_trial(spec, method=_still_method(), sim_displacement=False)
+    single = execute_trial(spec, method=_still_method(), sim_displacement=False, verdict="single")
     three = execute_trial(spec, method=_still_method(), sim_displacement=False, verdict="majority3")
-    assert single.result.verdict_votes == ()
+    auto = execute_trial(spec, method=_still_method(), sim_displacement=False)  # a policy: majority3
+    assert single.result.verdict_votes == () and auto.result.verdict_votes == three.result.verdict_votes
     votes = three.result.verdict_votes
     assert len(votes) == 3 and all(v == (three.result.tsr, three.result.scr) for v in votes)
     assert (three.result.tsr, three.result.scr) == (single.result.tsr, single.result.scr)
@@ -73,3 +75,47 @@ def test_old_results_without_votes_load_and_the_store_counts_a_runs_flips(tmp_pa
     text = _verdict_text({"config": {"verdict": "majority3"}, "verdict_flips": {"m": (1, 4)}})
     assert text.startswith("majority3") and "m 1 / 4 (25.0 %" in text
     assert _verdict_text({"config": {}}).startswith("single")
+
+
+def test_auto_judges_by_the_measured_flip_rate_of_the_kind_of_method():
+    from test_flips import _still_method
+
+    from photohoi_bench.methods.contract import get_method
+    from photohoi_bench.protocol.flips import FLIP_RATE_GOAL, MEASURED_FLIP_RATES
+    from photohoi_bench.protocol.trial import DEFAULT_VERDICT, STORED_VERDICT, resolve_verdict
+    from photohoi_bench.sim.grip import JUDGE_VERSION
+
+    assert DEFAULT_VERDICT == "auto" and STORED_VERDICT == "single"
+    rates = MEASURED_FLIP_RATES[JUDGE_VERSION]
+    # the measured rates the rule reads: kinematic 6 / 1040 under the goal of 1 %, policies 5 / 152 above it
+    assert rates["kinematic"][0] <= FLIP_RATE_GOAL * rates["kinematic"][1]
+    assert rates["policy"][0] > FLIP_RATE_GOAL * rates["policy"][1]
+    kinematic, policy = get_method("heuristic-grasp-v1"), _still_method()
+    assert resolve_verdict("auto", get_method("track-ref-v5")) == "majority3"
+    assert resolve_verdict("auto", kinematic) == "single"
+    assert resolve_verdict("auto", policy) == "majority3"
+    assert resolve_verdict("single", policy) == "single" and resolve_verdict("majority3", kinematic) == "majority3"
+    assert resolve_verdict("auto", kinematic, judge_version="judge-unmeasured") == "majority3"  # unmeasured: robust
+
+
+def test_a_run_stored_without_a_rule_resumes_and_reports_as_single(tmp_path, monkeypatch):
+    from photohoi_bench.protocol import runner
+    from photohoi_bench.protocol.store import ResultsStore
+    from photohoi_bench.report.build import _verdict_text
+
+    seen = []
+    real_job = runner.run_job
+    monkeypatch.setattr(runner, "run_job", lambda job: seen.append(job.verdict) or real_job(job))
+    db = tmp_path / "r.sqlite"
+    with ResultsStore(db) as store:  # a run as stored before the rule existed: no "verdict" in its config
+        store.create_run("old", protocol="real-photo-v1", methods=["heuristic-grasp-v1"], seed=20240607,
+                         trials_per_object=1, objects=["block"], config={"record": "none"}, versions={}, git_commit=None)
+    runner.run(resume="old", db=db, out_dir=tmp_path / "runs", workers=0, progress=False)
+    assert seen == ["single"]
+    with ResultsStore(db, readonly=True) as store:
+        assert store.result("old", "heuristic-grasp-v1", "real-photo-v1/block/000") is not None
+    assert _verdict_text({"config": {}}).startswith("single")
+    assert _verdict_text({"config": {"verdict": "auto"}}).startswith("auto")
+    runner.run(protocol="real-photo-v1", methods=["heuristic-grasp-v1"], trials_per_object=1, objects=["block"],
+               db=db, out_dir=tmp_path / "runs", workers=0, progress=False, record="none", run_id="new")
+    assert seen[-1] == "auto"  # a new run's default

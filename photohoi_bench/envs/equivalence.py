@@ -30,7 +30,7 @@ def check_trial(trial_id: str, method: str) -> dict:
     from photohoi_bench.protocol.trial import _sim_conditions, execute_trial, judge_sequence
 
     spec = get_protocol(parse_trial_id(trial_id)[0]).spec_for(trial_id)
-    out = execute_trial(spec, method, sim_displacement=False)
+    out = execute_trial(spec, method, sim_displacement=False, verdict="single")  # the replay itself is compared
     if out.replay is None or out.evaluation is None:
         return {"trial_id": trial_id, "skipped": f"no replay ({out.result.failure_category})"}
     seq, true = out.sequence, out.true_scene

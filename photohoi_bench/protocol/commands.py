@@ -3,7 +3,7 @@
 - ``photohoi-bench run --protocol real-photo-v1 --methods A,B [--trials-per-object N]
   [--objects O1,O2] [--workers K] [--executor local|ray] [--address HOST:PORT]
   [--record failures|all|none] [--resume RUN] [--db PATH] [--out DIR] [--run-id ID]
-  [--timeout S] [--verdict single|majority3] [--max-trials-per-worker N] [--no-progress] [--json]``
+  [--timeout S] [--verdict auto|single|majority3] [--max-trials-per-worker N] [--no-progress] [--json]``
   -> :func:`run_command`
 - ``photohoi-bench trial RUN TRIAL_ID [--method M] [--db PATH] [--out DIR] [--json]``
   -> :func:`trial_command` (re-run one trial alone and compare with the stored result)
@@ -66,9 +66,10 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--run-id", default=None, help="id of a new run (default: <protocol>-<UTC time>-<hex>)")
     p.add_argument("--timeout", type=float, default=DEFAULT_TRIAL_TIMEOUT_S, help="per-trial timeout, s")
     p.add_argument("--verdict", choices=VERDICT_RULES, default=DEFAULT_VERDICT,
-                   help="verdict rule: the judged replay alone (default), or the majority of it and two with the "
-                        "object's start moved by 1 um (3x the physics; for closed-loop policies, whose verdicts flip "
-                        "3.3 %%: docs/controls.md)")
+                   help="verdict rule: 'single', the judged replay alone; 'majority3', the majority of it and two "
+                        "with the object's start moved by 1 um (3x the physics); 'auto' (default), majority3 for a "
+                        "kind of method whose verdicts flip more than 1 %% under the judge (closed-loop policies: "
+                        "3.3 %%), single for the others (kinematic sequences: 0.6 %%; docs/protocol.md)")
     p.add_argument("--max-trials-per-worker", type=int, default=DEFAULT_MAX_TRIALS_PER_WORKER,
                    help=f"replace a local worker after this many trials, bounding its memory (0: never; "
                         f"default {DEFAULT_MAX_TRIALS_PER_WORKER})")
@@ -284,7 +285,7 @@ def trial_command(run_id: str, trial_id: str, *, method: str | None = None, db: 
     import json
 
     from photohoi_bench.protocol.spec import get_protocol
-    from photohoi_bench.protocol.trial import DEFAULT_VERDICT, execute_trial
+    from photohoi_bench.protocol.trial import STORED_VERDICT, execute_trial
     from photohoi_bench.protocol.worker import save_artifacts
 
     with ResultsStore(db, readonly=True) as store:
@@ -297,7 +298,7 @@ def trial_command(run_id: str, trial_id: str, *, method: str | None = None, db: 
         row = store.result(run_id, method, trial_id)
     spec = get_protocol(meta["protocol"]).spec_for(trial_id, method)
     outcome = execute_trial(spec, method, timeout_s=meta["config"].get("timeout_s"),
-                            verdict=meta["config"].get("verdict", DEFAULT_VERDICT))
+                            verdict=meta["config"].get("verdict", STORED_VERDICT))
     rerun = outcome.result.to_dict()
     stored = json.loads(row["result_json"]) if row else None
     diffs = []

@@ -199,7 +199,8 @@ def measure_flips(methods=DEFAULT_METHODS, trials: int = 20, seed: int = 0, *, s
     for method in methods:
         for spec in get_protocol("real-photo-v1").first_trials(trials, start):
             t1 = time.perf_counter()
-            outcome = execute_trial(spec, method, sim_displacement=False)
+            # the single judgement is what the flips are measured against
+            outcome = execute_trial(spec, method, sim_displacement=False, verdict="single")
             if outcome.replay is None or outcome.evaluation is None:
                 rows.append(TrialFlips(spec.trial_id, method, None, outcome.result.failure_category or "",
                                        seconds=time.perf_counter() - t1))

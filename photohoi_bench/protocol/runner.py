@@ -123,9 +123,10 @@ def run(
             parallel, before the first trial (:mod:`photohoi_bench.protocol.warmup`; cached on
             disk; the `run` command turns it on). Off by default: a warm cache still spawns the pool.
         verdict: the verdict rule of every trial (``protocol.trial.VERDICT_RULES``; default
-            ``DEFAULT_VERDICT``; on resume: the run's).
+            ``DEFAULT_VERDICT``, "auto": by kind of method; on resume: the run's, "single" for a run
+            stored without one).
     """
-    from photohoi_bench.protocol.trial import DEFAULT_VERDICT, VERDICT_RULES
+    from photohoi_bench.protocol.trial import DEFAULT_VERDICT, STORED_VERDICT, VERDICT_RULES
 
     verdict = verdict or DEFAULT_VERDICT
     if verdict not in VERDICT_RULES:
@@ -153,7 +154,7 @@ def run(
             cfg = meta["config"]
             record = cfg.get("record", record)
             timeout_s = cfg.get("timeout_s", timeout_s)
-            verdict = cfg.get("verdict", DEFAULT_VERDICT)  # runs made before the rule existed
+            verdict = cfg.get("verdict", STORED_VERDICT)  # runs made before the rule existed
             run_dir = Path(cfg.get("run_dir") or Path(out_dir) / rid)
         else:
             proto = get_protocol(protocol or DEFAULT_PROTOCOL)

@@ -71,8 +71,8 @@ if TYPE_CHECKING:  # annotations only: the CLI imports this module to build its 
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["DEFAULT_TRIAL_TIMEOUT_S", "DEFAULT_VERDICT", "METRIC_COLUMNS", "VERDICT_RULES", "TrialOutcome", "TrialTimeout", "execute_trial",
-           "judge_sequence", "method_scene", "run_trial", "true_scene"]
+__all__ = ["DEFAULT_TRIAL_TIMEOUT_S", "DEFAULT_VERDICT", "METRIC_COLUMNS", "STORED_VERDICT", "VERDICT_RULES", "TrialOutcome", "TrialTimeout", "execute_trial",
+           "judge_sequence", "method_scene", "resolve_verdict", "run_trial", "true_scene"]
 
 #: wall-clock limit of one trial (s); beyond it the trial fails with category ``timeout``
 DEFAULT_TRIAL_TIMEOUT_S = 600.0
@@ -80,10 +80,14 @@ DEFAULT_TRIAL_TIMEOUT_S = 600.0
 PROTOCOL_BACKEND = "mujoco"
 #: how a trial's verdict is reached: "single", the judged replay (or a policy's episode) alone;
 #: "majority3", the per-field majority of it and two more with the interaction object's start
-#: moved by protocol.flips.POSE_PERTURBATION_M (1 um) in random directions, for a method whose
-#: verdicts flip more often than flips.FLIP_RATE_GOAL (a closed-loop policy: 3.3 %)
-VERDICT_RULES = ("single", "majority3")
-DEFAULT_VERDICT = VERDICT_RULES[0]  # and the rule of runs stored before there was a choice
+#: moved by protocol.flips.POSE_PERTURBATION_M (1 um) in random directions; "auto" (the default),
+#: per method, "majority3" for a kind of method whose verdicts flip more often than
+#: flips.FLIP_RATE_GOAL under the judge (closed-loop policies under judge-v2.1: 3.3 %) and
+#: "single" for the others (kinematic sequences: 0.6 %) (:func:`resolve_verdict`)
+VERDICT_RULES = ("auto", "single", "majority3")
+DEFAULT_VERDICT = "auto"
+#: the rule of runs stored before there was a choice (their config has no "verdict")
+STORED_VERDICT = "single"
 #: the metrics every result carries (NaN when not measured)
 METRIC_COLUMNS = ("iv_cm3", "id_mm", "cr_percent", "cr_coupled_percent", "sp_mm", "sim_displacement_cm")
 #: the task fields that must match the ground truth for the parse to count as correct
@@ -435,7 +439,7 @@ def _stages(spec: TrialSpec, name: str, method, state: dict, metrics: dict, scen
         evaluation, measures = judge_sequence(true, sequence, replay)
         state["evaluation"] = evaluation
         metrics.update(measures)
-    if verdict == "majority3":
+    if resolve_verdict(verdict, method) == "majority3":
         try:
             _majority_of_three(spec, name, state, metrics, backend)
         except Exception as exc:  # noqa: BLE001 - a perturbed episode that fails is the trial's own failure
@@ -481,6 +485,26 @@ def judge_again(spec: TrialSpec, scene: Scene, sequence: HOISequence, task: Task
         seq, rep = sequence, sim_replay(scene, sequence, backend=backend, conditions=cond)
     ev, measures = judge_sequence(scene, seq, rep)
     return seq, rep, ev, measures
+
+
+def resolve_verdict(rule: str, method, judge_version: str | None = None) -> str:
+    """The rule ("single" or "majority3") a trial of ``method`` (a Method instance) is judged by:
+    ``rule`` itself unless it is "auto", which gives "majority3" where the method's kind
+    (kinematic or closed-loop "policy") flips more often than ``flips.FLIP_RATE_GOAL`` under the
+    judge (``flips.MEASURED_FLIP_RATES``; a kind not measured for that judge counts as flipping)
+    and "single" elsewhere. ``judge_version``: default the judge of this code."""
+    if rule != "auto":
+        return rule
+    from photohoi_bench.methods.policy import is_policy_method
+    from photohoi_bench.protocol.flips import FLIP_RATE_GOAL, MEASURED_FLIP_RATES
+    from photohoi_bench.sim.grip import JUDGE_VERSION
+
+    kind = "policy" if is_policy_method(method) else "kinematic"
+    measured = MEASURED_FLIP_RATES.get(judge_version or JUDGE_VERSION, {}).get(kind)
+    if measured is None:
+        return "majority3"
+    flipped, replays = measured[0], measured[1]
+    return "majority3" if flipped > FLIP_RATE_GOAL * replays else "single"
 
 
 def _majority_of_three(spec: TrialSpec, name: str, state: dict, metrics: dict, backend: str) -> None:

@@ -284,15 +284,19 @@ def _meta_rows(df: pd.DataFrame, meta: dict) -> list[tuple[str, str]]:
 def _verdict_text(meta: dict) -> str:
     """The run's verdict rule and, under ``majority3``, the flips its own perturbed replays showed."""
     from photohoi_bench.protocol.flips import rate_text
-    from photohoi_bench.protocol.trial import DEFAULT_VERDICT
+    from photohoi_bench.protocol.trial import STORED_VERDICT
 
-    rule = str(((meta or {}).get("config") or {}).get("verdict") or DEFAULT_VERDICT)
+    rule = str(((meta or {}).get("config") or {}).get("verdict") or STORED_VERDICT)
     flips = (meta or {}).get("verdict_flips") or {}
+    majority = "the majority of the judged replay and two with the object's start moved by 1 um"
+    text = {"single": "single: the judged replay (a policy's episode) alone",
+            "majority3": f"majority3: {majority}",
+            "auto": (f"auto: {majority} for the kinds of method whose verdicts flip more than 1 % under the judge "
+                     "(closed-loop policies), the judged replay alone for the others")}.get(rule, rule)
     if not flips:
-        return f"{rule}: the judged replay (a policy's episode) alone" if rule == "single" else rule
+        return text
     parts = [f"{m} {rate_text(f, n)}" for m, (f, n) in sorted(flips.items())]
-    return ("majority3: the majority of the judged replay and two with the object's start moved by 1 um; "
-            "perturbed replays that differ from the first in this run: " + "; ".join(parts))
+    return text + "; perturbed replays that differ from the first in this run: " + "; ".join(parts)
 
 
 def _iv_text(meta: dict) -> str:
