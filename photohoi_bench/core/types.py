@@ -580,7 +580,7 @@ class ReplayResult(Record):
     finger_qpos: np.ndarray = array_field(("N", -1), doc="(N, J) rad, simulated finger hinges")
     hand_object_contacts: np.ndarray = array_field(("N",), dtype="int64", doc="(N,) contact points hand-object")
     hand_object_force: np.ndarray = array_field(("N",), doc="(N,) N, summed normal force hand-object")
-    object_support_contacts: np.ndarray = array_field(("N",), dtype="int64", doc="(N,) contacts object-support/goal")
+    object_support_contacts: np.ndarray = array_field(("N",), dtype="int64", doc="(N,) contacts object-support (the table)")
     other_ids: tuple[str, ...]
     other_positions: np.ndarray = array_field(("N", "K", 3), doc="(N, K, 3) m")
     other_quat_wxyz: np.ndarray = array_field(("N", "K", 4), doc="(N, K, 4)")

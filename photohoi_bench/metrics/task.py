@@ -70,8 +70,9 @@ Success Conditions (SCR: the interaction respected the scene)
     - ``scene_undisturbed``: no other object's centre of mass moves more than
       SCENE_DISPLACEMENT_TOLERANCE_M (1 cm) from its first sample (else ``scene_disturbed``).
     - ``at_rest`` as above (all but pick_up).
-    - ``placement_supported`` (all but pick_up): the object touches the support or goal at the
-      last sample (``object_support_contacts``) (else ``unstable``).
+    - ``placement_supported`` (all but pick_up): the object touches the support or the goal
+      object at the last sample (``object_support_contacts``, and ``object_other_contacts`` of
+      the goal when it is a simulated object; since judge-v2.2) (else ``unstable``).
     - ``placement_penetration_free``: at the last sample the object's hulls penetrate no other
       object's hulls by more than PLACEMENT_PENETRATION_TOLERANCE_M (3 mm; soft contacts settle
       with about 1 mm) and its lowest point is at most that far below the support top (else
@@ -686,7 +687,13 @@ def _scene_undisturbed(t: _Trial) -> ConditionResult:
 
 
 def _placement_supported(t: _Trial) -> ConditionResult:
-    n = int(t.replay.object_support_contacts[-1])
+    # the support's contacts and, when the goal is one of the simulated objects (a plate, a bowl),
+    # the goal's: an apple resting on the plate touches only the plate (before judge-v2.2 only
+    # the support counted, failing every placement that rests on a goal object alone)
+    r = t.replay
+    n = int(r.object_support_contacts[-1])
+    if t.goal is not None and t.goal in r.other_ids:
+        n += int(r.object_other_contacts[-1, r.other_ids.index(t.goal)])
     return _cond("placement_supported", n > 0, "unstable", "the object touches neither the support nor the goal at the end", n)
 
 

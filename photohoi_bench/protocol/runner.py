@@ -33,7 +33,7 @@ from photohoi_bench.core.errors import SchemaError
 from photohoi_bench.core.provenance import git_commit
 from photohoi_bench.protocol.executors import DEFAULT_MAX_TRIALS_PER_WORKER, EXECUTORS, make_executor
 from photohoi_bench.protocol.spec import get_protocol
-from photohoi_bench.protocol.store import DEFAULT_DB_PATH, ResultsStore
+from photohoi_bench.protocol.store import DEFAULT_DB_PATH, ResultsStore, judge_version
 from photohoi_bench.protocol.trial import DEFAULT_TRIAL_TIMEOUT_S
 from photohoi_bench.protocol.worker import RECORD_MODES, JobResult, TrialJob, run_job
 
@@ -146,6 +146,11 @@ def run(
                 if given is not None and given != stored:
                     raise SchemaError(f"--resume {resume}: {name} {given!r} differs from the run's {stored!r}")
             rid = resume
+            from photohoi_bench.sim.grip import JUDGE_VERSION
+
+            if judge_version(meta["config"]) != JUDGE_VERSION:  # one run, one judge
+                raise SchemaError(f"--resume {resume}: the run was judged by {judge_version(meta['config'])}, this code's "
+                                  f"judge is {JUDGE_VERSION}; start a new run (docs/judge.md lists the changes)")
             proto = get_protocol(meta["protocol"])
             methods_t = _check_methods(meta["methods"])
             todo_methods = resume_methods(resume, methods_t, methods)

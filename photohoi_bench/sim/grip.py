@@ -81,10 +81,13 @@ __all__ = ["CHAINS", "GRIP_MODES", "JUDGE_VERSION", "PALM", "GripController", "M
            "chain_of_name", "contact_chains", "hand_object_pair_chains", "make_grip", "mj_hand", "open_loop_bias",
            "touching_chains"]
 
-#: version of the judge (grip controller + its settings, the physics model); recorded in every replay, store
-#: and report. judge-v2.1 = judge-v2's grip with the bodies' hulls in one canonical order on MuJoCo too
-#: (``sim.scene_model.ordered_hulls``; before, CoACD's output order reached the model)
-JUDGE_VERSION = "judge-v2.1"
+#: version of the judge (grip controller + its settings, the physics model, the success conditions);
+#: recorded in every replay, store and report. judge-v2.1 = judge-v2's grip with the bodies' hulls in one
+#: canonical order on MuJoCo too (``sim.scene_model.ordered_hulls``; before, CoACD's output order reached
+#: the model); judge-v2.2 = judge-v2.1's physics, with SCR's ``placement_supported`` counting the goal
+#: object's contacts too (``metrics.task``; before, an object resting on a goal plate or in a goal bowl
+#: failed it)
+JUDGE_VERSION = "judge-v2.2"
 #: the judge's version label for results stored before versions were recorded
 JUDGE_UNRECORDED = "unrecorded (before judge-v2)"
 GRIP_MODES = ("bias", "contact")
