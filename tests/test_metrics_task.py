@@ -288,3 +288,24 @@ def test_released_in_the_air_is_not_set_down(scene, geo):
     ev = evaluate_task(scene, seq, _replay(scene, seq, events=(SimEvent("drop", 2.45),)), geometry=geo)
     assert not ev.tsr and ev.failure_category == "dropped"
     assert ev.condition("carried").passed and not ev.condition("set_down").passed
+
+
+def test_resting_on_the_goal_object_alone_is_supported(scene, geo):
+    """judge-v2.2: placement_supported counts the goal object's contacts; a block resting on the
+    goal block touches the table nowhere (before, that failed SCR as 'unstable')."""
+    seq = _place("on", "block-2", ON_BLOCK2)
+    rep = _replay(scene, seq)
+    support = rep.object_support_contacts.copy()
+    support[75:] = 0  # set down on block-2: no contact with the table
+    goal = rep.other_ids.index("block-2")
+    on_goal = rep.object_other_contacts.copy()
+    on_goal[75:, goal] = 4
+    ev = evaluate_task(scene, seq, dataclasses.replace(rep, object_support_contacts=support, object_other_contacts=on_goal),
+                       geometry=geo)
+    assert ev.condition("placement_supported").passed and ev.tsr and ev.scr, ev.reasons
+    # touching another object than the goal does not count as support
+    elsewhere = np.zeros_like(on_goal)
+    elsewhere[75:, rep.other_ids.index("block-3")] = 4
+    ev = evaluate_task(scene, seq, dataclasses.replace(rep, object_support_contacts=support, object_other_contacts=elsewhere),
+                       geometry=geo)
+    assert not ev.condition("placement_supported").passed and not ev.scr

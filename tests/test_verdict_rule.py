@@ -119,3 +119,17 @@ def test_a_run_stored_without_a_rule_resumes_and_reports_as_single(tmp_path, mon
     runner.run(protocol="real-photo-v1", methods=["heuristic-grasp-v1"], trials_per_object=1, objects=["block"],
                db=db, out_dir=tmp_path / "runs", workers=0, progress=False, record="none", run_id="new")
     assert seen[-1] == "auto"  # a new run's default
+
+
+def test_a_run_is_resumed_only_by_its_own_judge(tmp_path):
+    from photohoi_bench.core.errors import SchemaError
+    from photohoi_bench.protocol import runner
+    from photohoi_bench.protocol.store import ResultsStore
+
+    db = tmp_path / "r.sqlite"
+    with ResultsStore(db) as store:
+        store.create_run("older", protocol="real-photo-v1", methods=["heuristic-grasp-v1"], seed=20240607,
+                         trials_per_object=1, objects=["block"], config={"judge_version": "judge-v2.1"}, versions={},
+                         git_commit=None)
+    with pytest.raises(SchemaError, match="judge-v2.1"):
+        runner.run(resume="older", db=db, out_dir=tmp_path / "runs", workers=0, progress=False)

@@ -60,6 +60,9 @@ FLIP_RATE_GOAL = 0.01
 MEASURED_FLIP_RATES: dict[str, dict[str, tuple[int, int, str, str]]] = {
     "judge-v2.1": {"kinematic": (6, 1040, "pose_1um", "reports/calibration/verdict-flips-judge-v2.1-per-method-seed0.md"),
                    "policy": (5, 152, "pose_1um", "reports/calibration/verdict-flips-judge-v2.1-per-method-seed0.md")},
+    # photohoi-v8 and heuristic-grasp-v1 (kinematic), track-ref-v5 (policy) on trials 0-79 again
+    "judge-v2.2": {"kinematic": (1, 280, "pose_1um", "reports/calibration/verdict-flips-judge-v2.2-seed0.md"),
+                   "policy": (5, 152, "pose_1um", "reports/calibration/verdict-flips-judge-v2.2-seed0.md")},
 }
 DEFAULT_METHODS = ("heuristic-grasp-v1", "photohoi-v1", "graspd-ref", "diffh2o-ref", "text2hoi-ref", "openhoi-ref")
 

@@ -82,8 +82,8 @@ PROTOCOL_BACKEND = "mujoco"
 #: "majority3", the per-field majority of it and two more with the interaction object's start
 #: moved by protocol.flips.POSE_PERTURBATION_M (1 um) in random directions; "auto" (the default),
 #: per method, "majority3" for a kind of method whose verdicts flip more often than
-#: flips.FLIP_RATE_GOAL under the judge (closed-loop policies under judge-v2.1: 3.3 %) and
-#: "single" for the others (kinematic sequences: 0.6 %) (:func:`resolve_verdict`)
+#: flips.FLIP_RATE_GOAL under the judge (closed-loop policies under judge-v2.1 and v2.2: 3.3 %) and
+#: "single" for the others (kinematic sequences: 0.6 %, 0.4 %) (:func:`resolve_verdict`)
 VERDICT_RULES = ("auto", "single", "majority3")
 DEFAULT_VERDICT = "auto"
 #: the rule of runs stored before there was a choice (their config has no "verdict")
