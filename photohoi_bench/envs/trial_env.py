@@ -43,7 +43,6 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-import math
 
 import dm_env
 import numpy as np
@@ -55,10 +54,10 @@ from photohoi_bench.core.types import (
 )
 from photohoi_bench.geometry import rotations as rot
 from photohoi_bench.methods.policy import (  # the action layout and the start are the policy contract's
-    DEFAULT_CONTROL_HZ, GRIP, WRIST_POS, WRIST_QUAT, HandStart, make_action,
+    DEFAULT_CONTROL_HZ, GRIP, WRIST_POS, WRIST_QUAT, HandStart, make_action, normalise_action,
 )
 from photohoi_bench.sim.contract import SimConfig, StepTargets
-from photohoi_bench.sim.grip import PALM, mj_hand  # finger_object: the grip's chains, then the palm
+from photohoi_bench.sim.grip import PALM, mj_hand, touching_chains  # finger_object: the grip's chains, then the palm
 
 logger = logging.getLogger(__name__)
 
@@ -168,12 +167,9 @@ class TrialEnv(dm_env.Environment):
         self.hinge_names = self.sim.hinge_names
         self.other_ids = self.sim.other_ids
         self._grip = make_grip(self.sim, self.config, self.sim.object_mass_kg)
-        self._grip_chunk = grip_chunk_function(self._grip)
         self._lo, self._hi = m.actuator_ctrlrange[:, 0].copy(), m.actuator_ctrlrange[:, 1].copy()
         self._hinge_dof = np.array([m.jnt_dofadr[m.actuator_trnid[k, 0]] for k in range(m.nu)], dtype=np.int64)
         self._hand = mj_hand(self.sim)  # the chain of a hand-object contact (finger_object)
-        self._pair_chain = self._hand.pair_chain.ravel()  # indexed by g1 * ngeom + g2
-        self._geom_stride = np.array([m.ngeom, 1], dtype=np.int32)
 
     def _reset_state(self) -> None:
         self._tick = 0
@@ -258,7 +254,7 @@ class TrialEnv(dm_env.Environment):
             j = i + min(n - i, every - g % every)
             if any(engaged[i:j]):  # the grip is engaged: it reads the contacts every tick
                 j = min(j, i + tick - g % tick)
-            self.sim.step_rows(wrist_pos[i:j], wrist_quat[i:j], self._grip_chunk(posed[i:j], weights[i:j]))
+            self.sim.step_rows(wrist_pos[i:j], wrist_quat[i:j], self._grip.chunk(posed[i:j], weights[i:j]))
             self._steps += j - i
             i = j
             if self._steps % every == 0:
@@ -299,23 +295,14 @@ class TrialEnv(dm_env.Environment):
             "hand_object": flags[1:2], "hand_object_force": flags[2:3],
             "object_support": flags[3:4], "hand_support": flags[4:5],
             "hand_other": others[:n_other], "object_other": others[n_other:],
-            "finger_object": self._finger_contacts() if c.hand_object else np.zeros(PALM + 1),
+            # the chains' flags come from hand-object contacts: none when the count is 0
+            "finger_object": touching_chains(d, self._hand).astype(np.float64) if c.hand_object else np.zeros(PALM + 1),
             **{k: task[a:b] for k, (a, b) in self._task_slices},
         }
         if recorded:  # copies: a policy may change its observation in place, never the recording
             for k in _STATE_OBSERVED:
                 obs[k] = obs[k].copy()
         return obs
-
-    def _finger_contacts(self) -> np.ndarray:
-        """(6,) 1.0 where a chain (five fingers, then the palm) touches the object now
-        (``grip.touching_chains``' flags, read with one gather of the flat pair table)."""
-        d = self.sim.data
-        out = np.zeros(PALM + 1)
-        if d.ncon:
-            chain = self._pair_chain.take(d.contact.geom.dot(self._geom_stride))
-            out[chain[chain >= 0]] = 1.0
-        return out
 
     def observation_spec(self) -> dict[str, specs.Array]:
         k, j = len(self.other_ids), len(self.hinge_names)
@@ -391,23 +378,15 @@ _STATE_OBSERVED = ("wrist_pos", "wrist_quat", "finger_qpos", "object_pos", "obje
 
 
 def _normalise_command(cmd: np.ndarray, q0: np.ndarray, lo: np.ndarray, hi: np.ndarray):
-    """The values of ``make_action(*split_action(cmd))`` with the fingers clipped to [lo, hi] and the
-    quaternion on q0's hemisphere (SLERP the short way), written into ``cmd`` (3 + 4 + J + 1,) in
-    place; returns its (wrist_pos, wrist_quat, fingers) views and the grip."""
-    q = cmd[WRIST_QUAT]
-    n = math.sqrt(float(q.dot(q)))  # split_action's norm
-    if n > 0:
-        q /= n
-    else:
-        q[:] = (1.0, 0.0, 0.0, 0.0)
+    """``methods.policy.normalise_action`` of ``cmd`` (in place) with the fingers clipped to
+    [lo, hi] and the quaternion on q0's hemisphere (SLERP the short way); returns its
+    (wrist_pos, wrist_quat, fingers) views and the grip."""
+    wp, q, fg, grip = normalise_action(cmd)
     if q0.dot(q) < 0:
         np.negative(q, out=q)
-    fg = cmd[7:GRIP]
     np.maximum(fg, lo, out=fg)  # np.clip's values, without its dispatch cost
     np.minimum(fg, hi, out=fg)
-    grip = min(max(float(cmd[GRIP]), 0.0), 1.0)
-    cmd[GRIP] = grip
-    return cmd[WRIST_POS], q, fg, grip
+    return wp, q, fg, grip
 
 
 def _control_schedule(n_ticks: int, control_hz: float, dt: float) -> tuple[tuple[np.ndarray, ...], ...]:
@@ -425,15 +404,6 @@ def _control_schedule(n_ticks: int, control_hz: float, dt: float) -> tuple[tuple
         out.append((np.concatenate((1 - w, w)), (1 - w)[:, None], w[:, None]))
         start = end
     return tuple(out)
-
-
-def grip_chunk_function(grip):
-    """The judge's grip controller on a chunk of steps, ``(posed (n, J), engagement (n,)) -> servo
-    targets (n, J)``: its ``chunk`` where it offers one (one contact read per chunk, as the replay
-    calls it), else one ``targets`` call per step (the controller's earlier interface)."""
-    if hasattr(grip, "chunk"):
-        return grip.chunk
-    return lambda posed, weights: np.array([grip.targets(p, w) for p, w in zip(posed, weights)])
 
 
 def _slerp_segment(q0: np.ndarray, q1: np.ndarray, both: np.ndarray) -> np.ndarray:

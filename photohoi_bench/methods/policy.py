@@ -38,7 +38,7 @@ import numpy as np
 from photohoi_bench.core.types import ObjectTrajectory, Phase, Scene, TaskSpec
 
 __all__ = ["DEFAULT_CONTROL_HZ", "HandStart", "Policy", "PolicyMethod", "is_policy_method", "make_action",
-           "split_action"]
+           "normalise_action", "split_action"]
 
 #: the environment's control rate (Hz): the frame rate of sequences
 DEFAULT_CONTROL_HZ = 30.0
@@ -66,12 +66,24 @@ def make_action(wrist_pos, wrist_quat, fingers, grip: float = 0.0) -> np.ndarray
 
 
 def split_action(action: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    """(wrist_pos (3,), wrist_quat (4,) unit wxyz, fingers (J,), grip clipped to [0, 1])."""
-    a = np.asarray(action, np.float64)
+    """(wrist_pos (3,), wrist_quat (4,) unit wxyz, fingers (J,), grip clipped to [0, 1]), views
+    of a normalised copy of ``action``."""
+    return normalise_action(np.array(action, np.float64))
+
+
+def normalise_action(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """:func:`split_action` in place: the quaternion of the action ``a`` (float64) made unit
+    (identity when zero) and its grip clipped to [0, 1], written into ``a``; returns the views
+    (wrist_pos, wrist_quat, fingers) and the grip."""
     q = a[WRIST_QUAT]
     n = math.sqrt(float(q.dot(q)))  # np.linalg.norm's value, without its dispatch (a control period's cost)
-    q = q / n if n > 0 else np.array([1.0, 0.0, 0.0, 0.0])
-    return a[WRIST_POS].copy(), q, a[7:GRIP].copy(), min(max(float(a[GRIP]), 0.0), 1.0)
+    if n > 0:
+        q /= n
+    else:
+        q[:] = (1.0, 0.0, 0.0, 0.0)
+    grip = min(max(float(a[GRIP]), 0.0), 1.0)
+    a[GRIP] = grip
+    return a[WRIST_POS], q, a[7:GRIP], grip
 
 
 class Policy(abc.ABC):

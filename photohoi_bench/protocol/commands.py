@@ -26,7 +26,7 @@ import os
 from collections.abc import Callable
 from pathlib import Path
 
-from photohoi_bench.protocol.store import DEFAULT_DB_PATH, ResultsStore
+from photohoi_bench.protocol.store import DEFAULT_DB_PATH, ResultsStore, verdict_rule
 
 logger = logging.getLogger(__name__)
 
@@ -285,7 +285,7 @@ def trial_command(run_id: str, trial_id: str, *, method: str | None = None, db: 
     import json
 
     from photohoi_bench.protocol.spec import get_protocol
-    from photohoi_bench.protocol.trial import STORED_VERDICT, execute_trial
+    from photohoi_bench.protocol.trial import execute_trial
     from photohoi_bench.protocol.worker import save_artifacts
 
     with ResultsStore(db, readonly=True) as store:
@@ -298,7 +298,7 @@ def trial_command(run_id: str, trial_id: str, *, method: str | None = None, db: 
         row = store.result(run_id, method, trial_id)
     spec = get_protocol(meta["protocol"]).spec_for(trial_id, method)
     outcome = execute_trial(spec, method, timeout_s=meta["config"].get("timeout_s"),
-                            verdict=meta["config"].get("verdict", STORED_VERDICT))
+                            verdict=verdict_rule(meta["config"]))
     rerun = outcome.result.to_dict()
     stored = json.loads(row["result_json"]) if row else None
     diffs = []

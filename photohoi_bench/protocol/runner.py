@@ -33,7 +33,7 @@ from photohoi_bench.core.errors import SchemaError
 from photohoi_bench.core.provenance import git_commit
 from photohoi_bench.protocol.executors import DEFAULT_MAX_TRIALS_PER_WORKER, EXECUTORS, make_executor
 from photohoi_bench.protocol.spec import get_protocol
-from photohoi_bench.protocol.store import DEFAULT_DB_PATH, ResultsStore, judge_version
+from photohoi_bench.protocol.store import DEFAULT_DB_PATH, ResultsStore, judge_version, verdict_rule
 from photohoi_bench.protocol.trial import DEFAULT_TRIAL_TIMEOUT_S
 from photohoi_bench.protocol.worker import RECORD_MODES, JobResult, TrialJob, run_job
 
@@ -126,7 +126,7 @@ def run(
             ``DEFAULT_VERDICT``, "auto": by kind of method; on resume: the run's, "single" for a run
             stored without one).
     """
-    from photohoi_bench.protocol.trial import DEFAULT_VERDICT, STORED_VERDICT, VERDICT_RULES
+    from photohoi_bench.protocol.trial import DEFAULT_VERDICT, VERDICT_RULES
 
     verdict = verdict or DEFAULT_VERDICT
     if verdict not in VERDICT_RULES:
@@ -159,7 +159,7 @@ def run(
             cfg = meta["config"]
             record = cfg.get("record", record)
             timeout_s = cfg.get("timeout_s", timeout_s)
-            verdict = cfg.get("verdict", STORED_VERDICT)  # runs made before the rule existed
+            verdict = verdict_rule(cfg)
             run_dir = Path(cfg.get("run_dir") or Path(out_dir) / rid)
         else:
             proto = get_protocol(protocol or DEFAULT_PROTOCOL)

@@ -171,6 +171,14 @@ def judge_version(config: dict) -> str:
     return str(v) if v else JUDGE_UNRECORDED
 
 
+def verdict_rule(config: dict) -> str:
+    """The verdict rule recorded in a run's stored config (``protocol.trial.VERDICT_RULES``), or
+    ``protocol.trial.STORED_VERDICT`` ("single") for runs stored before there was a choice."""
+    from photohoi_bench.protocol.trial import STORED_VERDICT
+
+    return str((config or {}).get("verdict") or STORED_VERDICT)
+
+
 def check_store_file(path: str | os.PathLike) -> Path:
     """``path`` if it is an existing SQLite file; else StoreNotFoundError, or PhotoHOIError naming
     the file when it is something else (a YAML file given as ``--db``, an empty file). Reads 16

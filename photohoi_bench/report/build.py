@@ -284,9 +284,9 @@ def _meta_rows(df: pd.DataFrame, meta: dict) -> list[tuple[str, str]]:
 def _verdict_text(meta: dict) -> str:
     """The run's verdict rule and, under ``majority3``, the flips its own perturbed replays showed."""
     from photohoi_bench.protocol.flips import rate_text
-    from photohoi_bench.protocol.trial import STORED_VERDICT
+    from photohoi_bench.protocol.store import verdict_rule
 
-    rule = str(((meta or {}).get("config") or {}).get("verdict") or STORED_VERDICT)
+    rule = verdict_rule((meta or {}).get("config"))
     flips = (meta or {}).get("verdict_flips") or {}
     majority = "the majority of the judged replay and two with the object's start moved by 1 um"
     text = {"single": "single: the judged replay (a policy's episode) alone",

@@ -131,6 +131,11 @@ class MjHand:
     pair_chain: np.ndarray  # (ngeom, ngeom) hand_object_pair_chains
     elliptic: bool  # the model's friction cones (normal_forces)
 
+    def __post_init__(self) -> None:
+        # contact_chains' gather: pair_chain flat, indexed by (g1, g2) @ geom_stride = g1 * ngeom + g2
+        self.pair_flat = self.pair_chain.ravel()
+        self.geom_stride = np.array([len(self.pair_chain), 1], dtype=np.int32)
+
 
 PALM = len(CHAINS)
 
@@ -178,11 +183,12 @@ def mj_hand(sim) -> MjHand:
                    hand_object_pair_chains(gchain, obj), sim.elliptic)
 
 
-def contact_chains(d, hand: MjHand) -> np.ndarray:
+def contact_chains(d, hand: MjHand, contact=None) -> np.ndarray:
     """(ncon,) per contact now, the chain of its hand side when it is a hand-object contact, else
-    -1 (one gather from ``hand.pair_chain``)."""
-    geom = d.contact.geom[:d.ncon]  # (n, 2)
-    return hand.pair_chain[geom[:, 0], geom[:, 1]]
+    -1 (one ``take`` from the flat ``hand.pair_chain``: fancy indexing by the two columns costs
+    several times as much, on a read the grip makes every tick). ``contact``: ``d.contact``,
+    when the caller has read it already."""
+    return hand.pair_flat.take((d.contact if contact is None else contact).geom.dot(hand.geom_stride))
 
 
 def touching_chains(d, hand: MjHand) -> np.ndarray:
@@ -199,15 +205,15 @@ def _chain_contacts(m, d, hand: MjHand, force: bool, buf: np.ndarray, depths: bo
     ``depths`` (else None, None), the deepest penetration (m, >= 0) of hand-object contacts now with the direction
     that moves that chain out of the object (6, 3) (zeros otherwise). Read from the contact
     arrays at once: a Python loop over ``d.contact[i]`` cost more than the physics step."""
-    from photohoi_bench.sim.mujoco_backend import normal_forces
-
-    f = np.zeros(PALM + 1)
-    hits = np.zeros(0, np.int64)
-    if d.ncon:
-        pair = contact_chains(d, hand)
-        hits = np.flatnonzero(pair >= 0)
+    con = d.contact
+    pair = contact_chains(d, hand, con)  # (ncon,)
+    hits = (pair >= 0).nonzero()[0]
     if len(hits) and force:  # bincount adds in contact order, as an unbuffered np.add.at onto zeros does
-        f = np.bincount(pair[hits], weights=normal_forces(m, d, hits, buf, hand.elliptic), minlength=PALM + 1)
+        from photohoi_bench.sim.mujoco_backend import normal_forces
+
+        f = np.bincount(pair[hits], weights=normal_forces(m, d, hits, buf, hand.elliptic, con), minlength=PALM + 1)
+    else:
+        f = np.zeros(PALM + 1)
     if not depths:  # the grip's read every tick: forces alone
         return f, None, None
     depth = np.zeros(PALM + 1)
@@ -325,25 +331,9 @@ class _MujocoContacts:
         self.lo = self.m.actuator_ctrlrange[:, 0].copy()
         self.hi = self.m.actuator_ctrlrange[:, 1].copy()
         self._buf = np.zeros(6)
-        self._pair_chain = self.hand.pair_chain.ravel()  # indexed by g1 * ngeom + g2
-        from photohoi_bench.sim.mujoco_backend import normal_forces  # once: an import statement costs a tick's gather
-
-        self._normal_forces = normal_forces
-        self._geom_stride = np.array([self.m.ngeom, 1], dtype=np.int32)
 
     def chain_forces(self) -> np.ndarray:
-        """(6,) summed hand-object normal force (N) per chain now: ``_chain_contacts``' forces,
-        read with the fewest array calls (the grip reads them every tick)."""
-        d = self.d
-        if not d.ncon:
-            return np.zeros(PALM + 1)
-        con = d.contact
-        pair = self._pair_chain.take(con.geom.dot(self._geom_stride))  # contact_chains' values, one gather
-        hits = (pair >= 0).nonzero()[0]
-        if not len(hits):
-            return np.zeros(PALM + 1)
-        return np.bincount(pair[hits], weights=self._normal_forces(self.m, d, hits, self._buf, self.hand.elliptic, con),
-                           minlength=PALM + 1)
+        return _chain_contacts(self.m, self.d, self.hand, True, self._buf, depths=False)[0]
 
     def closing_directions(self, thumb_opposition: bool) -> np.ndarray:
         return _closing_directions(self.m, self.d, self.hand, self.hinge_names, thumb_opposition)

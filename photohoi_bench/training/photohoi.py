@@ -280,7 +280,7 @@ def validation_figures(rig, contact: ContactCVAE, grasp: GraspCVAE, data: Traini
     r_all, t_all = grasp.wrist_poses(y, b["points"], tgt)
     r, t = r_all[:, 0], t_all[:, 0]  # the head's first wrist (wrist_pose's)
     kp_hat, kp = _rig_keypoints(rig, theta), _rig_keypoints(rig, b["theta"])
-    cos = ((torch.einsum("bii->b", r.transpose(1, 2) @ b["wrist_r"]) - 1) / 2).clamp(-1, 1)
+    cos = _rotation_cos(r, b["wrist_r"])
     # the best of BEST_OF draws z ~ p(z | y) (what a sampling method can reach; the mode's
     # figure for a head of y alone, which ignores z)
     mu_p, lv_p = grasp.prior_stats(y)
@@ -303,6 +303,11 @@ def validation_figures(rig, contact: ContactCVAE, grasp: GraspCVAE, data: Traini
     }
 
 
+def _rotation_cos(r: torch.Tensor, r_true: torch.Tensor) -> torch.Tensor:
+    """(B,) cosine of the angle between rotations r and r_true (B, 3, 3), clamped to [-1, 1]."""
+    return ((torch.einsum("bii->b", r.transpose(1, 2) @ r_true) - 1) / 2).clamp(-1, 1)
+
+
 def _best_hypothesis_figures(r: torch.Tensor, t: torch.Tensor, b: dict, kp) -> dict[str, float]:
     """A head of H wrists (r (B, H, 3, 3), t (B, H, 3)): the errors (mm, deg) of each item's best
     hypothesis (the smallest training loss of the three wrist terms at unit weights but
@@ -311,7 +316,7 @@ def _best_hypothesis_figures(r: torch.Tensor, t: torch.Tensor, b: dict, kp) -> d
     pick = (e["rot"] + TrainConfig.w_transl * e["transl"]).argmin(1)
     rows = torch.arange(len(pick))
     rb, tb = r[rows, pick], t[rows, pick]
-    cos = ((torch.einsum("bii->b", rb.transpose(1, 2) @ b["wrist_r"]) - 1) / 2).clamp(-1, 1)
+    cos = _rotation_cos(rb, b["wrist_r"])
     h = r.shape[1]
     return {f"wrist_translation_error_best_of_{h}_hypotheses_mm": float(1e3 * (tb - b["wrist_t"]).norm(dim=-1).mean()),
             f"wrist_rotation_error_best_of_{h}_hypotheses_deg": float(torch.rad2deg(torch.arccos(cos)).mean())}
