@@ -70,12 +70,12 @@ def _closure_reference(rig, euler, wrist_r, wrist_t, planes, tolerance=closure_m
     near = d[np.arange(c), best]
     touching = np.flatnonzero(near <= tolerance)
     if len(touching) == 0:
-        return Closure(-1.0, np.zeros((0, 3)), np.zeros((0, 3)), ())
+        return Closure(np.zeros((0, 3)), np.zeros((0, 3)), (), epsilon_value=-1.0)
     axis = pts[touching, best[touching]]
     grad = closure_mod._gradient(axis, planes)
     surface = axis - grad * (near[touching] + _radii(rig)[touching])[:, None]
     names = closure_mod._digit_of(rig)
-    return Closure(_wrench_epsilon_loop(surface, -grad), surface, -grad, tuple(sorted({names[i] for i in touching})))
+    return Closure(surface, -grad, tuple(sorted({names[i] for i in touching})), epsilon_value=_wrench_epsilon_loop(surface, -grad))
 
 
 def _same_closure(a: Closure, b: Closure) -> bool:

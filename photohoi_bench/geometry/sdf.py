@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import functools
 import logging
 import os
 import tempfile
@@ -238,6 +239,14 @@ class SDFGrid:
             raise MeshError(f"{path}: not a valid SDF grid file ({exc})") from exc
 
 
+@functools.lru_cache(maxsize=32)
+def _corner_offsets(ny: int, nz: int, device) -> "torch.Tensor":
+    """(8,) flat-index offsets of a cell's corners (a, b, d) in {0, 1}^3, in the order 4a + 2b + d."""
+    import torch
+
+    return torch.tensor([(a * ny + b) * nz + d for a in (0, 1) for b in (0, 1) for d in (0, 1)], device=device)
+
+
 def sdf_query_torch(
     values: "torch.Tensor", origin: "torch.Tensor", pitch: float, points: "torch.Tensor"
 ) -> "torch.Tensor":
@@ -265,9 +274,12 @@ def sdf_query_torch(
     nx, ny, nz = values.shape
     flat = values.reshape(-1)
     ix, iy, iz = i0[:, 0], i0[:, 1], i0[:, 2]
+    # the eight corners in one gather (indices exact in int64; one index_select, not eight indexings)
+    corners = flat.index_select(0, (((ix * ny + iy) * nz + iz)[:, None] + _corner_offsets(ny, nz, p.device)).reshape(-1)
+                                ).reshape(-1, 8)  # (N, 8)
 
     def at(a: int, b: int, d: int) -> "torch.Tensor":
-        return flat[((ix + a) * ny + (iy + b)) * nz + (iz + d)]
+        return corners[:, 4 * a + 2 * b + d]
 
     tx, ty, tz = t[:, 0], t[:, 1], t[:, 2]
     c00 = at(0, 0, 0) * (1 - tx) + at(1, 0, 0) * tx

@@ -22,12 +22,14 @@ Timing helpers: :func:`min_jerk` time scaling, :func:`bezier` cubic curves and
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from photohoi_bench.core.errors import SchemaError
+from photohoi_bench.geometry import rotations as rot
 from photohoi_bench.hand.constants import FINGER_JOINTS, NUM_JOINTS
 from photohoi_bench.hand.kinematics import forward_kinematics
 from photohoi_bench.hand.params import euler_to_hand_pose, local_rotations, make_params
@@ -157,7 +159,10 @@ _SDF_CHUNK = 16384
 
 def _bounded_sdf(pts: np.ndarray, pts_t: np.ndarray, planes, bounds: HullBounds) -> np.ndarray:
     d = np.full(len(pts), np.inf)
-    lower = bounds.kappa[None] * np.linalg.norm(pts[:, None, :] - bounds.centres[None], axis=2) - bounds.radii[None]
+    # |p - c| per axis, summed x + y + z as linalg.norm sums them (the same values, without its
+    # (N, H, 3) temporaries: 2-6x faster)
+    dx, dy, dz = (pts_t[a][:, None] - bounds.centres[None, :, a] for a in range(3))
+    lower = bounds.kappa[None] * np.sqrt(dx * dx + dy * dy + dz * dz) - bounds.radii[None]
     # unbounded pieces first, then the nearest: the running minimum then culls the most
     order = np.lexsort((lower.min(axis=0) if len(pts) else np.zeros(len(planes)), bounds.kappa > 0))
     for h in order:
@@ -169,13 +174,29 @@ def _bounded_sdf(pts: np.ndarray, pts_t: np.ndarray, planes, bounds: HullBounds)
         if len(idx) and len(n) > _PROBE_MIN_PLANES:
             # the max over a few well-spread planes is a lower bound of the max over all of them:
             # points where it already reaches d cannot gain from this hull
-            probe = np.unique(np.argmax(n @ _PROBE_DIRECTIONS.T, axis=0))
+            probe = _probe_planes(n)
             idx = idx[(n[probe] @ pts_t[:, idx] - off[probe, None]).max(axis=0) < d[idx]]
         if len(idx):
             d[idx] = np.minimum(d[idx], (n @ pts_t[:, idx] - off[:, None]).max(axis=0))
     return d
 
 
+def _probe_planes(normals: np.ndarray) -> np.ndarray:
+    """The indices of :func:`_bounded_sdf`'s probe planes among a hull's ``normals`` (K, 3),
+    computed once per normals array: a scene's halfspaces are built once and queried hundreds of
+    times (the cache holds the array, so that its id is not reused while cached)."""
+    hit = _PROBE_CACHE.get(id(normals))
+    if hit is not None and hit[0] is normals:
+        return hit[1]
+    if len(_PROBE_CACHE) >= _PROBE_CACHE_SIZE:
+        _PROBE_CACHE.clear()
+    probe = np.unique(np.argmax(normals @ _PROBE_DIRECTIONS.T, axis=0))
+    _PROBE_CACHE[id(normals)] = (normals, probe)
+    return probe
+
+
+_PROBE_CACHE: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+_PROBE_CACHE_SIZE = 4096
 #: the probe planes of :func:`_bounded_sdf`: per hull, the face most aligned with each of the
 #: 6 axis and 8 diagonal directions (hulls with fewer planes are evaluated whole)
 _PROBE_DIRECTIONS = np.array([[x, y, z] for x in (-1, 0, 1) for y in (-1, 0, 1) for z in (-1, 0, 1)
@@ -183,17 +204,45 @@ _PROBE_DIRECTIONS = np.array([[x, y, z] for x in (-1, 0, 1) for y in (-1, 0, 1) 
 _PROBE_MIN_PLANES = 32
 
 
+@functools.lru_cache(maxsize=8)
+def _capsule_axes(rig) -> tuple[np.ndarray, np.ndarray]:
+    """Each capsule's bone (C,) and its axis samples (C, CAPSULE_SAMPLES, 3) in the bone's frame."""
+    s = np.linspace(0.0, 1.0, CAPSULE_SAMPLES)
+    bones = np.array([cap.joint for cap in rig.capsules])
+    axes = np.stack([cap.start[None] * (1 - s[:, None]) + cap.end[None] * s[:, None] - rig.joints[cap.joint]
+                     for cap in rig.capsules])
+    return bones, axes
+
+
 def posed_capsules(rig, euler: np.ndarray) -> np.ndarray:
     """Capsule axis samples in the hand frame: euler (B, 15, 3) -> (B, C, CAPSULE_SAMPLES, 3)."""
-    params = make_params(euler_to_hand_pose(rig, euler))
-    world_r, world_p = forward_kinematics(local_rotations(params), rig.joints)
-    s = np.linspace(0.0, 1.0, CAPSULE_SAMPLES)
-    out = []
-    for cap in rig.capsules:
-        j = cap.joint
-        seg = cap.start[None] * (1 - s[:, None]) + cap.end[None] * s[:, None] - rig.joints[j]  # (S, 3) bone frame
-        out.append(world_p[:, j, None, :] + np.einsum("bik,sk->bsi", world_r[:, j], seg))
-    return np.stack(out, 1)
+    return _capsules_from_local(rig, _local_matrices(rig, euler))
+
+
+def _local_matrices(rig, euler: np.ndarray) -> np.ndarray:
+    """(B, 16, 3, 3) the joint rotations :func:`posed_capsules` poses euler (B, 15, 3) with: by
+    way of the axis-angle HandParams (row 0 the wrist's identity)."""
+    return local_rotations(make_params(euler_to_hand_pose(rig, euler)))
+
+
+def _joint_local_matrices(rig, jid: int, angles: np.ndarray) -> np.ndarray:
+    """(B, 3, 3) ``_local_matrices(rig, euler)[:, jid]`` for joint ``jid`` at the (twist, spread,
+    bend) angles (B, 3), whatever the other joints: the same per-joint operations
+    (``hand.params.euler_to_local_rotations``, then axis-angle and back), for one joint."""
+    a = rig.frames[jid]
+    m = a @ rot.euler_to_matrix(angles, rig.euler_sequence) @ np.swapaxes(a, -1, -2)
+    return rot.axis_angle_to_matrix(rot.matrix_to_axis_angle(m))
+
+
+def _capsules_from_local(rig, local: np.ndarray) -> np.ndarray:
+    """:func:`posed_capsules` from the joint rotations ``local`` (B, 16, 3, 3)."""
+    world_r, world_p = forward_kinematics(local, rig.joints)
+    bones, axes = _capsule_axes(rig)
+    # R @ axis for all capsules at once, summed over k = 0, 1, 2 in order as the per-capsule
+    # einsum did (the same values at half its cost: tests/test_photohoi_v8_speed.py)
+    r = world_r[:, bones][:, :, None]  # (B, C, 1, 3, 3)
+    a = axes[None, :, :, None, :]  # (1, C, S, 1, 3)
+    return world_p[:, bones, None, :] + (r[..., 0] * a[..., 0] + r[..., 1] * a[..., 1] + r[..., 2] * a[..., 2])
 
 
 def _radii(rig) -> np.ndarray:
@@ -282,11 +331,16 @@ def _first_contact(rig, euler: np.ndarray, jid: int, cand: np.ndarray, wrist_r, 
     """The index of the first bend in ``cand`` of joint ``jid`` (the rest of the hand at
     ``euler``) whose selected capsules come within ``margin`` of the hulls (or, given
     ``self_pairs``, where one of those capsule pairs touches); None if none does."""
+    # posed all at once, the rest of the hand converted once and joint jid per candidate: a
+    # candidate's capsules do not depend on its batch (tests/test_photohoi_v8_speed.py); the
+    # distances, which cost arithmetic, go chunk by chunk
+    angles = np.repeat(euler[None, jid - 1], len(cand), 0)
+    angles[:, 2] = cand
+    local = np.repeat(_local_matrices(rig, euler[None]), len(cand), 0)
+    local[:, jid] = _joint_local_matrices(rig, jid, angles)
+    posed = _capsules_from_local(rig, local)
     for start in range(0, len(cand), SCAN_CHUNK):
-        chunk = cand[start:start + SCAN_CHUNK]
-        batch = np.repeat(euler[None], len(chunk), 0)
-        batch[:, jid - 1, 2] = chunk
-        pts = posed_capsules(rig, batch)
+        pts = posed[start:start + SCAN_CHUNK]
         touch = _capsule_distance(rig, pts, wrist_r, wrist_t, planes, mask) <= margin
         if self_pairs is not None:
             touch |= _capsule_gaps(rig, pts, self_pairs) <= 0.0

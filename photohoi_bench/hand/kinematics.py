@@ -52,11 +52,24 @@ def forward_kinematics(rotations: np.ndarray, rest_joints: np.ndarray, parents=P
     world_p = np.empty((bsz, nj, 3))
     world_r[:, 0] = rotations[:, 0]
     world_p[:, 0] = rest_joints[0]
-    for j in range(1, nj):
-        p = parents[j]
-        world_r[:, j] = world_r[:, p] @ rotations[:, j]
-        world_p[:, j] = world_p[:, p] + np.einsum("bij,j->bi", world_r[:, p], rest_joints[j] - rest_joints[p])
+    # a level of the tree at a time (the five digits together): the same per-joint products as
+    # one joint at a time (tests/test_photohoi_v8_speed.py), in a third of the numpy calls
+    for level, up in _tree_levels(tuple(parents[:nj])):
+        world_r[:, level] = world_r[:, up] @ rotations[:, level]
+        world_p[:, level] = world_p[:, up] + np.einsum("bnij,nj->bni", world_r[:, up], rest_joints[level] - rest_joints[up])
     return world_r, world_p
+
+
+@functools.lru_cache(maxsize=8)
+def _tree_levels(parents: tuple[int, ...]) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+    """(joints, their parents) per depth of the kinematic tree ``parents`` (-1: the root), root excluded."""
+    depth = [0] * len(parents)
+    for j in range(1, len(parents)):
+        if not 0 <= parents[j] < j:
+            raise ValueError(f"parents[{j}] = {parents[j]}: a joint's parent must come before it")
+        depth[j] = depth[parents[j]] + 1
+    levels = [np.array([j for j in range(1, len(parents)) if depth[j] == k]) for k in range(1, max(depth, default=0) + 1)]
+    return tuple((lv, np.array([parents[j] for j in lv])) for lv in levels)
 
 
 def blend_skinning(vertices: np.ndarray, weights: np.ndarray, world_r: np.ndarray, world_p: np.ndarray,

@@ -7,8 +7,9 @@ its parts. The trials are the protocol's (``real-photo-v1``): for each object in
 first trial index from ``--index`` on whose plan succeeds (the planner fails some trials, which
 then have no synthesis), so the 20 default trials are one per object.
 
-How it is timed: one process, torch on one thread (as in the protocol's workers,
-``protocol.executors.init_worker``). Every trial is synthesised once untimed first (imports,
+How it is timed: one process, torch and BLAS on one thread as in the protocol's workers
+(``protocol.executors.WORKER_THREAD_ENV``; BLAS reads it when it loads, so the script re-runs
+itself under it where it is not set: with BLAS on two threads the wall time reads ~5 % low). Every trial is synthesised once untimed first (imports,
 weights, the per-object caches a long run has warm: SDF grids, CoACD hulls), then timed after
 clearing the caches keyed by the trial's recovered scale (which a long run misses on every
 trial). The parts are inclusive wall times of the functions named (patched with timers here,
@@ -25,6 +26,8 @@ from __future__ import annotations
 import argparse
 import functools
 import logging
+import os
+import sys
 import time
 from collections import defaultdict
 
@@ -200,7 +203,18 @@ def _parts_table(rows) -> list[tuple[str, list[float]]]:
     return out
 
 
+def _under_worker_threads(argv: list[str]) -> None:
+    """Re-run this script with the protocol workers' thread environment unless it is set."""
+    from photohoi_bench.protocol.executors import WORKER_THREAD_ENV
+
+    if all(os.environ.get(k) == v for k, v in WORKER_THREAD_ENV.items()):
+        return
+    os.execve(sys.executable, [sys.executable, "-m", __spec__.name, *argv], {**os.environ, **WORKER_THREAD_ENV})
+
+
 def main(argv=None) -> None:  # pragma: no cover - a benchmark script
+    argv = sys.argv[1:] if argv is None else list(argv)
+    _under_worker_threads(argv)
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--method", default="photohoi-v4")
     p.add_argument("--trials", type=int, default=20, help="objects (one trial each, in protocol order)")
@@ -211,7 +225,7 @@ def main(argv=None) -> None:  # pragma: no cover - a benchmark script
     res = benchmark(args.method, args.trials, args.index)
     rows = res["rows"]
     total = np.median([r["synthesis_s"] for r in rows])
-    logger.info("\n%s: %d trials, one process, torch 1 thread", res["method"], res["n"])
+    logger.info("\n%s: %d trials, one process, torch and BLAS on 1 thread", res["method"], res["n"])
     for s in PROTOCOL_STAGES:
         logger.info("  %-28s %s", s, _summary([r["stages"][s] for r in rows]))
     logger.info("  %-28s %s   (cpu median %.3f s)", "synthesis", _summary([r["synthesis_s"] for r in rows]), res["cpu_median_s"])

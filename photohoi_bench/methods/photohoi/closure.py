@@ -18,6 +18,7 @@ pieces the method sees of the recovered object; never the simulator):
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,13 +37,22 @@ GRADIENT_STEP_M = 5e-4
 
 @dataclass(frozen=True)
 class Closure:
-    """The closure of one grasp: epsilon (> 0: force closure), contact points (C, 3) and inward
-    normals (C, 3) (object frame), the digits touching (``thumb``, ``index`` ..., ``palm``)."""
+    """The closure of one grasp: contact points (C, 3) and inward normals (C, 3) (object frame),
+    the digits touching (``thumb``, ``index`` ..., ``palm``), and ``epsilon`` (> 0: force
+    closure). The epsilon is computed when first read (:func:`wrench_epsilon`, a qhull in 6-D and
+    nine tenths of a closure's cost), so that a selection reads it only where the earlier keys tie
+    (:func:`..method.select_candidate`); ``epsilon_value`` fixes it instead (None: compute)."""
 
-    epsilon: float
     points: np.ndarray
     normals: np.ndarray
     digits: tuple[str, ...]
+    epsilon_value: float | None = None
+
+    @functools.cached_property
+    def epsilon(self) -> float:
+        if self.epsilon_value is not None:
+            return float(self.epsilon_value)
+        return wrench_epsilon(self.points, self.normals)
 
     @property
     def opposed(self) -> bool:
@@ -119,13 +129,13 @@ def _closure_from_distances(rig, pts: np.ndarray, d: np.ndarray, planes, toleran
     near = d[np.arange(c), best]
     touching = np.flatnonzero(near <= tolerance)
     if len(touching) == 0:
-        return Closure(-1.0, np.zeros((0, 3)), np.zeros((0, 3)), ())
+        return Closure(np.zeros((0, 3)), np.zeros((0, 3)), (), epsilon_value=-1.0)
     axis = pts[touching, best[touching]]
     grad = _gradient(axis, planes)
     surface = axis - grad * (near[touching] + _radii(rig)[touching])[:, None]
     names = _digit_of(rig)
     digits = tuple(sorted({names[i] for i in touching}))
-    return Closure(wrench_epsilon(surface, -grad), surface, -grad, digits)
+    return Closure(surface, -grad, digits)
 
 
 def closures(rig, euler: np.ndarray, wrist_r: np.ndarray, wrist_t: np.ndarray, planes,

@@ -429,9 +429,13 @@ def select_candidate(c: dict, feasible: np.ndarray, *, prefer_wraps: bool = Fals
     excess = np.floor(np.maximum(c["depth"] - V4_MAX_PENETRATION_M, 0.0) / PENETRATION_BUCKET_M)
     wrap = (c["kind"] == "wrap") if prefer_wraps else np.zeros(len(excess), bool)
     energy = np.where(np.isfinite(c["energies"]), c["energies"], np.inf)
-    keys = [(bool(feasible[i]), -float(excess[i]), bool(wrap[i]), closures[i].opposed, closures[i].epsilon > 0,
-             closures[i].epsilon, -float(energy[i])) for i in range(len(excess))]
-    return max(range(len(keys)), key=lambda i: keys[i])
+    # the keys in two stages, the same first maximum as one lexicographic max over all of them:
+    # a candidate outside the best tier of the cheap keys loses whatever its epsilon, which is
+    # then never computed (Closure.epsilon: a 6-D hull per candidate)
+    head = [(bool(feasible[i]), -float(excess[i]), bool(wrap[i]), closures[i].opposed) for i in range(len(excess))]
+    top = max(head)
+    tier = [i for i, h in enumerate(head) if h == top]
+    return max(tier, key=lambda i: (closures[i].epsilon > 0, closures[i].epsilon, -float(energy[i])))
 
 
 class PhotoHOIV4(PhotoHOIMethod):
@@ -525,18 +529,18 @@ class PhotoHOIV4(PhotoHOIMethod):
                                   prior=grasp_net if latent else None, y=y if latent else None, config=self.optim,
                                   init_z=z0 if latent else None, palm=np.array([r[4] for r in batch]))
 
-        res = optimise(rows, lambda shape: torch.randn(shape, generator=gen))
-        all_euler, wrist_r, wrist_t, energies, terms = res.all_euler, res.all_r, res.all_t, res.energies, res.all_terms
         kind = np.array(["power" if r[4] else "head" for r in rows])
+        starts = []
         if self.multistarts and not len(r_pow):  # v7, where nothing can be wrapped: starts round the object with
-            # the first map's mode, optimised apart (v6's candidates stay bit for bit)
+            # the first map's mode and no latent noise
             r_ms, t_ms = multistart_wrists(hull_vertices, support, self.multistarts, rng)
-            res_ms = optimise([(0, r, t, 0, 0.0) for r, t in zip(r_ms, t_ms)], torch.zeros)
-            all_euler, wrist_r, wrist_t = (np.concatenate([a, b]) for a, b in
-                                           ((all_euler, res_ms.all_euler), (wrist_r, res_ms.all_r), (wrist_t, res_ms.all_t)))
-            energies = np.concatenate([energies, res_ms.energies])
-            terms = {n: np.concatenate([t, res_ms.all_terms[n]]) for n, t in terms.items()}
-            kind = np.concatenate([kind, np.full(len(r_ms), "start")])
+            starts = [(0, r, t, 0, 0.0) for r, t in zip(r_ms, t_ms)]
+            kind = np.concatenate([kind, np.full(len(starts), "start")])
+        # one optimisation for the head's rows and the starts (each candidate's optimisation is
+        # its own, whatever its batch: v7's two runs bit for bit, tests/test_photohoi_v8_speed.py)
+        res = optimise(rows + starts, lambda shape: torch.cat([torch.randn((len(rows),) + tuple(shape[1:]), generator=gen),
+                                                              torch.zeros((len(starts),) + tuple(shape[1:]))]))
+        all_euler, wrist_r, wrist_t, energies, terms = res.all_euler, res.all_r, res.all_t, res.energies, res.all_terms
         support_halfspace = (np.asarray(support[0], dtype=np.float64)[None], np.array([float(support[1])]))
         hull_set = planes + [support_halfspace]
         # all K at once: the same values as one call per candidate (tests/test_photohoi_v4_speed.py)
@@ -566,7 +570,7 @@ class PhotoHOIV4(PhotoHOIMethod):
         figures = {"energy": e_best if np.isfinite(e_best) else None, "candidate": int(best), "candidates": k,
                    "candidate_kind": str(c["kind"][best]), "power_placements": c["power_placements"],
                    "closure_epsilon": float(cl.epsilon), "closure_digits": list(cl.digits),
-                   "feasible_candidates": int(ok.sum()), "closure_candidates": int(sum(x.epsilon > 0 for x in closures)),
+                   "feasible_candidates": int(ok.sum()),
                    "terms": {n: float(t[best]) for n, t in c["terms"].items() if np.isfinite(t[best])},
                    "mode": self.variant.mode}
         return c["euler"][best], c["wrist_r"][best], c["wrist_t"][best], figures
