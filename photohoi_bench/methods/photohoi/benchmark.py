@@ -9,7 +9,8 @@ then have no synthesis), so the 20 default trials are one per object.
 
 How it is timed: one process, torch and BLAS on one thread as in the protocol's workers
 (``protocol.executors.WORKER_THREAD_ENV``; BLAS reads it when it loads, so the script re-runs
-itself under it where it is not set: with BLAS on two threads the wall time reads ~5 % low). Every trial is synthesised once untimed first (imports,
+itself under it where it is not set: with BLAS on two threads the wall time reads ~5 % low).
+Every trial is synthesised once untimed first (imports,
 weights, the per-object caches a long run has warm: SDF grids, CoACD hulls), then timed after
 clearing the caches keyed by the trial's recovered scale (which a long run misses on every
 trial). The parts are inclusive wall times of the functions named (patched with timers here,

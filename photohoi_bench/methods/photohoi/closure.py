@@ -129,7 +129,7 @@ def _closure_from_distances(rig, pts: np.ndarray, d: np.ndarray, planes, toleran
     near = d[np.arange(c), best]
     touching = np.flatnonzero(near <= tolerance)
     if len(touching) == 0:
-        return Closure(np.zeros((0, 3)), np.zeros((0, 3)), (), epsilon_value=-1.0)
+        return Closure(np.zeros((0, 3)), np.zeros((0, 3)), ())  # wrench_epsilon: -1 without contacts
     axis = pts[touching, best[touching]]
     grad = _gradient(axis, planes)
     surface = axis - grad * (near[touching] + _radii(rig)[touching])[:, None]
